@@ -1,0 +1,551 @@
+//! Assembly: raw degrees of freedom, affine constraints, sparsity pattern and
+//! parallel scatter of element contributions.
+//!
+//! Every nodal quantity of every field is a *raw* dof. Raw dofs are related to
+//! the *free* unknowns q (the ones Newton and the eigen solver see) by an
+//! affine trial map and a linear test map (deal.II's AffineConstraints idea):
+//!
+//!   q_raw[a]      = sum_j T[a, j] q[j] + b[a](t)        (trial: values)
+//!   dq_raw[a]/dt  = sum_j T[a, j] dq[j]/dt + db[a]/dt
+//!   R[j]         += sum_a S[a, j] r_raw[a]                (test: equations)
+//!
+//! A free raw dof has T = S = identity on its own unknown. A Dirichlet dof has
+//! T = 0, b = value, S = 0 (its equation is dropped). A periodic slave has
+//! T = S = identity onto its master. A fluid node position placed by the
+//! algebraic node update has T = dX/dq_structure and S = 0; a fluid velocity on
+//! the plate (no slip) has T = St * (structure velocity interpolation) and S =
+//! (fluid-to-structure load scale) * (structure test function), which makes the
+//! fluid traction enter the structural equations in its weak, residual-based
+//! form. Because T and S are constant, the global Jacobian is exactly
+//! K = S^T K_e T summed over elements, including all coupling and shape
+//! derivative blocks.
+//!
+//! The assembler knows nothing of physics: it receives kernels
+//! (`crate::physics::Kernel`) and the raw dofs of each element.
+
+use crate::error::{Result, VelumError};
+use crate::physics::{ElemOut, Kernel};
+use faer::sparse::SymbolicSparseColMat;
+use rayon::prelude::*;
+
+/// Builder of a [`DofMap`].
+#[derive(Debug, Clone)]
+pub struct DofMapBuilder {
+    n_raw: usize,
+    kind: Vec<RawKind>,
+    algebraic: Vec<bool>,
+}
+
+#[derive(Debug, Clone)]
+enum RawKind {
+    Free,
+    /// trial combination of other raw dofs + offset, test combination onto raw dofs
+    Constrained { trial: Vec<(usize, f64)>, offset: f64, test: Vec<(usize, f64)> },
+}
+
+impl DofMapBuilder {
+    /// All `n_raw` raw dofs start free.
+    pub fn new(n_raw: usize) -> Self {
+        DofMapBuilder { n_raw, kind: vec![RawKind::Free; n_raw], algebraic: vec![false; n_raw] }
+    }
+    pub fn n_raw(&self) -> usize { self.n_raw }
+    /// Dirichlet: raw dof `a` takes the (time-independent part of the) value `v`; its equation is dropped.
+    pub fn fix(&mut self, a: usize, v: f64) {
+        self.kind[a] = RawKind::Constrained { trial: vec![], offset: v, test: vec![] };
+    }
+    /// General affine constraint: value = sum c * raw[m] + offset; residual row
+    /// distributed as sum s * (row of raw[m']).
+    pub fn constrain(&mut self, a: usize, trial: Vec<(usize, f64)>, offset: f64, test: Vec<(usize, f64)>) {
+        self.kind[a] = RawKind::Constrained { trial, offset, test };
+    }
+    /// Periodic / identity link: raw dof `a` is the same unknown as raw dof `m`.
+    pub fn link(&mut self, a: usize, m: usize) {
+        self.constrain(a, vec![(m, 1.0)], 0.0, vec![(m, 1.0)]);
+    }
+    /// Mark raw dof `a` as algebraic (its rate never appears: pressures).
+    pub fn set_algebraic(&mut self, a: usize, alg: bool) { self.algebraic[a] = alg; }
+    pub fn is_constrained(&self, a: usize) -> bool { matches!(self.kind[a], RawKind::Constrained { .. }) }
+
+    /// Number the free raw dofs and resolve chains of constraints.
+    pub fn build(self) -> Result<DofMap> {
+        let n_raw = self.n_raw;
+        let mut free_of_raw = vec![usize::MAX; n_raw];
+        let mut raw_of_free = Vec::new();
+        for a in 0..n_raw {
+            if let RawKind::Free = self.kind[a] {
+                free_of_raw[a] = raw_of_free.len();
+                raw_of_free.push(a);
+            }
+        }
+        // Resolve trial / test maps to free unknowns (chains allowed, cycles rejected).
+        fn resolve(
+            kind: &[RawKind], free_of_raw: &[usize], a: usize, coef: f64, depth: usize,
+            trial: bool, acc: &mut Vec<(usize, f64)>, off: &mut f64,
+        ) -> Result<()> {
+            if depth > 16 {
+                return Err(VelumError::solver("dof map", format!("constraint chain too deep at raw dof {a} (cycle?)")));
+            }
+            match &kind[a] {
+                RawKind::Free => acc.push((free_of_raw[a], coef)),
+                RawKind::Constrained { trial: t, offset, test } => {
+                    let list = if trial { t } else { test };
+                    if trial { *off += coef * offset; }
+                    for &(m, c) in list {
+                        resolve(kind, free_of_raw, m, coef * c, depth + 1, trial, acc, off)?;
+                    }
+                }
+            }
+            Ok(())
+        }
+        let mut t_ptr = vec![0usize];
+        let mut t_idx = Vec::new();
+        let mut t_val = Vec::new();
+        let mut s_ptr = vec![0usize];
+        let mut s_idx = Vec::new();
+        let mut s_val = Vec::new();
+        let mut offset = vec![0.0; n_raw];
+        for a in 0..n_raw {
+            let mut acc = Vec::new();
+            let mut off = 0.0;
+            resolve(&self.kind, &free_of_raw, a, 1.0, 0, true, &mut acc, &mut off)?;
+            merge(&mut acc);
+            for (j, c) in acc { t_idx.push(j); t_val.push(c); }
+            t_ptr.push(t_idx.len());
+            offset[a] = off;
+            let mut acc = Vec::new();
+            let mut dummy = 0.0;
+            resolve(&self.kind, &free_of_raw, a, 1.0, 0, false, &mut acc, &mut dummy)?;
+            merge(&mut acc);
+            for (j, c) in acc { s_idx.push(j); s_val.push(c); }
+            s_ptr.push(s_idx.len());
+        }
+        let n_free = raw_of_free.len();
+        // An unknown is algebraic when every raw dof it feeds (by trial) is algebraic.
+        let mut alg = vec![true; n_free];
+        let mut touched = vec![false; n_free];
+        for a in 0..n_raw {
+            for k in t_ptr[a]..t_ptr[a + 1] {
+                let j = t_idx[k];
+                touched[j] = true;
+                if !self.algebraic[a] { alg[j] = false; }
+            }
+        }
+        for j in 0..n_free { if !touched[j] { alg[j] = true; } }
+        Ok(DofMap { n_raw, n_free, raw_of_free, free_of_raw, t_ptr, t_idx, t_val, s_ptr, s_idx, s_val, offset, algebraic: alg })
+    }
+}
+
+fn merge(acc: &mut Vec<(usize, f64)>) {
+    acc.sort_by_key(|p| p.0);
+    let mut out: Vec<(usize, f64)> = Vec::with_capacity(acc.len());
+    for &(j, c) in acc.iter() {
+        if let Some(last) = out.last_mut() {
+            if last.0 == j { last.1 += c; continue; }
+        }
+        out.push((j, c));
+    }
+    out.retain(|p| p.1 != 0.0);
+    *acc = out;
+}
+
+/// The resolved map between raw dofs and free unknowns.
+#[derive(Debug, Clone)]
+pub struct DofMap {
+    pub n_raw: usize,
+    pub n_free: usize,
+    raw_of_free: Vec<usize>,
+    free_of_raw: Vec<usize>,
+    t_ptr: Vec<usize>,
+    t_idx: Vec<usize>,
+    t_val: Vec<f64>,
+    s_ptr: Vec<usize>,
+    s_idx: Vec<usize>,
+    s_val: Vec<f64>,
+    offset: Vec<f64>,
+    algebraic: Vec<bool>,
+}
+
+impl DofMap {
+    /// Trial expansion of raw dof `a`: (free index, coefficient) pairs.
+    pub fn trial(&self, a: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        (self.t_ptr[a]..self.t_ptr[a + 1]).map(move |k| (self.t_idx[k], self.t_val[k]))
+    }
+    /// Test expansion of raw dof `a`.
+    pub fn test(&self, a: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        (self.s_ptr[a]..self.s_ptr[a + 1]).map(move |k| (self.s_idx[k], self.s_val[k]))
+    }
+    /// Constant offset b[a] (Dirichlet values etc.) as built.
+    pub fn base_offset(&self) -> &[f64] { &self.offset }
+    /// Free index of raw dof `a`, if it is free.
+    pub fn free_index(&self, a: usize) -> Option<usize> {
+        let j = self.free_of_raw[a];
+        (j != usize::MAX).then_some(j)
+    }
+    /// Raw dof behind free unknown `j`.
+    pub fn raw_index(&self, j: usize) -> usize { self.raw_of_free[j] }
+    /// Algebraic flags of the free unknowns.
+    pub fn algebraic(&self) -> &[bool] { &self.algebraic }
+    /// Raw values from free values and an offset vector (`offsets` = None: the built ones).
+    pub fn expand(&self, q: &[f64], offsets: Option<&[f64]>) -> Vec<f64> {
+        let off = offsets.unwrap_or(&self.offset);
+        (0..self.n_raw)
+            .map(|a| off[a] + self.trial(a).map(|(j, c)| c * q[j]).sum::<f64>())
+            .collect()
+    }
+    /// Free values read off a raw vector (constrained raw values are ignored).
+    pub fn restrict(&self, raw: &[f64]) -> Vec<f64> {
+        self.raw_of_free.iter().map(|&a| raw[a]).collect()
+    }
+}
+
+/// Offsets (values and rates of b(t)) for all raw dofs, for one assembly.
+#[derive(Debug, Clone)]
+pub struct Offsets {
+    pub value: Vec<f64>,
+    pub rate: Vec<f64>,
+}
+
+impl Offsets {
+    /// The built (time-independent) offsets with zero rates.
+    pub fn from_map(map: &DofMap) -> Self {
+        Offsets { value: map.offset.clone(), rate: vec![0.0; map.n_raw] }
+    }
+}
+
+/// What an assembly call computes.
+#[derive(Debug, Clone, Copy)]
+pub struct Want {
+    pub residual: bool,
+    /// K = dr/dq
+    pub jacobian: bool,
+    /// C = dr/d(dq/dt)
+    pub mass: bool,
+}
+
+impl Want {
+    pub const RESIDUAL: Want = Want { residual: true, jacobian: false, mass: false };
+    pub const ALL: Want = Want { residual: true, jacobian: true, mass: true };
+    pub const MATRICES: Want = Want { residual: false, jacobian: true, mass: true };
+}
+
+/// Assembled residual and matrices (values on the assembler's pattern).
+#[derive(Debug, Clone, Default)]
+pub struct Assembled {
+    pub r: Vec<f64>,
+    pub k: Vec<f64>,
+    pub c: Vec<f64>,
+}
+
+/// Per-element scatter plan.
+#[derive(Debug, Clone)]
+struct ElemPlan {
+    /// free unknowns touched by the trial map (columns)
+    cols: Vec<u32>,
+    /// free unknowns touched by the test map (rows)
+    rows: Vec<u32>,
+    /// per local dof j: range into t_entries
+    t_ptr: Vec<u32>,
+    t_entries: Vec<(u32, f64)>, // (index into cols, coef)
+    s_ptr: Vec<u32>,
+    s_entries: Vec<(u32, f64)>, // (index into rows, coef)
+    /// positions of (rows[r], cols[c]) in the value array, row-major n_r x n_c
+    pos: Vec<u32>,
+}
+
+/// One block of elements sharing a kernel.
+#[derive(Debug, Clone)]
+pub struct BlockConn {
+    /// n_local of the block's kernel
+    pub n_local: usize,
+    /// raw dofs of every element, flattened (n_elem * n_local)
+    pub raw: Vec<usize>,
+}
+
+impl BlockConn {
+    pub fn n_elem(&self) -> usize { if self.n_local == 0 { 0 } else { self.raw.len() / self.n_local } }
+}
+
+/// The assembler: pattern + per-element plans. Build once per mesh.
+#[derive(Debug)]
+pub struct Assembler {
+    pub map: DofMap,
+    blocks: Vec<BlockConn>,
+    plans: Vec<Vec<ElemPlan>>,
+    pattern: SymbolicSparseColMat<usize>,
+}
+
+impl Assembler {
+    /// Build the sparsity pattern (diagonal always included) and scatter plans.
+    pub fn new(map: DofMap, blocks: Vec<BlockConn>) -> Result<Self> {
+        let n = map.n_free;
+        for (b, blk) in blocks.iter().enumerate() {
+            if blk.n_local > 0 && blk.raw.len() % blk.n_local != 0 {
+                return Err(VelumError::solver("assembly", format!("block {b}: connectivity length not a multiple of n_local")));
+            }
+            if let Some(&a) = blk.raw.iter().find(|&&a| a >= map.n_raw) {
+                return Err(VelumError::solver("assembly", format!("block {b}: raw dof {a} out of range")));
+            }
+        }
+        // per element: cols, rows
+        let mut plans: Vec<Vec<ElemPlan>> = blocks
+            .par_iter()
+            .map(|blk| {
+                (0..blk.n_elem())
+                    .map(|e| {
+                        let raw = &blk.raw[e * blk.n_local..(e + 1) * blk.n_local];
+                        let mut cols: Vec<u32> = raw.iter().flat_map(|&a| map.trial(a).map(|(j, _)| j as u32)).collect();
+                        cols.sort_unstable();
+                        cols.dedup();
+                        let mut rows: Vec<u32> = raw.iter().flat_map(|&a| map.test(a).map(|(j, _)| j as u32)).collect();
+                        rows.sort_unstable();
+                        rows.dedup();
+                        let mut t_ptr = vec![0u32];
+                        let mut t_entries = Vec::new();
+                        let mut s_ptr = vec![0u32];
+                        let mut s_entries = Vec::new();
+                        for &a in raw {
+                            for (j, c) in map.trial(a) {
+                                let ci = cols.binary_search(&(j as u32)).unwrap() as u32;
+                                t_entries.push((ci, c));
+                            }
+                            t_ptr.push(t_entries.len() as u32);
+                            for (j, c) in map.test(a) {
+                                let ri = rows.binary_search(&(j as u32)).unwrap() as u32;
+                                s_entries.push((ri, c));
+                            }
+                            s_ptr.push(s_entries.len() as u32);
+                        }
+                        ElemPlan { cols, rows, t_ptr, t_entries, s_ptr, s_entries, pos: Vec::new() }
+                    })
+                    .collect()
+            })
+            .collect();
+        // column sets
+        let mut colsets: Vec<Vec<u32>> = (0..n).map(|j| vec![j as u32]).collect();
+        for bp in &plans {
+            for p in bp {
+                for &c in &p.cols {
+                    let cs = &mut colsets[c as usize];
+                    cs.extend_from_slice(&p.rows);
+                }
+            }
+        }
+        colsets.par_iter_mut().for_each(|cs| { cs.sort_unstable(); cs.dedup(); });
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        col_ptr.push(0usize);
+        let mut row_idx = Vec::new();
+        for cs in &colsets {
+            row_idx.extend(cs.iter().map(|&r| r as usize));
+            col_ptr.push(row_idx.len());
+        }
+        drop(colsets);
+        if row_idx.len() > u32::MAX as usize {
+            return Err(VelumError::solver("assembly", "more than 2^32 nonzeros"));
+        }
+        let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+        {
+            let cp = pattern.col_ptr();
+            let ri = pattern.row_idx();
+            plans.par_iter_mut().for_each(|bp| {
+                for p in bp.iter_mut() {
+                    let nr = p.rows.len();
+                    let nc = p.cols.len();
+                    let mut pos = vec![0u32; nr * nc];
+                    for (ci, &c) in p.cols.iter().enumerate() {
+                        let col = &ri[cp[c as usize]..cp[c as usize + 1]];
+                        for (rr, &r) in p.rows.iter().enumerate() {
+                            let k = col.binary_search(&(r as usize)).unwrap();
+                            pos[rr * nc + ci] = (cp[c as usize] + k) as u32;
+                        }
+                    }
+                    p.pos = pos;
+                }
+            });
+        }
+        Ok(Assembler { map, blocks, plans, pattern })
+    }
+
+    pub fn n(&self) -> usize { self.map.n_free }
+    pub fn nnz(&self) -> usize { self.pattern.row_idx().len() }
+    pub fn pattern(&self) -> &SymbolicSparseColMat<usize> { &self.pattern }
+    pub fn blocks(&self) -> &[BlockConn] { &self.blocks }
+
+    /// Assemble the residual and/or matrices. `kernels[b]` evaluates block `b`.
+    pub fn assemble(
+        &self,
+        kernels: &[&dyn Kernel],
+        offsets: &Offsets,
+        q: &[f64],
+        qdot: &[f64],
+        want: Want,
+        out: &mut Assembled,
+    ) -> Result<()> {
+        let n = self.n();
+        let nnz = self.nnz();
+        if kernels.len() != self.blocks.len() {
+            return Err(VelumError::solver("assembly", format!("{} kernels for {} blocks", kernels.len(), self.blocks.len())));
+        }
+        if q.len() != n || qdot.len() != n {
+            return Err(VelumError::solver("assembly", format!("state has length {} / {}, expected {n}", q.len(), qdot.len())));
+        }
+        for (b, (k, blk)) in kernels.iter().zip(&self.blocks).enumerate() {
+            if k.n_local() != blk.n_local {
+                return Err(VelumError::solver("assembly", format!("kernel {} of block {b} has n_local {} != {}", k.name(), k.n_local(), blk.n_local)));
+            }
+        }
+        let want_mats = want.jacobian || want.mass;
+        // Work items: (block, element range) chunks.
+        let nthreads = rayon::current_num_threads().max(1);
+        let total: usize = self.blocks.iter().map(|b| b.n_elem()).sum();
+        let chunk = (total / (4 * nthreads)).max(64);
+        let mut items = Vec::new();
+        for (b, blk) in self.blocks.iter().enumerate() {
+            let ne = blk.n_elem();
+            let mut s = 0;
+            while s < ne {
+                let e = (s + chunk).min(ne);
+                items.push((b, s, e));
+                s = e;
+            }
+        }
+        let make = || Assembled {
+            r: if want.residual { vec![0.0; n] } else { Vec::new() },
+            k: if want.jacobian { vec![0.0; nnz] } else { Vec::new() },
+            c: if want.mass { vec![0.0; nnz] } else { Vec::new() },
+        };
+        // small problems: one part (thread start-up costs more than it saves)
+        let work: usize = self.blocks.iter().map(|b| b.n_elem() * b.n_local * b.n_local).sum();
+        let nparts = if work < 400_000 { 1 } else { nthreads.min(items.len().max(1)) };
+        let per = items.len().div_ceil(nparts.max(1)).max(1);
+        let parts: Vec<Assembled> = items
+            .par_chunks(per)
+            .map(|its| {
+                let mut acc = make();
+                let mut eo = ElemOut::default();
+                let mut ql = Vec::new();
+                let mut vl = Vec::new();
+                let mut tmp = Vec::new();
+                let mut g = Vec::new();
+                for &(b, s, e) in its {
+                    let blk = &self.blocks[b];
+                    let kern = kernels[b];
+                    let nl = blk.n_local;
+                    for el in s..e {
+                        let plan = &self.plans[b][el];
+                        let raw = &blk.raw[el * nl..(el + 1) * nl];
+                        ql.clear();
+                        vl.clear();
+                        for (j, &a) in raw.iter().enumerate() {
+                            let mut v = offsets.value[a];
+                            let mut w = offsets.rate[a];
+                            for &(ci, c) in &plan.t_entries[plan.t_ptr[j] as usize..plan.t_ptr[j + 1] as usize] {
+                                let col = plan.cols[ci as usize] as usize;
+                                v += c * q[col];
+                                w += c * qdot[col];
+                            }
+                            ql.push(v);
+                            vl.push(w);
+                        }
+                        eo.reset(nl, want_mats);
+                        kern.eval(el, &ql, &vl, &mut eo);
+                        if want.residual {
+                            for i in 0..nl {
+                                let ri = eo.r[i];
+                                if ri == 0.0 { continue; }
+                                for &(rr, s) in &plan.s_entries[plan.s_ptr[i] as usize..plan.s_ptr[i + 1] as usize] {
+                                    acc.r[plan.rows[rr as usize] as usize] += s * ri;
+                                }
+                            }
+                        }
+                        if want.jacobian {
+                            scatter_matrix(plan, nl, &eo.k, &mut tmp, &mut g, &mut acc.k);
+                        }
+                        if want.mass {
+                            scatter_matrix(plan, nl, &eo.c, &mut tmp, &mut g, &mut acc.c);
+                        }
+                    }
+                }
+                acc
+            })
+            .collect();
+        // reduce
+        let mut parts = parts.into_iter();
+        let mut first = parts.next().unwrap_or_else(make);
+        for p in parts {
+            add_into(&mut first.r, &p.r);
+            add_into(&mut first.k, &p.k);
+            add_into(&mut first.c, &p.c);
+        }
+        *out = first;
+        Ok(())
+    }
+}
+
+fn add_into(a: &mut [f64], b: &[f64]) {
+    if a.len() == b.len() {
+        a.par_iter_mut().zip(b.par_iter()).with_min_len(1 << 14).for_each(|(x, y)| *x += y);
+    }
+}
+
+/// G = S^T K_e T, scattered into `vals`.
+fn scatter_matrix(plan: &ElemPlan, nl: usize, ke: &[f64], tmp: &mut Vec<f64>, g: &mut Vec<f64>, vals: &mut [f64]) {
+    let nc = plan.cols.len();
+    let nr = plan.rows.len();
+    if nr == 0 || nc == 0 { return; }
+    tmp.clear();
+    tmp.resize(nl * nc, 0.0);
+    for i in 0..nl {
+        let row = &ke[i * nl..(i + 1) * nl];
+        let trow = &mut tmp[i * nc..(i + 1) * nc];
+        for j in 0..nl {
+            let kij = row[j];
+            if kij == 0.0 { continue; }
+            for &(ci, c) in &plan.t_entries[plan.t_ptr[j] as usize..plan.t_ptr[j + 1] as usize] {
+                trow[ci as usize] += kij * c;
+            }
+        }
+    }
+    g.clear();
+    g.resize(nr * nc, 0.0);
+    for i in 0..nl {
+        let sl = &plan.s_entries[plan.s_ptr[i] as usize..plan.s_ptr[i + 1] as usize];
+        if sl.is_empty() { continue; }
+        let trow = &tmp[i * nc..(i + 1) * nc];
+        for &(rr, s) in sl {
+            let grow = &mut g[rr as usize * nc..(rr as usize + 1) * nc];
+            for c in 0..nc { grow[c] += s * trow[c]; }
+        }
+    }
+    for (k, &p) in plan.pos.iter().enumerate() {
+        let v = g[k];
+        if v != 0.0 { vals[p as usize] += v; }
+    }
+}
+
+/// Dense copy of a pattern matrix (small problems and tests only).
+pub fn to_dense(pattern: &SymbolicSparseColMat<usize>, vals: &[f64]) -> Vec<Vec<f64>> {
+    let n = pattern.nrows();
+    let mut d = vec![vec![0.0; pattern.ncols()]; n];
+    let cp = pattern.col_ptr();
+    let ri = pattern.row_idx();
+    for j in 0..pattern.ncols() {
+        for k in cp[j]..cp[j + 1] {
+            d[ri[k]][j] += vals[k];
+        }
+    }
+    d
+}
+
+/// y = A x for a pattern matrix.
+pub fn spmv(pattern: &SymbolicSparseColMat<usize>, vals: &[f64], x: &[f64], y: &mut [f64]) {
+    y.iter_mut().for_each(|v| *v = 0.0);
+    let cp = pattern.col_ptr();
+    let ri = pattern.row_idx();
+    for j in 0..pattern.ncols() {
+        let xj = x[j];
+        if xj == 0.0 { continue; }
+        for k in cp[j]..cp[j + 1] {
+            y[ri[k]] += vals[k] * xj;
+        }
+    }
+}

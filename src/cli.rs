@@ -1,0 +1,82 @@
+//! Command-line interface: `velum <command> <case.toml> [--set a.b=v ...] [--out DIR]`.
+
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(name = "velum", version, about = "Linear stability of a flexible plate in viscous channel flow (FSI)", long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Arguments shared by the case-driven commands.
+#[derive(Args, Debug, Clone)]
+pub struct CaseArgs {
+    /// Case file (TOML), e.g. cases/invacuo_beam1d.toml
+    pub case: PathBuf,
+    /// Override a case field: --set mesh.elements=64 (repeatable)
+    #[arg(long = "set", value_name = "SECTION.FIELD=VALUE")]
+    pub set: Vec<String>,
+    /// Output directory (default: out/<case name>/<command>)
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// No progress output
+    #[arg(long)]
+    pub quiet: bool,
+    /// Also write figures (PNG) into the output directory
+    #[arg(long)]
+    pub figures: bool,
+    /// Also write VTK (.vtu) files of the fields
+    #[arg(long)]
+    pub vtk: bool,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Steady state (incremental load / continuation) with Newton
+    Steady(CaseArgs),
+    /// Transient run from the case's initial state
+    Run(CaseArgs),
+    /// Eigenvalues about the steady state (shift-invert Krylov-Schur)
+    Eigen {
+        #[command(flatten)]
+        args: CaseArgs,
+        /// Write J and M (Matrix Market) into this directory
+        #[arg(long)]
+        export_matrices: Option<PathBuf>,
+    },
+    /// Track the leading eigenvalue against Re and locate the onset
+    Track(CaseArgs),
+    /// Compare the assembled Jacobian and mass matrix with finite differences
+    CheckJacobian {
+        #[command(flatten)]
+        args: CaseArgs,
+        /// Relative finite-difference step
+        #[arg(long, default_value_t = 1e-6)]
+        eps: f64,
+        /// Perturbation amplitude of the state at which the check is made
+        #[arg(long, default_value_t = 0.05)]
+        perturb: f64,
+    },
+    /// Regenerate a figure of the paper (fig2, fig3, fig4, ... or all)
+    Plot {
+        /// Figure name (fig2, fig3, fig4, all)
+        figure: String,
+        /// Output directory
+        #[arg(long, default_value = "figures")]
+        out: PathBuf,
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Speed and accuracy benchmark
+    Bench {
+        /// Small, fast subset (CI smoke test)
+        #[arg(long)]
+        quick: bool,
+        #[arg(long, default_value = "out/bench")]
+        out: PathBuf,
+        #[arg(long)]
+        quiet: bool,
+    },
+}

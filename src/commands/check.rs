@@ -1,0 +1,57 @@
+//! `velum check-jacobian`: assembled K and C against finite differences, per
+//! field block, at a perturbed state (so that nonlinear terms are exercised).
+
+use crate::case::{Case, ProblemKind};
+use crate::cli::CaseArgs;
+use crate::error::{Result, VelumError};
+use crate::output::{OutDir, Summary, VERSION};
+use crate::solvers::jacobian_check::{check, JacobianCheck};
+use crate::solvers::System;
+
+/// Deterministic perturbation in [-1, 1].
+pub fn wiggle(i: usize, seed: u64) -> f64 {
+    let mut s = (i as u64).wrapping_mul(0x9E3779B97F4A7C15) ^ seed.wrapping_mul(0xBF58476D1CE4E5B9);
+    s ^= s >> 31;
+    s = s.wrapping_mul(0x94D049BB133111EB);
+    s ^= s >> 29;
+    (s >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+}
+
+/// Check an in-vacuo model at its initial state perturbed by `perturb`.
+pub fn check_invacuo(case: &Case, eps: f64, perturb: f64) -> Result<(JacobianCheck, serde_json::Value)> {
+    let mut model = crate::commands::invacuo::build(case)?;
+    model.set_load_factor(1.0);
+    let q0 = model.initial_state();
+    let q: Vec<f64> = q0.iter().enumerate().map(|(i, v)| v + perturb * wiggle(i, 1)).collect();
+    let qd: Vec<f64> = (0..q.len()).map(|i| perturb * wiggle(i, 2)).collect();
+    let r = check(&*model as &dyn System, 0.0, &q, &qd, eps, 1500)?;
+    Ok((r, serde_json::to_value(model.info()).unwrap_or_default()))
+}
+
+/// `velum check-jacobian`
+pub fn cmd_check_jacobian(case: &Case, args: &CaseArgs, out: &OutDir, eps: f64, perturb: f64) -> Result<()> {
+    let (res, info) = match case.problem.kind {
+        ProblemKind::InvacuoBeam1d | ProblemKind::InvacuoSolid2d => check_invacuo(case, eps, perturb)?,
+        k => return Err(VelumError::solver("check-jacobian", format!("not available for kind {} yet", k.as_str()))),
+    };
+    if !args.quiet {
+        println!("{:>20} {:>20} {:>14} {:>14}", "rows", "cols", "K rel.err", "C rel.err");
+        for b in &res.blocks {
+            println!("{:>20} {:>20} {:>14.3e} {:>14.3e}", b.rows, b.cols, b.jacobian_error, b.mass_error);
+        }
+        println!("worst: K {:.3e}, C {:.3e} ({} of {} columns)", res.worst_jacobian, res.worst_mass, res.columns_checked, res.n);
+    }
+    let s = Summary {
+        velum_version: VERSION,
+        command: "check-jacobian".into(),
+        case_file: args.case.display().to_string(),
+        case: case.to_json(),
+        model: info,
+        solver: serde_json::json!({"eps": eps, "perturbation": perturb, "method": "central differences of the assembled residual"}),
+        timings: serde_json::json!({}),
+        warnings: vec![],
+        results: &res,
+    };
+    out.write_json("summary.json", &s)?;
+    Ok(())
+}

@@ -1,0 +1,62 @@
+//! Commands: the CLI verbs on top of models and solvers. Each command resolves
+//! the case, builds the model, calls the solvers and writes summary.json, CSV
+//! and (on request) figures.
+
+pub mod check;
+pub mod invacuo;
+pub mod plot;
+
+use crate::case::{Case, ProblemKind};
+use crate::cli::{CaseArgs, Cli, Command};
+use crate::error::{Result, VelumError};
+use crate::output::OutDir;
+use std::path::PathBuf;
+
+/// Load the case of a command and create its output directory.
+pub fn prepare(args: &CaseArgs, command: &str) -> Result<(Case, OutDir)> {
+    let case = Case::load(&args.case, &args.set)?;
+    let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(case.name()).join(command));
+    let dir = OutDir::create(&out)?;
+    Ok((case, dir))
+}
+
+/// Run a parsed command line.
+pub fn dispatch(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Steady(a) => {
+            let (case, out) = prepare(&a, "steady")?;
+            match case.problem.kind {
+                ProblemKind::InvacuoBeam1d | ProblemKind::InvacuoSolid2d => invacuo::cmd_steady(&case, &a, &out),
+                k => Err(not_yet(k, "steady")),
+            }
+        }
+        Command::Run(a) => {
+            let (case, out) = prepare(&a, "run")?;
+            match case.problem.kind {
+                ProblemKind::InvacuoBeam1d | ProblemKind::InvacuoSolid2d => invacuo::cmd_run(&case, &a, &out),
+                k => Err(not_yet(k, "run")),
+            }
+        }
+        Command::Eigen { args, export_matrices } => {
+            let (case, out) = prepare(&args, "eigen")?;
+            match case.problem.kind {
+                ProblemKind::InvacuoBeam1d | ProblemKind::InvacuoSolid2d => invacuo::cmd_eigen(&case, &args, &out, export_matrices.as_deref()),
+                k => Err(not_yet(k, "eigen")),
+            }
+        }
+        Command::Track(a) => {
+            let (case, _out) = prepare(&a, "track")?;
+            Err(not_yet(case.problem.kind, "track"))
+        }
+        Command::CheckJacobian { args, eps, perturb } => {
+            let (case, out) = prepare(&args, "check-jacobian")?;
+            check::cmd_check_jacobian(&case, &args, &out, eps, perturb)
+        }
+        Command::Plot { figure, out, quiet } => plot::cmd_plot(&figure, &out, quiet),
+        Command::Bench { .. } => Err(VelumError::solver("bench", "not implemented yet")),
+    }
+}
+
+fn not_yet(k: ProblemKind, cmd: &str) -> VelumError {
+    VelumError::solver(cmd, format!("command `{cmd}` is not available for problems of kind {} yet", k.as_str()))
+}

@@ -1,0 +1,69 @@
+//! Typed errors of velum.
+//!
+//! Every fallible operation returns `Result<T, VelumError>`. Case-file problems
+//! (`VelumError::Case`) name the offending field and the reason and make the CLI
+//! exit with code 2; numerical failures (`Solver`, `NotConverged`, `Singular`)
+//! and I/O exit with code 1. Nothing in the library panics on bad input.
+
+use std::path::PathBuf;
+
+/// All errors velum can report.
+#[derive(Debug, thiserror::Error)]
+pub enum VelumError {
+    /// A case file or a `--set` override is malformed or non-physical.
+    #[error("case error in `{field}`: {reason}")]
+    Case { field: String, reason: String },
+
+    /// The case file could not be read.
+    #[error("cannot read case file {path}: {source}")]
+    CaseFile { path: PathBuf, source: std::io::Error },
+
+    /// Reading or writing an output file failed.
+    #[error("I/O error on {path}: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+
+    /// A nonlinear or linear iteration did not converge.
+    #[error("{what} did not converge: {detail}")]
+    NotConverged { what: String, detail: String },
+
+    /// A factorisation met a (numerically) singular matrix.
+    #[error("singular matrix in {what}: {detail}")]
+    Singular { what: String, detail: String },
+
+    /// Any other solver failure (bad sizes, invalid state, ...).
+    #[error("solver error in {what}: {detail}")]
+    Solver { what: String, detail: String },
+
+    /// Figure output failed.
+    #[error("plot error in {what}: {detail}")]
+    Plot { what: String, detail: String },
+}
+
+impl VelumError {
+    /// Shorthand for a case error.
+    pub fn case(field: impl Into<String>, reason: impl Into<String>) -> Self {
+        VelumError::Case { field: field.into(), reason: reason.into() }
+    }
+    /// Shorthand for a solver error.
+    pub fn solver(what: impl Into<String>, detail: impl Into<String>) -> Self {
+        VelumError::Solver { what: what.into(), detail: detail.into() }
+    }
+    /// Shorthand for a non-convergence error.
+    pub fn not_converged(what: impl Into<String>, detail: impl Into<String>) -> Self {
+        VelumError::NotConverged { what: what.into(), detail: detail.into() }
+    }
+    /// Shorthand for an I/O error on a path.
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        VelumError::Io { path: path.into(), source }
+    }
+    /// Exit code the CLI uses for this error: 2 for input errors, 1 otherwise.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            VelumError::Case { .. } | VelumError::CaseFile { .. } => 2,
+            _ => 1,
+        }
+    }
+}
+
+/// Result alias used throughout velum.
+pub type Result<T> = std::result::Result<T, VelumError>;

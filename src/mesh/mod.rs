@@ -1,0 +1,4 @@
+//! Structured meshes of the scene: the beam line, the plate block and the
+//! channel blocks, with their algebraic node updates.
+
+pub mod line;

@@ -1,0 +1,1 @@
+//! Taylor-Hood ALE Navier-Stokes (placeholder; see issue 4).

@@ -1,0 +1,1 @@
+//! 2-d large-displacement solid (placeholder; see issue 3).

@@ -1,0 +1,1 @@
+//! Natural-parameter continuation (placeholder; see issue 6).

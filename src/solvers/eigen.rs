@@ -1,0 +1,352 @@
+//! Generalised eigenproblem J x = lambda M x by shift-invert Krylov-Schur.
+//!
+//! J = dR/dq = -K and M = -dR/d(dq/dt) = C (K, C from the assembly, R = -r),
+//! at a steady state. Perturbations grow as exp(lambda t), lambda = sigma + i omega.
+//! M may be singular (pressures, constraints): those eigenvalues are infinite.
+//!
+//! For a shift s (real or complex) we factorise A = J - s M once (faer sparse
+//! LU on the shared symbolic analysis) and run faer's Krylov-Schur
+//! (`partial_eigen`) on the operator
+//!
+//!   T = (J - s M)^{-1} M,   T y = nu y  <=>  lambda = s + 1/nu.
+//!
+//! Infinite eigenvalues map to nu = 0 and are never among the largest |nu|;
+//! the start vector is T applied to a random vector so it has no component in
+//! the infinite eigenspace. faer's tolerance is absolute on the nu scale, so it
+//! is scaled by a power-iteration estimate of |nu_max|. Every reported pair is
+//! checked independently: residual = ||J x - lambda M x||_2 / ||x||_2, and
+//! residual_rel = residual / (||J||_1 + |lambda| ||M||_1); `converged` needs
+//! Krylov-Schur convergence and residual_rel below `accept_tol`.
+
+use super::linear::{LuScalar, SparseLu, SymbolicFactor};
+use crate::assembly::spmv;
+use crate::error::{Result, VelumError};
+use faer::c64;
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::matrix_free::eigen::{partial_eigen, partial_eigen_scratch, PartialEigenParams};
+use faer::matrix_free::LinOp;
+use faer::sparse::SymbolicSparseColMat;
+use faer::{Mat, MatMut, MatRef, Par};
+use serde::Serialize;
+
+/// Settings of one shift-invert solve.
+#[derive(Debug, Clone, Copy)]
+pub struct EigenSettings {
+    pub nev: usize,
+    pub tol: f64,
+    pub max_dim: usize,
+    pub max_restarts: usize,
+    /// Largest residual_rel for a pair to count as converged.
+    pub accept_tol: f64,
+    /// Seed of the random start vector.
+    pub seed: u64,
+}
+
+impl Default for EigenSettings {
+    fn default() -> Self {
+        EigenSettings { nev: 6, tol: 1e-10, max_dim: 0, max_restarts: 1000, accept_tol: 1e-8, seed: 12345 }
+    }
+}
+
+impl From<&crate::case::EigenSection> for EigenSettings {
+    fn from(s: &crate::case::EigenSection) -> Self {
+        EigenSettings { nev: s.nev, tol: s.tol, max_dim: s.max_dim, max_restarts: s.max_restarts, accept_tol: (100.0 * s.tol).max(1e-8), seed: 12345 }
+    }
+}
+
+/// One eigenpair.
+#[derive(Debug, Clone, Serialize)]
+pub struct EigenPair {
+    pub re: f64,
+    pub im: f64,
+    /// ||J x - lambda M x||_2 / ||x||_2
+    pub residual: f64,
+    /// residual / (||J||_1 + |lambda| ||M||_1)
+    pub residual_rel: f64,
+    pub converged: bool,
+    /// Shift that produced it.
+    pub shift: [f64; 2],
+    #[serde(skip)]
+    pub vector: Vec<c64>,
+}
+
+impl EigenPair {
+    pub fn lambda(&self) -> c64 { c64::new(self.re, self.im) }
+}
+
+/// Result of one shift.
+#[derive(Debug, Clone, Serialize)]
+pub struct ShiftResult {
+    pub shift: [f64; 2],
+    pub pairs: Vec<EigenPair>,
+    pub n_converged_krylov: usize,
+    pub nu_max_estimate: f64,
+    pub lu_seconds: f64,
+    pub arnoldi_seconds: f64,
+    pub lu_residual: f64,
+}
+
+/// Operator T = (J - s M)^{-1} M.
+struct ShiftInvert<'a, T: LuScalar> {
+    lu: &'a SparseLu<T>,
+    pattern: &'a SymbolicSparseColMat<usize>,
+    m: &'a [f64],
+    n: usize,
+}
+
+impl<T: LuScalar> std::fmt::Debug for ShiftInvert<'_, T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "ShiftInvert(n = {})", self.n)
+    }
+}
+
+/// M x for real M and a column of scalars.
+fn m_apply<T: LuScalar>(pattern: &SymbolicSparseColMat<usize>, m: &[f64], x: &[T], y: &mut [T]) {
+    y.iter_mut().for_each(|v| *v = T::zero_val());
+    let cp = pattern.col_ptr();
+    let ri = pattern.row_idx();
+    for j in 0..pattern.ncols() {
+        let xj = x[j];
+        for k in cp[j]..cp[j + 1] {
+            let mk = m[k];
+            if mk != 0.0 {
+                y[ri[k]] = y[ri[k]] + scale::<T>(mk, xj);
+            }
+        }
+    }
+}
+
+fn scale<T: LuScalar>(a: f64, x: T) -> T { T::from_f64(a) * x }
+
+impl<T: LuScalar> LinOp<T> for ShiftInvert<'_, T> {
+    fn apply_scratch(&self, rhs_ncols: usize, _par: Par) -> StackReq {
+        StackReq::and(self.lu.solve_scratch(rhs_ncols), StackReq::new::<T>(self.n * rhs_ncols))
+    }
+    fn nrows(&self) -> usize { self.n }
+    fn ncols(&self) -> usize { self.n }
+    fn apply(&self, mut out: MatMut<'_, T>, rhs: MatRef<'_, T>, _par: Par, stack: &mut MemStack) {
+        let n = self.n;
+        let mut x = vec![T::zero_val(); n];
+        let mut y = vec![T::zero_val(); n];
+        for c in 0..rhs.ncols() {
+            for i in 0..n { x[i] = rhs[(i, c)]; }
+            m_apply(self.pattern, self.m, &x, &mut y);
+            {
+                let ym = MatMut::from_column_major_slice_mut(&mut y, n, 1);
+                let _ = self.lu.solve_with_stack(ym, stack);
+            }
+            for i in 0..n { out[(i, c)] = y[i]; }
+        }
+    }
+    fn conj_apply(&self, mut out: MatMut<'_, T>, rhs: MatRef<'_, T>, par: Par, stack: &mut MemStack) {
+        let mut tmp = Mat::<T>::zeros(rhs.nrows(), rhs.ncols());
+        for c in 0..rhs.ncols() {
+            for i in 0..rhs.nrows() { tmp[(i, c)] = rhs[(i, c)].conj_val(); }
+        }
+        let mut res = Mat::<T>::zeros(rhs.nrows(), rhs.ncols());
+        self.apply(res.as_mut(), tmp.as_ref(), par, stack);
+        for c in 0..rhs.ncols() {
+            for i in 0..rhs.nrows() { out[(i, c)] = res[(i, c)].conj_val(); }
+        }
+    }
+}
+
+/// Simple deterministic pseudo-random numbers (xorshift) for start vectors.
+fn random_vec(n: usize, seed: u64) -> Vec<f64> {
+    let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407) | 1;
+    (0..n)
+        .map(|_| {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        })
+        .collect()
+}
+
+/// 1-norm (max column sum) of a pattern matrix.
+pub fn norm1(pattern: &SymbolicSparseColMat<usize>, vals: &[f64]) -> f64 {
+    let cp = pattern.col_ptr();
+    (0..pattern.ncols())
+        .map(|j| vals[cp[j]..cp[j + 1]].iter().map(|v| v.abs()).sum::<f64>())
+        .fold(0.0, f64::max)
+}
+
+/// ||J x - lambda M x||_2 / ||x||_2 with J = -K, M = C.
+pub fn pair_residual(pattern: &SymbolicSparseColMat<usize>, k: &[f64], c: &[f64], lambda: c64, x: &[c64]) -> f64 {
+    let n = x.len();
+    let xr: Vec<f64> = x.iter().map(|z| z.re).collect();
+    let xi: Vec<f64> = x.iter().map(|z| z.im).collect();
+    let mut kr = vec![0.0; n];
+    let mut ki = vec![0.0; n];
+    let mut cr = vec![0.0; n];
+    let mut ci = vec![0.0; n];
+    spmv(pattern, k, &xr, &mut kr);
+    spmv(pattern, k, &xi, &mut ki);
+    spmv(pattern, c, &xr, &mut cr);
+    spmv(pattern, c, &xi, &mut ci);
+    let mut rn = 0.0;
+    let mut xn = 0.0;
+    for i in 0..n {
+        // J x = -K x ; lambda M x = lambda (cr + i ci)
+        let jx = c64::new(-kr[i], -ki[i]);
+        let mx = c64::new(cr[i], ci[i]);
+        let r = jx - lambda * mx;
+        rn += r.norm_sqr();
+        xn += x[i].norm_sqr();
+    }
+    if xn == 0.0 { f64::INFINITY } else { (rn / xn).sqrt() }
+}
+
+/// Shift-invert Krylov-Schur about one shift `s`. `k`, `c` are K = dr/dq and
+/// C = dr/d(dq/dt) on `sym.pattern`.
+pub fn shift_invert(sym: &SymbolicFactor, k: &[f64], c: &[f64], s: c64, st: &EigenSettings) -> Result<ShiftResult> {
+    if s.im == 0.0 {
+        let vals: Vec<f64> = k.iter().zip(c).map(|(kk, cc)| -kk - s.re * cc).collect();
+        run::<f64>(sym, k, c, s, vals, st)
+    } else {
+        let vals: Vec<c64> = k.iter().zip(c).map(|(kk, cc)| c64::new(-kk - s.re * cc, -s.im * cc)).collect();
+        run::<c64>(sym, k, c, s, vals, st)
+    }
+}
+
+fn to_t<T: LuScalar>(x: f64) -> T { T::from_f64(x) }
+
+fn to_c64<T: LuScalar>(x: T) -> c64 { x.to_c64() }
+
+fn run<T: LuScalar>(sym: &SymbolicFactor, k: &[f64], c: &[f64], s: c64, vals: Vec<T>, st: &EigenSettings) -> Result<ShiftResult> {
+    let n = sym.pattern.nrows();
+    let t0 = std::time::Instant::now();
+    let mut lu = SparseLu::<T>::new(sym);
+    lu.factor(&vals)?;
+    let lu_seconds = t0.elapsed().as_secs_f64();
+    let op = ShiftInvert { lu: &lu, pattern: &sym.pattern, m: c, n };
+    let par = Par::Seq;
+    let mut mem = MemBuffer::new(op.apply_scratch(1, par));
+    // start vector: T * random, then a few power iterations for |nu_max|
+    let r = random_vec(n, st.seed);
+    let mut v = Mat::<T>::zeros(n, 1);
+    for i in 0..n { v[(i, 0)] = to_t::<T>(r[i]); }
+    let mut w = Mat::<T>::zeros(n, 1);
+    op.apply(w.as_mut(), v.as_ref(), par, MemStack::new(&mut mem));
+    // check the factorisation by the residual of one solve
+    let lu_residual = {
+        let mut b = vec![T::zero_val(); n];
+        let vv: Vec<T> = (0..n).map(|i| v[(i, 0)]).collect();
+        m_apply(&sym.pattern, c, &vv, &mut b);
+        let x: Vec<T> = (0..n).map(|i| w[(i, 0)]).collect();
+        lu.relative_residual(&x, &b)
+    };
+    if !(lu_residual < 1e-6) {
+        return Err(VelumError::Singular {
+            what: "shift-invert LU".into(),
+            detail: format!("relative residual {lu_residual:.3e} at shift {s}: J - sigma M singular (shift on an eigenvalue?)"),
+        });
+    }
+    let mut nu_est = 0.0;
+    for _ in 0..8 {
+        let nrm = (0..n).map(|i| to_c64(w[(i, 0)]).norm_sqr()).sum::<f64>().sqrt();
+        if nrm == 0.0 { break; }
+        for i in 0..n { v[(i, 0)] = w[(i, 0)] * to_t::<T>(1.0 / nrm); }
+        op.apply(w.as_mut(), v.as_ref(), par, MemStack::new(&mut mem));
+        nu_est = (0..n).map(|i| to_c64(w[(i, 0)]).norm_sqr()).sum::<f64>().sqrt();
+    }
+    if nu_est == 0.0 {
+        return Err(VelumError::solver("eigen", "M annihilates the start vector (M = 0?)"));
+    }
+    let nrm = (0..n).map(|i| to_c64(w[(i, 0)]).norm_sqr()).sum::<f64>().sqrt();
+    for i in 0..n { v[(i, 0)] = w[(i, 0)] * to_t::<T>(1.0 / nrm); }
+
+    let nev = st.nev.min(n);
+    let params = PartialEigenParams { max_dim: if st.max_dim == 0 { (2 * nev + 16).max(48) } else { st.max_dim }, max_restarts: st.max_restarts, ..Default::default() };
+    let t1 = std::time::Instant::now();
+    let mut vecs = Mat::<c64>::zeros(n, nev);
+    let mut vals_out = vec![c64::new(0.0, 0.0); nev];
+    let req = partial_eigen_scratch::<T>(&op, nev, par, params);
+    let mut emem = MemBuffer::new(req);
+    let info = partial_eigen::<T>(
+        vecs.as_mut(),
+        &mut vals_out,
+        &op,
+        v.col(0),
+        st.tol * nu_est,
+        par,
+        MemStack::new(&mut emem),
+        params,
+    );
+    let arnoldi_seconds = t1.elapsed().as_secs_f64();
+    let jn = norm1(&sym.pattern, k);
+    let mn = norm1(&sym.pattern, c);
+    let mut pairs = Vec::new();
+    for idx in 0..nev {
+        let nu = vals_out[idx];
+        if !(nu.norm() > 1e-10 * nu_est) || !nu.re.is_finite() {
+            continue; // infinite eigenvalue (or empty slot)
+        }
+        let lambda = s + c64::new(1.0, 0.0) / nu;
+        let x: Vec<c64> = (0..n).map(|i| vecs[(i, idx)]).collect();
+        let res = pair_residual(&sym.pattern, k, c, lambda, &x);
+        let rel = res / (jn + lambda.norm() * mn).max(1e-300);
+        pairs.push(EigenPair {
+            re: lambda.re,
+            im: lambda.im,
+            residual: res,
+            residual_rel: rel,
+            converged: idx < info.n_converged_eigen && rel < st.accept_tol,
+            shift: [s.re, s.im],
+            vector: x,
+        });
+    }
+    Ok(ShiftResult { shift: [s.re, s.im], pairs, n_converged_krylov: info.n_converged_eigen, nu_max_estimate: nu_est, lu_seconds, arnoldi_seconds, lu_residual })
+}
+
+/// Merge the pairs of several shifts, dropping duplicates (|dl| < tol (1 + |l|))
+/// and keeping the smaller residual; sorted by decreasing real part.
+pub fn merge_shifts(results: &[ShiftResult], tol: f64) -> Vec<EigenPair> {
+    let mut all: Vec<EigenPair> = Vec::new();
+    for r in results {
+        for p in &r.pairs {
+            let l = p.lambda();
+            if let Some(q) = all.iter_mut().find(|q| (q.lambda() - l).norm() < tol * (1.0 + l.norm())) {
+                if p.residual_rel < q.residual_rel { *q = p.clone(); }
+            } else {
+                all.push(p.clone());
+            }
+        }
+    }
+    all.sort_by(|a, b| b.re.partial_cmp(&a.re).unwrap_or(std::cmp::Ordering::Equal));
+    all
+}
+
+/// Dense reference: all finite eigenvalues of J x = lambda M x (QZ), for small
+/// problems and tests. Returns eigenvalues sorted by decreasing real part.
+pub fn dense_eigenvalues(pattern: &SymbolicSparseColMat<usize>, k: &[f64], c: &[f64]) -> Result<Vec<c64>> {
+    let n = pattern.nrows();
+    if n > 1500 {
+        return Err(VelumError::solver("dense eigen", format!("n = {n} too large for the dense reference")));
+    }
+    let mut j = Mat::<f64>::zeros(n, n);
+    let mut m = Mat::<f64>::zeros(n, n);
+    let cp = pattern.col_ptr();
+    let ri = pattern.row_idx();
+    for col in 0..n {
+        for p in cp[col]..cp[col + 1] {
+            j[(ri[p], col)] += -k[p];
+            m[(ri[p], col)] += c[p];
+        }
+    }
+    let ge = faer::linalg::solvers::GeneralizedEigen::new_from_real(j.as_ref(), m.as_ref())
+        .map_err(|e| VelumError::solver("dense eigen", format!("{e:?}")))?;
+    let sa = ge.S_a();
+    let sb = ge.S_b();
+    let scale = (0..n).map(|i| sb[i].norm()).fold(0.0, f64::max).max(1e-300);
+    let mut out = Vec::new();
+    for i in 0..n {
+        let b = sb[i];
+        if b.norm() <= 1e-12 * scale { continue; }
+        let l = sa[i] / b;
+        if l.re.is_finite() && l.im.is_finite() && l.norm() < 1e12 { out.push(l); }
+    }
+    out.sort_by(|a, b| b.re.partial_cmp(&a.re).unwrap_or(std::cmp::Ordering::Equal));
+    Ok(out)
+}

@@ -1,0 +1,119 @@
+//! Finite-difference check of an assembled Jacobian and mass matrix.
+//!
+//! K_ij = dr_i/dq_j and C_ij = dr_i/d(dq_j/dt) are compared with central
+//! differences (step eps (1 + |q_j|)) of the assembled residual, column by
+//! column (all columns for n <= `max_columns`, otherwise an even sample plus
+//! every column of the smaller fields). The error of a block (row field, col
+//! field) is max |K_ij - K^FD_ij| / max |K^FD| over the block (or over the
+//! whole matrix when the block is zero).
+
+use super::System;
+use crate::assembly::{Assembled, Want};
+use crate::error::Result;
+use serde::Serialize;
+
+/// Error of one (row field, column field) block.
+#[derive(Debug, Clone, Serialize)]
+pub struct BlockError {
+    pub rows: String,
+    pub cols: String,
+    pub jacobian_error: f64,
+    pub mass_error: f64,
+    pub jacobian_scale: f64,
+    pub mass_scale: f64,
+}
+
+/// Result of a check.
+#[derive(Debug, Clone, Serialize)]
+pub struct JacobianCheck {
+    pub columns_checked: usize,
+    pub n: usize,
+    pub blocks: Vec<BlockError>,
+    pub worst_jacobian: f64,
+    pub worst_mass: f64,
+}
+
+/// Compare K, C of `sys` at (q, qdot) with finite differences.
+pub fn check(sys: &dyn System, t: f64, q: &[f64], qdot: &[f64], eps: f64, max_columns: usize) -> Result<JacobianCheck> {
+    let n = sys.n_dofs();
+    let mut a = Assembled::default();
+    sys.assemble(t, q, qdot, Want::ALL, &mut a)?;
+    let pat = sys.pattern();
+    let cp = pat.col_ptr();
+    let ri = pat.row_idx();
+    let names = sys.field_names();
+    let nf = names.len();
+    let field: Vec<usize> = (0..n).map(|j| sys.dof_field(j)).collect();
+    // columns to check
+    let mut cols: Vec<usize> = if n <= max_columns {
+        (0..n).collect()
+    } else {
+        let mut counts = vec![0usize; nf];
+        for &f in &field { counts[f] += 1; }
+        let mut c: Vec<usize> = (0..n).filter(|&j| counts[field[j]] <= max_columns / 4).collect();
+        let stride = (n / (max_columns / 2).max(1)).max(1);
+        c.extend((0..n).step_by(stride));
+        c.sort_unstable();
+        c.dedup();
+        c
+    };
+    cols.sort_unstable();
+    let mut kerr = vec![0.0f64; nf * nf];
+    let mut cerr = vec![0.0f64; nf * nf];
+    let mut kscale = vec![0.0f64; nf * nf];
+    let mut cscale = vec![0.0f64; nf * nf];
+    let mut qp = q.to_vec();
+    let mut vp = qdot.to_vec();
+    let mut rp = Assembled::default();
+    let mut rm = Assembled::default();
+    let mut dense_k = vec![0.0; n];
+    let mut dense_c = vec![0.0; n];
+    for &j in &cols {
+        for (dst, vals) in [(&mut dense_k, &a.k), (&mut dense_c, &a.c)] {
+            dst.iter_mut().for_each(|x| *x = 0.0);
+            for k in cp[j]..cp[j + 1] { dst[ri[k]] += vals[k]; }
+        }
+        let h = eps * (1.0 + q[j].abs());
+        qp[j] = q[j] + h;
+        sys.assemble(t, &qp, qdot, Want::RESIDUAL, &mut rp)?;
+        qp[j] = q[j] - h;
+        sys.assemble(t, &qp, qdot, Want::RESIDUAL, &mut rm)?;
+        qp[j] = q[j];
+        let fj = field[j];
+        for i in 0..n {
+            let fd = (rp.r[i] - rm.r[i]) / (2.0 * h);
+            let b = field[i] * nf + fj;
+            kerr[b] = kerr[b].max((fd - dense_k[i]).abs());
+            kscale[b] = kscale[b].max(fd.abs()).max(dense_k[i].abs());
+        }
+        let h = eps * (1.0 + qdot[j].abs());
+        vp[j] = qdot[j] + h;
+        sys.assemble(t, q, &vp, Want::RESIDUAL, &mut rp)?;
+        vp[j] = qdot[j] - h;
+        sys.assemble(t, q, &vp, Want::RESIDUAL, &mut rm)?;
+        vp[j] = qdot[j];
+        for i in 0..n {
+            let fd = (rp.r[i] - rm.r[i]) / (2.0 * h);
+            let b = field[i] * nf + fj;
+            cerr[b] = cerr[b].max((fd - dense_c[i]).abs());
+            cscale[b] = cscale[b].max(fd.abs()).max(dense_c[i].abs());
+        }
+    }
+    let kmax = kscale.iter().cloned().fold(0.0, f64::max).max(1e-300);
+    let cmax = cscale.iter().cloned().fold(0.0, f64::max).max(1e-300);
+    let mut blocks = Vec::new();
+    let (mut wk, mut wc) = (0.0f64, 0.0f64);
+    for r in 0..nf {
+        for c in 0..nf {
+            let b = r * nf + c;
+            let ks = if kscale[b] > 1e-12 * kmax { kscale[b] } else { kmax };
+            let cs = if cscale[b] > 1e-12 * cmax { cscale[b] } else { cmax };
+            let ke = kerr[b] / ks;
+            let ce = cerr[b] / cs;
+            wk = wk.max(ke);
+            wc = wc.max(ce);
+            blocks.push(BlockError { rows: names[r].to_string(), cols: names[c].to_string(), jacobian_error: ke, mass_error: ce, jacobian_scale: kscale[b], mass_scale: cscale[b] });
+        }
+    }
+    Ok(JacobianCheck { columns_checked: cols.len(), n, blocks, worst_jacobian: wk, worst_mass: wc })
+}

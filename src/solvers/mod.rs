@@ -1,0 +1,39 @@
+//! Solvers: they know only the assembled system.
+//!
+//! A [`System`] is r(q, dq/dt; t) = 0 on n free unknowns, with
+//! K = dr/dq and C = dr/d(dq/dt) on one fixed sparsity pattern. Newton
+//! (`newton`), time stepping (`time`), the eigen solver (`eigen`: J x = lambda M x
+//! with J = -K, M = C at a steady state) and continuation (`continuation`) are
+//! written against this trait only.
+
+pub mod linear;
+pub mod newton;
+pub mod time;
+pub mod eigen;
+pub mod continuation;
+pub mod jacobian_check;
+
+use crate::assembly::{Assembled, Want};
+use crate::error::Result;
+use faer::sparse::SymbolicSparseColMat;
+
+/// The discrete system seen by every solver.
+pub trait System: Sync {
+    /// Number of free unknowns.
+    fn n_dofs(&self) -> usize;
+    /// Sparsity pattern of K and C (square, n x n).
+    fn pattern(&self) -> &SymbolicSparseColMat<usize>;
+    /// r(q, qdot; t) and optionally K = dr/dq, C = dr/dqdot.
+    fn assemble(&self, t: f64, q: &[f64], qdot: &[f64], want: Want, out: &mut Assembled) -> Result<()>;
+    /// Unknowns whose rate never enters r (pressures): true.
+    fn algebraic(&self) -> &[bool];
+    /// Names of the fields (blocks) the unknowns belong to, for diagnostics.
+    fn field_names(&self) -> Vec<&'static str> { vec!["all"] }
+    /// Field index of unknown j (into `field_names`).
+    fn dof_field(&self, _j: usize) -> usize { 0 }
+}
+
+/// Max-norm.
+pub fn max_norm(v: &[f64]) -> f64 { v.iter().fold(0.0f64, |m, x| m.max(x.abs())) }
+/// 2-norm.
+pub fn norm2(v: &[f64]) -> f64 { v.iter().map(|x| x * x).sum::<f64>().sqrt() }
