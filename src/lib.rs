@@ -28,5 +28,6 @@ pub mod output;
 pub mod physics;
 pub mod plots;
 pub mod solvers;
+pub mod vtk;
 
 pub use error::{Result, VelumError};

@@ -2,7 +2,11 @@
 //! the case, builds the model, calls the solvers and writes summary.json, CSV
 //! and (on request) figures.
 
+pub mod channel;
 pub mod check;
+pub mod figures_beam;
+pub mod figures_channel;
+pub mod figures_solid;
 pub mod invacuo;
 pub mod plot;
 
@@ -27,6 +31,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
             let (case, out) = prepare(&a, "steady")?;
             match case.problem.kind {
                 ProblemKind::InvacuoBeam1d | ProblemKind::InvacuoSolid2d => invacuo::cmd_steady(&case, &a, &out),
+                ProblemKind::Channel | ProblemKind::OrrSommerfeld => channel::cmd_steady(&case, &a, &out),
                 k => Err(not_yet(k, "steady")),
             }
         }
@@ -34,6 +39,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
             let (case, out) = prepare(&a, "run")?;
             match case.problem.kind {
                 ProblemKind::InvacuoBeam1d | ProblemKind::InvacuoSolid2d => invacuo::cmd_run(&case, &a, &out),
+                ProblemKind::Channel | ProblemKind::OrrSommerfeld => channel::cmd_run(&case, &a, &out),
                 k => Err(not_yet(k, "run")),
             }
         }
@@ -41,6 +47,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
             let (case, out) = prepare(&args, "eigen")?;
             match case.problem.kind {
                 ProblemKind::InvacuoBeam1d | ProblemKind::InvacuoSolid2d => invacuo::cmd_eigen(&case, &args, &out, export_matrices.as_deref()),
+                ProblemKind::Channel | ProblemKind::OrrSommerfeld => channel::cmd_eigen(&case, &args, &out, export_matrices.as_deref()),
                 k => Err(not_yet(k, "eigen")),
             }
         }

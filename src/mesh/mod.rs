@@ -1,4 +1,6 @@
 //! Structured meshes of the scene: the beam line, the plate block and the
 //! channel blocks, with their algebraic node updates.
 
+pub mod channel;
 pub mod line;
+pub mod plate;

@@ -3,6 +3,8 @@
 //! work on it, plus the observables its commands report.
 
 pub mod beam1d;
+pub mod channel;
+pub mod solid2d;
 
 use crate::solvers::System;
 use faer::c64;
@@ -49,7 +51,5 @@ pub trait InVacuoModel: System {
     fn beam_theory(&self) -> (f64, f64, f64, f64);
 }
 
-/// The 2-d plate in vacuo (issue 3).
-pub fn build_solid2d_invacuo(_case: &crate::case::Case) -> crate::error::Result<Box<dyn InVacuoModel>> {
-    Err(crate::error::VelumError::solver("invacuo_solid2d", "the 2-d solid model is not built yet"))
-}
+
+pub use solid2d::build_solid2d_invacuo;

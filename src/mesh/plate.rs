@@ -1,0 +1,1 @@
+//! Structured mesh of the 2-d plate (issue 3). Placeholder.

@@ -1,0 +1,1 @@
+//! Channel flow models (issue 4). Placeholder.

@@ -1,0 +1,1 @@
+//! VTK XML (.vtu) output of fields on (deformed) meshes. Placeholder.
