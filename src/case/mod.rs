@@ -99,7 +99,11 @@ impl Case {
     /// Parse a case from TOML text (`origin` names the source in errors).
     pub fn from_toml_str(text: &str, origin: &str, overrides: &[String]) -> Result<Case> {
         let mut table: toml::Table = toml::from_str(text).map_err(|e| {
-            VelumError::case(origin, format!("malformed TOML: {}", e.message().trim()))
+            let at = e.span().map(|s| {
+                let line = text[..s.start.min(text.len())].matches('\n').count() + 1;
+                format!(" at line {line}")
+            });
+            VelumError::case(origin, format!("malformed TOML{}: {}", at.unwrap_or_default(), e.message().trim().replace('\n', " ")))
         })?;
         for ov in overrides {
             apply_override(&mut table, ov)?;
@@ -108,7 +112,10 @@ impl Case {
         let case: Case = serde_path_to_error::deserialize(value).map_err(|e| {
             let path = e.path().to_string();
             let field = if path.is_empty() || path == "." { origin.to_string() } else { path };
-            VelumError::case(field, e.into_inner().to_string().trim().to_string())
+            let msg = e.into_inner().to_string();
+            // toml appends "in `section`" lines; the field path already says where
+            let msg: Vec<&str> = msg.lines().filter(|l| !l.trim_start().starts_with("in `")).collect();
+            VelumError::case(field, msg.join(" ").trim().to_string())
         })?;
         case.validate()?;
         Ok(case)

@@ -10,7 +10,9 @@
 //!
 //!   T = (J - s M)^{-1} M,   T y = nu y  <=>  lambda = s + 1/nu.
 //!
-//! Infinite eigenvalues map to nu = 0 and are never among the largest |nu|;
+//! Infinite eigenvalues map to nu = 0 and are never among the largest |nu|
+//! (any |nu| below 1e-6 ||T|| is dropped: round-off splits the index-2 Jordan
+//! blocks of nu = 0 into |nu| ~ sqrt(eps) ||T||);
 //! the start vector is T applied to a random vector so it has no component in
 //! the infinite eigenspace. faer's tolerance is absolute on the nu scale, so it
 //! is scaled by a power-iteration estimate of |nu_max|. Every reported pair is
@@ -81,6 +83,8 @@ pub struct ShiftResult {
     pub pairs: Vec<EigenPair>,
     pub n_converged_krylov: usize,
     pub nu_max_estimate: f64,
+    /// Estimate of ||(J - sM)^{-1} M|| (infinite eigenvalues: |nu| below 1e-6 of it).
+    pub operator_norm_estimate: f64,
     pub lu_seconds: f64,
     pub arnoldi_seconds: f64,
     pub lu_residual: f64,
@@ -229,6 +233,13 @@ fn run<T: LuScalar>(sym: &SymbolicFactor, k: &[f64], c: &[f64], s: c64, vals: Ve
     for i in 0..n { v[(i, 0)] = to_t::<T>(r[i]); }
     let mut w = Mat::<T>::zeros(n, 1);
     op.apply(w.as_mut(), v.as_ref(), par, MemStack::new(&mut mem));
+    // ||T r|| / ||r|| of a random r estimates ||T|| (T restricted to the
+    // infinite eigenspace is nilpotent, so only this first product sees it)
+    let t_norm = {
+        let wn = (0..n).map(|i| to_c64(w[(i, 0)]).norm_sqr()).sum::<f64>().sqrt();
+        let rn = r.iter().map(|x| x * x).sum::<f64>().sqrt();
+        wn / rn.max(1e-300)
+    };
     // check the factorisation by the residual of one solve
     let lu_residual = {
         let mut b = vec![T::zero_val(); n];
@@ -280,8 +291,9 @@ fn run<T: LuScalar>(sym: &SymbolicFactor, k: &[f64], c: &[f64], s: c64, vals: Ve
     let mut pairs = Vec::new();
     for idx in 0..nev {
         let nu = vals_out[idx];
-        if !(nu.norm() > 1e-10 * nu_est) || !nu.re.is_finite() {
-            continue; // infinite eigenvalue (or empty slot)
+        // infinite eigenvalues: nu = 0 up to round-off of the operator norm
+        if !(nu.norm() > 1e-10 * nu_est) || !(nu.norm() > 1e-6 * t_norm) || !nu.re.is_finite() {
+            continue;
         }
         let lambda = s + c64::new(1.0, 0.0) / nu;
         let x: Vec<c64> = (0..n).map(|i| vecs[(i, idx)]).collect();
@@ -297,7 +309,7 @@ fn run<T: LuScalar>(sym: &SymbolicFactor, k: &[f64], c: &[f64], s: c64, vals: Ve
             vector: x,
         });
     }
-    Ok(ShiftResult { shift: [s.re, s.im], pairs, n_converged_krylov: info.n_converged_eigen, nu_max_estimate: nu_est, lu_seconds, arnoldi_seconds, lu_residual })
+    Ok(ShiftResult { shift: [s.re, s.im], pairs, n_converged_krylov: info.n_converged_eigen, nu_max_estimate: nu_est, operator_norm_estimate: t_norm, lu_seconds, arnoldi_seconds, lu_residual })
 }
 
 /// Merge the pairs of several shifts, dropping duplicates (|dl| < tol (1 + |l|))

@@ -1,0 +1,119 @@
+//! The CLI contract: clear errors naming the field (exit code 2, no panic),
+//! `--set` overrides, summary.json contents.
+
+use std::path::PathBuf;
+use std::process::Command;
+use velum::case::Case;
+use velum::VelumError;
+
+fn velum() -> Command { Command::new(env!("CARGO_BIN_EXE_velum")) }
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("velum-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn beam_case_text() -> String { std::fs::read_to_string("cases/invacuo_beam1d.toml").unwrap() }
+
+/// Run velum, expect exit code 2 and an error message containing every `needle`.
+fn expect_case_error(args: &[&str], needles: &[&str]) {
+    let out = velum().args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "args {args:?}: stderr {err}");
+    assert!(!err.contains("panicked"), "panic: {err}");
+    for n in needles {
+        assert!(err.contains(n), "args {args:?}: expected `{n}` in `{err}`");
+    }
+}
+
+#[test]
+fn missing_file_is_exit_2_and_names_the_file() {
+    expect_case_error(&["eigen", "no/such/case.toml", "--quiet"], &["no/such/case.toml"]);
+}
+
+#[test]
+fn malformed_toml_names_file_and_line() {
+    let d = tmp("malformed");
+    let p = d.join("bad.toml");
+    std::fs::write(&p, "[problem]\nkind = \"invacuo_beam1d\"\n[mesh\nelements = 3\n").unwrap();
+    expect_case_error(&["eigen", p.to_str().unwrap(), "--quiet"], &["bad.toml", "malformed TOML", "line 3"]);
+}
+
+#[test]
+fn unknown_key_is_named() {
+    let d = tmp("unknown");
+    let p = d.join("c.toml");
+    std::fs::write(&p, beam_case_text().replace("elements = 64", "elemnts = 64")).unwrap();
+    expect_case_error(&["eigen", p.to_str().unwrap(), "--quiet"], &["mesh.elemnts", "unknown field"]);
+    // unknown section too
+    let p2 = d.join("c2.toml");
+    std::fs::write(&p2, format!("{}\n[bogus]\nx = 1\n", beam_case_text())).unwrap();
+    expect_case_error(&["eigen", p2.to_str().unwrap(), "--quiet"], &["bogus"]);
+}
+
+#[test]
+fn wrong_type_is_named() {
+    expect_case_error(&["eigen", "cases/invacuo_beam1d.toml", "--set", "mesh.elements=\"ten\"", "--quiet"], &["mesh.elements", "invalid type"]);
+    expect_case_error(&["steady", "cases/invacuo_beam1d.toml", "--set", "beam.thickness=true", "--quiet"], &["beam.thickness"]);
+}
+
+#[test]
+fn non_physical_values_are_named() {
+    for (set, field) in [
+        ("mesh.elements=0", "mesh.elements"),
+        ("beam.thickness=-0.1", "beam.thickness"),
+        ("beam.thickness=0", "beam.thickness"),
+        ("beam.length=0", "beam.length"),
+        ("beam.length=-2", "beam.length"),
+        ("time.dt=0", "time.dt"),
+        ("eigen.nev=0", "eigen.nev"),
+        ("load.increments=0", "load.increments"),
+        ("beam.poisson=0.7", "beam.poisson"),
+    ] {
+        expect_case_error(&["eigen", "cases/invacuo_beam1d.toml", "--set", set, "--quiet"], &[field]);
+    }
+}
+
+#[test]
+fn malformed_override_is_named() {
+    expect_case_error(&["eigen", "cases/invacuo_beam1d.toml", "--set", "mesh.elements", "--quiet"], &["mesh.elements", "section.field=value"]);
+    expect_case_error(&["eigen", "cases/invacuo_beam1d.toml", "--set", "problem.kind=flute", "--quiet"], &["problem.kind", "unknown variant"]);
+}
+
+#[test]
+fn library_errors_are_typed() {
+    let text = beam_case_text().replace("elements = 64", "elements = -3");
+    match Case::from_toml_str(&text, "inline", &[]) {
+        Err(VelumError::Case { field, .. }) => assert_eq!(field, "mesh.elements"),
+        other => panic!("expected a case error, got {other:?}"),
+    }
+    let c = Case::from_toml_str(&beam_case_text(), "inline", &["mesh.elements=8".into(), "load.amplitude=0.2".into()]).unwrap();
+    assert_eq!(c.mesh.elements, Some(8));
+    assert_eq!(c.load.amplitude, 0.2);
+}
+
+#[test]
+fn summary_json_records_version_mesh_and_overrides() {
+    let d = tmp("summary");
+    let out = velum()
+        .args(["eigen", "cases/invacuo_beam1d.toml", "--set", "mesh.elements=8", "--set", "load.kind=none", "--quiet", "--out"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["velum_version"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(s["case"]["mesh"]["elements"], 8);
+    assert_eq!(s["model"]["elements"], 8);
+    assert_eq!(s["model"]["unknowns"], 9 * 8 - 6);
+    let eig = s["results"]["eigenvalues"].as_array().unwrap();
+    assert!(!eig.is_empty());
+    for e in eig {
+        for k in ["re", "im", "residual", "converged"] {
+            assert!(e.get(k).is_some(), "eigenvalue entry lacks {k}");
+        }
+    }
+    assert!(d.join("eigenvalues.csv").exists());
+    assert!(d.join("modes.csv").exists());
+}
