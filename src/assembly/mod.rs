@@ -16,7 +16,8 @@
 //! the plate (no slip) has T = St * (structure velocity interpolation) and S =
 //! (fluid-to-structure load scale) * (structure test function), which makes the
 //! fluid traction enter the structural equations in its weak, residual-based
-//! form. Because T and S are constant, the global Jacobian is exactly
+//! form (its scale, e.g. the FSI parameter Q, is a runtime group scale so that
+//! continuation can change it). Because T and S are constant, the global Jacobian is exactly
 //! K = S^T K_e T summed over elements, including all coupling and shape
 //! derivative blocks.
 //!
@@ -40,8 +41,11 @@ pub struct DofMapBuilder {
 enum RawKind {
     Free,
     /// trial combination of other raw dofs + offset, test combination onto raw dofs
-    Constrained { trial: Vec<(usize, f64)>, offset: f64, test: Vec<(usize, f64)> },
+    Constrained { trial: Vec<(usize, f64)>, offset: f64, test: Vec<(usize, f64)>, group: u8 },
 }
+
+/// Number of test-scale groups (group 0 is always scale 1).
+pub const N_GROUPS: usize = 8;
 
 impl DofMapBuilder {
     /// All `n_raw` raw dofs start free.
@@ -51,12 +55,19 @@ impl DofMapBuilder {
     pub fn n_raw(&self) -> usize { self.n_raw }
     /// Dirichlet: raw dof `a` takes the (time-independent part of the) value `v`; its equation is dropped.
     pub fn fix(&mut self, a: usize, v: f64) {
-        self.kind[a] = RawKind::Constrained { trial: vec![], offset: v, test: vec![] };
+        self.kind[a] = RawKind::Constrained { trial: vec![], offset: v, test: vec![], group: 0 };
     }
     /// General affine constraint: value = sum c * raw[m] + offset; residual row
     /// distributed as sum s * (row of raw[m']).
     pub fn constrain(&mut self, a: usize, trial: Vec<(usize, f64)>, offset: f64, test: Vec<(usize, f64)>) {
-        self.kind[a] = RawKind::Constrained { trial, offset, test };
+        self.kind[a] = RawKind::Constrained { trial, offset, test, group: 0 };
+    }
+    /// As [`DofMapBuilder::constrain`], with the test coefficients multiplied at
+    /// assembly time by the runtime scale of `group` (1..N_GROUPS; see
+    /// [`Assembler::set_group_scale`]). Used for parameter-dependent coupling
+    /// weights such as the FSI parameter Q.
+    pub fn constrain_grouped(&mut self, a: usize, trial: Vec<(usize, f64)>, offset: f64, test: Vec<(usize, f64)>, group: u8) {
+        self.kind[a] = RawKind::Constrained { trial, offset, test, group };
     }
     /// Periodic / identity link: raw dof `a` is the same unknown as raw dof `m`.
     pub fn link(&mut self, a: usize, m: usize) {
@@ -78,20 +89,27 @@ impl DofMapBuilder {
             }
         }
         // Resolve trial / test maps to free unknowns (chains allowed, cycles rejected).
+        #[allow(clippy::too_many_arguments)]
         fn resolve(
             kind: &[RawKind], free_of_raw: &[usize], a: usize, coef: f64, depth: usize,
-            trial: bool, acc: &mut Vec<(usize, f64)>, off: &mut f64,
+            trial: bool, acc: &mut Vec<(usize, f64)>, off: &mut f64, grp: &mut u8,
         ) -> Result<()> {
             if depth > 16 {
                 return Err(VelumError::solver("dof map", format!("constraint chain too deep at raw dof {a} (cycle?)")));
             }
             match &kind[a] {
                 RawKind::Free => acc.push((free_of_raw[a], coef)),
-                RawKind::Constrained { trial: t, offset, test } => {
+                RawKind::Constrained { trial: t, offset, test, group } => {
                     let list = if trial { t } else { test };
                     if trial { *off += coef * offset; }
+                    if *group != 0 {
+                        if *grp != 0 && *grp != *group {
+                            return Err(VelumError::solver("dof map", format!("raw dof {a}: chained test groups {} and {group}", *grp)));
+                        }
+                        *grp = *group;
+                    }
                     for &(m, c) in list {
-                        resolve(kind, free_of_raw, m, coef * c, depth + 1, trial, acc, off)?;
+                        resolve(kind, free_of_raw, m, coef * c, depth + 1, trial, acc, off, grp)?;
                     }
                 }
             }
@@ -103,20 +121,26 @@ impl DofMapBuilder {
         let mut s_ptr = vec![0usize];
         let mut s_idx = Vec::new();
         let mut s_val = Vec::new();
+        let mut s_grp = Vec::new();
         let mut offset = vec![0.0; n_raw];
         for a in 0..n_raw {
             let mut acc = Vec::new();
             let mut off = 0.0;
-            resolve(&self.kind, &free_of_raw, a, 1.0, 0, true, &mut acc, &mut off)?;
+            let mut g0 = 0u8;
+            resolve(&self.kind, &free_of_raw, a, 1.0, 0, true, &mut acc, &mut off, &mut g0)?;
             merge(&mut acc);
             for (j, c) in acc { t_idx.push(j); t_val.push(c); }
             t_ptr.push(t_idx.len());
             offset[a] = off;
             let mut acc = Vec::new();
             let mut dummy = 0.0;
-            resolve(&self.kind, &free_of_raw, a, 1.0, 0, false, &mut acc, &mut dummy)?;
+            let mut grp = 0u8;
+            resolve(&self.kind, &free_of_raw, a, 1.0, 0, false, &mut acc, &mut dummy, &mut grp)?;
+            if grp as usize >= N_GROUPS {
+                return Err(VelumError::solver("dof map", format!("raw dof {a}: test group {grp} >= {N_GROUPS}")));
+            }
             merge(&mut acc);
-            for (j, c) in acc { s_idx.push(j); s_val.push(c); }
+            for (j, c) in acc { s_idx.push(j); s_val.push(c); s_grp.push(grp); }
             s_ptr.push(s_idx.len());
         }
         let n_free = raw_of_free.len();
@@ -131,7 +155,7 @@ impl DofMapBuilder {
             }
         }
         for j in 0..n_free { if !touched[j] { alg[j] = true; } }
-        Ok(DofMap { n_raw, n_free, raw_of_free, free_of_raw, t_ptr, t_idx, t_val, s_ptr, s_idx, s_val, offset, algebraic: alg })
+        Ok(DofMap { n_raw, n_free, raw_of_free, free_of_raw, t_ptr, t_idx, t_val, s_ptr, s_idx, s_val, s_grp, offset, algebraic: alg })
     }
 }
 
@@ -161,6 +185,7 @@ pub struct DofMap {
     s_ptr: Vec<usize>,
     s_idx: Vec<usize>,
     s_val: Vec<f64>,
+    s_grp: Vec<u8>,
     offset: Vec<f64>,
     algebraic: Vec<bool>,
 }
@@ -170,9 +195,13 @@ impl DofMap {
     pub fn trial(&self, a: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
         (self.t_ptr[a]..self.t_ptr[a + 1]).map(move |k| (self.t_idx[k], self.t_val[k]))
     }
-    /// Test expansion of raw dof `a`.
+    /// Test expansion of raw dof `a` (coefficients before group scaling).
     pub fn test(&self, a: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
         (self.s_ptr[a]..self.s_ptr[a + 1]).map(move |k| (self.s_idx[k], self.s_val[k]))
+    }
+    /// Test expansion of raw dof `a` with the group of each entry.
+    pub fn test_grouped(&self, a: usize) -> impl Iterator<Item = (usize, f64, u8)> + '_ {
+        (self.s_ptr[a]..self.s_ptr[a + 1]).map(move |k| (self.s_idx[k], self.s_val[k], self.s_grp[k]))
     }
     /// Constant offset b[a] (Dirichlet values etc.) as built.
     pub fn base_offset(&self) -> &[f64] { &self.offset }
@@ -247,7 +276,7 @@ struct ElemPlan {
     t_ptr: Vec<u32>,
     t_entries: Vec<(u32, f64)>, // (index into cols, coef)
     s_ptr: Vec<u32>,
-    s_entries: Vec<(u32, f64)>, // (index into rows, coef)
+    s_entries: Vec<(u32, f64, u8)>, // (index into rows, coef, group)
     /// positions of (rows[r], cols[c]) in the value array, row-major n_r x n_c
     pos: Vec<u32>,
 }
@@ -272,6 +301,7 @@ pub struct Assembler {
     blocks: Vec<BlockConn>,
     plans: Vec<Vec<ElemPlan>>,
     pattern: SymbolicSparseColMat<usize>,
+    group_scale: [f64; N_GROUPS],
 }
 
 impl Assembler {
@@ -309,9 +339,9 @@ impl Assembler {
                                 t_entries.push((ci, c));
                             }
                             t_ptr.push(t_entries.len() as u32);
-                            for (j, c) in map.test(a) {
+                            for (j, c, g) in map.test_grouped(a) {
                                 let ri = rows.binary_search(&(j as u32)).unwrap() as u32;
-                                s_entries.push((ri, c));
+                                s_entries.push((ri, c, g));
                             }
                             s_ptr.push(s_entries.len() as u32);
                         }
@@ -362,10 +392,15 @@ impl Assembler {
                 }
             });
         }
-        Ok(Assembler { map, blocks, plans, pattern })
+        Ok(Assembler { map, blocks, plans, pattern, group_scale: [1.0; N_GROUPS] })
     }
 
     pub fn n(&self) -> usize { self.map.n_free }
+    /// Runtime scale of the test coefficients of `group` (group 0 stays 1).
+    pub fn set_group_scale(&mut self, group: u8, scale: f64) {
+        if group != 0 && (group as usize) < N_GROUPS { self.group_scale[group as usize] = scale; }
+    }
+    pub fn group_scale(&self, group: u8) -> f64 { self.group_scale[group as usize] }
     pub fn nnz(&self) -> usize { self.pattern.row_idx().len() }
     pub fn pattern(&self) -> &SymbolicSparseColMat<usize> { &self.pattern }
     pub fn blocks(&self) -> &[BlockConn] { &self.blocks }
@@ -452,16 +487,16 @@ impl Assembler {
                             for i in 0..nl {
                                 let ri = eo.r[i];
                                 if ri == 0.0 { continue; }
-                                for &(rr, s) in &plan.s_entries[plan.s_ptr[i] as usize..plan.s_ptr[i + 1] as usize] {
-                                    acc.r[plan.rows[rr as usize] as usize] += s * ri;
+                                for &(rr, s, g) in &plan.s_entries[plan.s_ptr[i] as usize..plan.s_ptr[i + 1] as usize] {
+                                    acc.r[plan.rows[rr as usize] as usize] += s * self.group_scale[g as usize] * ri;
                                 }
                             }
                         }
                         if want.jacobian {
-                            scatter_matrix(plan, nl, &eo.k, &mut tmp, &mut g, &mut acc.k);
+                            scatter_matrix(plan, nl, &eo.k, &self.group_scale, &mut tmp, &mut g, &mut acc.k);
                         }
                         if want.mass {
-                            scatter_matrix(plan, nl, &eo.c, &mut tmp, &mut g, &mut acc.c);
+                            scatter_matrix(plan, nl, &eo.c, &self.group_scale, &mut tmp, &mut g, &mut acc.c);
                         }
                     }
                 }
@@ -488,7 +523,7 @@ fn add_into(a: &mut [f64], b: &[f64]) {
 }
 
 /// G = S^T K_e T, scattered into `vals`.
-fn scatter_matrix(plan: &ElemPlan, nl: usize, ke: &[f64], tmp: &mut Vec<f64>, g: &mut Vec<f64>, vals: &mut [f64]) {
+fn scatter_matrix(plan: &ElemPlan, nl: usize, ke: &[f64], gs: &[f64; N_GROUPS], tmp: &mut Vec<f64>, g: &mut Vec<f64>, vals: &mut [f64]) {
     let nc = plan.cols.len();
     let nr = plan.rows.len();
     if nr == 0 || nc == 0 { return; }
@@ -511,7 +546,8 @@ fn scatter_matrix(plan: &ElemPlan, nl: usize, ke: &[f64], tmp: &mut Vec<f64>, g:
         let sl = &plan.s_entries[plan.s_ptr[i] as usize..plan.s_ptr[i + 1] as usize];
         if sl.is_empty() { continue; }
         let trow = &tmp[i * nc..(i + 1) * nc];
-        for &(rr, s) in sl {
+        for &(rr, s, gr) in sl {
+            let s = s * gs[gr as usize];
             let grow = &mut g[rr as usize * nc..(rr as usize + 1) * nc];
             for c in 0..nc { grow[c] += s * trow[c]; }
         }

@@ -12,6 +12,7 @@ pub mod time;
 pub mod eigen;
 pub mod continuation;
 pub mod jacobian_check;
+pub mod track;
 
 use crate::assembly::{Assembled, Want};
 use crate::error::Result;
