@@ -101,11 +101,24 @@ fn overlap(a: &[c64], b: &[c64], w: &[f64]) -> f64 {
     d.norm() / (na * nb).sqrt().max(1e-300)
 }
 
-/// Eigenpairs about the shift `s` at the state q of `sys`.
+/// Eigenpairs about the shift `s` at the state q of `sys`. A shift that lands
+/// on an eigenvalue (J - sM singular: typical when a branch is predicted
+/// exactly) is moved by 1e-6 (1 + |s|) and retried.
 pub fn eigen_at(sys: &dyn super::System, sym: &SymbolicFactor, q: &[f64], s: c64, es: &EigenSettings) -> Result<Vec<EigenPair>> {
     let mut a = Assembled::default();
     sys.assemble(0.0, q, &vec![0.0; q.len()], Want::MATRICES, &mut a)?;
-    Ok(shift_invert(sym, &a.k, &a.c, s, es)?.pairs)
+    let mut shift = s;
+    let mut last = None;
+    for attempt in 0..3 {
+        match shift_invert(sym, &a.k, &a.c, shift, es) {
+            Ok(r) if r.pairs.iter().any(|p| p.converged) => return Ok(r.pairs),
+            Ok(r) => last = Some(Ok(r.pairs)),
+            Err(e) => last = Some(Err(e)),
+        }
+        let d = 1e-6 * (1.0 + s.norm()) * (attempt as f64 + 1.0);
+        shift = s + c64::new(0.7 * d, d);
+    }
+    last.unwrap()
 }
 
 /// Pick the pair continuing a branch: largest overlap, ties by distance to the prediction.
@@ -184,6 +197,7 @@ pub fn track(
         bases.push((p, q.clone()));
         progress(&format!("{} = {p:.6}", sys.parameter_name()));
     }
+    let p_end = sys.parameter();
     // onset: first sign change of sigma on any branch (earliest in p)
     let mut best: Option<(usize, usize)> = None; // (branch, index k: sign change between k and k+1)
     for (bi, b) in res.branches.iter().enumerate() {
@@ -258,5 +272,7 @@ pub fn track(
             res.warnings.push(format!("onset bracket [{lo}, {hi}] not refined to {} relative in {} solves", st.p_tol, st.max_refine));
         }
     }
+    // leave the system where `q` is: at the end of the sweep
+    sys.set_parameter(p_end);
     Ok(res)
 }

@@ -1,0 +1,114 @@
+//! Continuation, eigenvalue tracking and onset location on a system with a
+//! known answer: three nonlinear oscillators (amplitudes z_k = x_k + i y_k)
+//!   dz_k/dt = (a_k(p) + i w_k) (z_k - c_k p) - |z_k - c_k p|^2 (z_k - c_k p)
+//! whose steady state z_k = c_k p moves with p and whose eigenvalues are
+//! a_k(p) +- i w_k. Mode 0 crosses at a_0(p) = p - 0.37 = 0, with omega = 1.3.
+
+use faer::c64;
+use faer::sparse::SymbolicSparseColMat;
+use velum::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
+use velum::physics::{ElemOut, Kernel};
+use velum::solvers::continuation::{ContinuationSettings, Parametric};
+use velum::solvers::eigen::EigenSettings;
+use velum::solvers::newton::NewtonSettings;
+use velum::solvers::track::{eigen_at, track, TrackSettings};
+use velum::solvers::linear::SymbolicFactor;
+use velum::solvers::System;
+
+struct Osc {
+    p: f64,
+}
+
+const W: [f64; 3] = [1.3, 0.9, 2.0];
+const C: [f64; 3] = [0.5, -1.0, 0.2];
+
+fn a(k: usize, p: f64) -> f64 {
+    match k { 0 => p - 0.37, 1 => -0.2 - 0.1 * p, _ => -1.0 + 0.5 * p }
+}
+
+impl Kernel for Osc {
+    fn n_local(&self) -> usize { 2 }
+    fn name(&self) -> &str { "osc" }
+    fn eval(&self, e: usize, q: &[f64], qd: &[f64], out: &mut ElemOut) {
+        // r = dz/dt - f(z)
+        let (ak, wk) = (a(e, self.p), W[e]);
+        let x = q[0] - C[e] * self.p;
+        let y = q[1];
+        let r2 = x * x + y * y;
+        let fx = ak * x - wk * y - r2 * x;
+        let fy = wk * x + ak * y - r2 * y;
+        out.r[0] = qd[0] - fx;
+        out.r[1] = qd[1] - fy;
+        // K = -df/dq
+        out.k[0] = -(ak - r2 - 2.0 * x * x);
+        out.k[1] = -(-wk - 2.0 * x * y);
+        out.k[2] = -(wk - 2.0 * x * y);
+        out.k[3] = -(ak - r2 - 2.0 * y * y);
+        out.c[0] = 1.0;
+        out.c[3] = 1.0;
+    }
+}
+
+struct Sys {
+    k: Osc,
+    asm: Assembler,
+    off: Offsets,
+}
+
+impl System for Sys {
+    fn n_dofs(&self) -> usize { self.asm.n() }
+    fn pattern(&self) -> &SymbolicSparseColMat<usize> { self.asm.pattern() }
+    fn assemble(&self, _t: f64, q: &[f64], qd: &[f64], w: Want, out: &mut Assembled) -> velum::Result<()> {
+        self.asm.assemble(&[&self.k], &self.off, q, qd, w, out)
+    }
+    fn algebraic(&self) -> &[bool] { self.asm.map.algebraic() }
+}
+
+impl Parametric for Sys {
+    fn parameter(&self) -> f64 { self.k.p }
+    fn set_parameter(&mut self, p: f64) { self.k.p = p; }
+    fn parameter_name(&self) -> &'static str { "p" }
+}
+
+#[test]
+fn onset_of_the_crossing_mode_is_found_to_1e_6() {
+    let map = DofMapBuilder::new(6).build().unwrap();
+    let asm = Assembler::new(map, vec![BlockConn { n_local: 2, raw: (0..6).collect() }]).unwrap();
+    let off = Offsets::from_map(&asm.map);
+    let mut sys = Sys { k: Osc { p: 0.0 }, asm, off };
+    let mut q = vec![0.0; 6];
+    let sym = SymbolicFactor::new(sys.pattern()).unwrap();
+    let es = EigenSettings { nev: 2, tol: 1e-12, ..Default::default() };
+    // initial modes: one shift per oscillator frequency
+    let mut init = Vec::new();
+    for (k, &w) in W.iter().enumerate() {
+        let pairs = eigen_at(&sys, &sym, &q, c64::new(0.0, w), &es).unwrap();
+        let p = pairs.into_iter().filter(|p| p.im > 0.0).min_by(|x, y| (x.im - w).abs().partial_cmp(&(y.im - w).abs()).unwrap()).unwrap();
+        init.push((p, format!("osc{k}")));
+    }
+    let st = TrackSettings {
+        eigen: EigenSettings { nev: 2, tol: 1e-12, ..Default::default() },
+        p_tol: 1e-6,
+        max_refine: 40,
+        cont: ContinuationSettings { initial_step: 0.1, min_step: 1e-6, max_step: 0.2, grow: 1.5, easy_iterations: 4 },
+        newton: NewtonSettings { tol: 1e-13, step_tol: 1e-14, ..Default::default() },
+        min_overlap: 0.5,
+    };
+    let ps: Vec<f64> = (1..=8).map(|i| 0.1 * i as f64).collect();
+    let r = track(&mut sys, &mut q, &ps, &init, &vec![1.0; 6], &st, |_| {}).unwrap();
+    // base state followed p: z_k = c_k p
+    for k in 0..3 {
+        assert!((q[2 * k] - C[k] * sys.k.p).abs() < 1e-10, "base state not continued");
+    }
+    let on = r.onset.expect("onset found");
+    assert_eq!(on.branch, 0, "the crossing branch is oscillator 0");
+    assert!(on.converged);
+    assert!((on.p_c - 0.37).abs() < 1e-6 * 0.37, "p_c = {}", on.p_c);
+    assert!((on.omega_c - 1.3).abs() < 1e-9, "omega_c = {}", on.omega_c);
+    // the other branches were followed with their own eigenvalues
+    for (k, b) in r.branches.iter().enumerate() {
+        for pt in &b.points {
+            assert!((pt.re - a(k, pt.p)).abs() < 1e-9 && (pt.im - W[k]).abs() < 1e-9, "branch {k} at p {}: {} {}", pt.p, pt.re, pt.im);
+        }
+    }
+}
