@@ -117,3 +117,18 @@ fn summary_json_records_version_mesh_and_overrides() {
     assert!(d.join("eigenvalues.csv").exists());
     assert!(d.join("modes.csv").exists());
 }
+
+#[test]
+fn bench_quick_smoke_test() {
+    let d = tmp("bench");
+    let out = velum().args(["bench", "--quick", "--quiet", "--out"]).arg(&d).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("bench.json")).unwrap()).unwrap();
+    let probs = s["problems"].as_array().unwrap();
+    assert!(!probs.is_empty());
+    for p in probs {
+        let stages = p["stages"].as_array().unwrap();
+        assert!(stages.iter().any(|s| s["threads"] == 1) && stages.iter().any(|s| s["threads"] == 2));
+        assert!(stages.iter().all(|s| s["seconds"].as_f64().unwrap() >= 0.0));
+    }
+}

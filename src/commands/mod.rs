@@ -2,6 +2,7 @@
 //! the case, builds the model, calls the solvers and writes summary.json, CSV
 //! and (on request) figures.
 
+pub mod bench;
 pub mod channel;
 pub mod check;
 pub mod figures_beam;
@@ -60,7 +61,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
             check::cmd_check_jacobian(&case, &args, &out, eps, perturb)
         }
         Command::Plot { figure, out, quiet } => plot::cmd_plot(&figure, &out, quiet),
-        Command::Bench { .. } => Err(VelumError::solver("bench", "not implemented yet")),
+        Command::Bench { quick, out, quiet } => bench::cmd_bench(quick, &out, quiet),
     }
 }
 
