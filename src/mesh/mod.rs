@@ -4,3 +4,4 @@
 pub mod channel;
 pub mod line;
 pub mod plate;
+pub mod rect;

@@ -1,1 +1,351 @@
-//! Taylor-Hood ALE Navier-Stokes (placeholder; see issue 4).
+//! Taylor-Hood (Q2-Q1) ALE Navier-Stokes element, paper eqs 8-9.
+//!
+//! Nondimensional equations (length H, velocity U, time H/U, pressure mu U/H):
+//!
+//!   Re (St du/dt|_x + (u . grad) u) = div(-p I + grad u + grad u^T) + f,   div u = 0,
+//!
+//! written on a moving mesh (ALE): with du/dt the rate at a fixed mesh point and
+//! x_dot the nodal mesh velocity (in units of U/(H/T) i.e. dx/dt on the time
+//! scale of the case), du/dt|_x = du/dt|_mesh - x_dot . grad u, so the weak form
+//! per element is
+//!
+//!   r_u,(a,i) = int [ Re (St du_i/dt - (w . grad) u_i + (u . grad) u_i) phi_a
+//!                     + (d_j u_i + d_i u_j) d_j phi_a - p d_i phi_a - f_i phi_a ] dx
+//!   r_p,c     = - int psi_c div u dx
+//!
+//! with w = St x_dot the mesh velocity in velocity units (so that no slip on a
+//! moving wall reads u = St dR/dt = w, paper eq. 14), phi_a the nine biquadratic
+//! velocity functions, psi_c the four bilinear pressure functions (continuous
+//! across elements), and x = sum_a x_a phi_a the isoparametric Q2 geometry. The
+//! stress-divergence form makes the natural boundary condition the traction
+//! (-p I + grad u + grad u^T) n = 0 (used for the axial component at a parallel
+//! outflow). The continuity row carries the MINUS sign, so that the Stokes
+//! operator is symmetric (the p-u block is the transpose of the u-p block).
+//!
+//! Local dofs (n_local = 40): [u_x, u_y] of node a at (2a, 2a+1), a = 3j + i
+//! (tensor-product ordering, i along the first reference direction; corners
+//! 0, 2, 6, 8); p of corners 0, 2, 6, 8 at 18..22; [x, y] of node a at 22 + 2a,
+//! 22 + 2a + 1. q carries (u, p, x); qdot carries (du/dt, dp/dt (unused),
+//! dx/dt). Rows of x are zero.
+//!
+//! K = dr/dq is exact including the shape derivatives d r / d x_b (with
+//! delta(d_i phi_a) = -d_k phi_a d_i phi_b and delta(dx) = d_k phi_b dx for a
+//! perturbation of x_{b,k}); C = dr/d(qdot) holds the mass Re St M and the
+//! derivative of the ALE term with respect to the mesh velocity. When the node
+//! positions are not unknowns (rigid or prescribed mesh) the position columns
+//! are multiplied by a zero trial map; `shape_derivatives = false` then skips
+//! them (both the K columns of x and the C columns of x_dot) to save time.
+//! Quadrature: 3 x 3 Gauss.
+
+use super::hermite::gauss_legendre;
+use super::{ElemOut, Kernel};
+
+/// Number of local dofs of the element.
+pub const N_LOCAL: usize = 40;
+/// Local index of velocity component k of node a.
+#[inline]
+pub const fn lu(a: usize, k: usize) -> usize { 2 * a + k }
+/// Local index of the pressure of corner c (0..4 <-> nodes 0, 2, 6, 8).
+#[inline]
+pub const fn lp(c: usize) -> usize { 18 + c }
+/// Local index of position component k of node a.
+#[inline]
+pub const fn lx(a: usize, k: usize) -> usize { 22 + 2 * a + k }
+/// Element-local node numbers of the four corners (pressure nodes), in pressure order.
+pub const CORNERS: [usize; 4] = [0, 2, 6, 8];
+
+/// 1-d quadratic Lagrange functions on [-1, 1] (nodes -1, 0, 1) and derivatives.
+#[inline]
+pub fn lagrange2(s: f64) -> ([f64; 3], [f64; 3]) {
+    ([0.5 * s * (s - 1.0), 1.0 - s * s, 0.5 * s * (s + 1.0)], [s - 0.5, -2.0 * s, s + 0.5])
+}
+
+/// Biquadratic shape functions N_a(s, t) and reference derivatives [dN/ds, dN/dt].
+#[inline]
+pub fn q2_shape(s: f64, t: f64) -> ([f64; 9], [[f64; 2]; 9]) {
+    let (ls, ds) = lagrange2(s);
+    let (lt, dt) = lagrange2(t);
+    let mut n = [0.0; 9];
+    let mut dn = [[0.0; 2]; 9];
+    for j in 0..3 {
+        for i in 0..3 {
+            n[3 * j + i] = ls[i] * lt[j];
+            dn[3 * j + i] = [ds[i] * lt[j], ls[i] * dt[j]];
+        }
+    }
+    (n, dn)
+}
+
+/// Bilinear pressure functions of the corners (order 0, 2, 6, 8).
+#[inline]
+pub fn q1_shape(s: f64, t: f64) -> [f64; 4] {
+    let (a0, a1) = (0.5 * (1.0 - s), 0.5 * (1.0 + s));
+    let (b0, b1) = (0.5 * (1.0 - t), 0.5 * (1.0 + t));
+    [a0 * b0, a1 * b0, a0 * b1, a1 * b1]
+}
+
+/// Reference tables at the Gauss points.
+#[derive(Debug, Clone)]
+struct Tables {
+    w: Vec<f64>,
+    n: Vec<[f64; 9]>,
+    dn: Vec<[[f64; 2]; 9]>,
+    psi: Vec<[f64; 4]>,
+}
+
+impl Tables {
+    fn new(order: usize) -> Self {
+        let (x, w) = gauss_legendre(order);
+        let mut t = Tables { w: vec![], n: vec![], dn: vec![], psi: vec![] };
+        for j in 0..order {
+            for i in 0..order {
+                let (n, dn) = q2_shape(x[i], x[j]);
+                t.w.push(w[i] * w[j]);
+                t.n.push(n);
+                t.dn.push(dn);
+                t.psi.push(q1_shape(x[i], x[j]));
+            }
+        }
+        t
+    }
+}
+
+/// The Taylor-Hood ALE Navier-Stokes kernel. The kernel is the same for every
+/// element (the geometry arrives through the position dofs).
+#[derive(Debug, Clone)]
+pub struct FluidKernel {
+    /// Reynolds number.
+    pub re: f64,
+    /// Strouhal number.
+    pub st: f64,
+    /// Constant body force f (e.g. the pressure-gradient drive of a periodic channel).
+    pub body_force: [f64; 2],
+    /// Compute the position columns of K and the mesh-velocity columns of C.
+    pub shape_derivatives: bool,
+    tab: Tables,
+}
+
+impl FluidKernel {
+    /// Kernel with Re, St, no body force, shape derivatives on, 3 x 3 Gauss.
+    pub fn new(re: f64, st: f64) -> Self {
+        FluidKernel { re, st, body_force: [0.0; 2], shape_derivatives: true, tab: Tables::new(3) }
+    }
+}
+
+/// Geometry of an element at a reference point: shape values, physical
+/// gradients and det J. `None` for a degenerate element.
+#[inline]
+pub fn geometry(x: &[[f64; 2]; 9], dn: &[[f64; 2]; 9]) -> Option<([[f64; 2]; 9], f64)> {
+    let mut j = [[0.0; 2]; 2];
+    for a in 0..9 {
+        for k in 0..2 {
+            j[k][0] += x[a][k] * dn[a][0];
+            j[k][1] += x[a][k] * dn[a][1];
+        }
+    }
+    let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+    if det == 0.0 || !det.is_finite() {
+        return None;
+    }
+    let id = 1.0 / det;
+    // inverse of J: [[j11, -j01], [-j10, j00]] / det ; G_a,k = sum_m dn_a,m Jinv[m][k]
+    let inv = [[j[1][1] * id, -j[0][1] * id], [-j[1][0] * id, j[0][0] * id]];
+    let mut g = [[0.0; 2]; 9];
+    for a in 0..9 {
+        g[a][0] = dn[a][0] * inv[0][0] + dn[a][1] * inv[1][0];
+        g[a][1] = dn[a][0] * inv[0][1] + dn[a][1] * inv[1][1];
+    }
+    Some((g, det))
+}
+
+impl Kernel for FluidKernel {
+    fn n_local(&self) -> usize { N_LOCAL }
+    fn name(&self) -> &str { "fluid" }
+
+    fn eval(&self, _e: usize, q: &[f64], qd: &[f64], out: &mut ElemOut) {
+        const N: usize = N_LOCAL;
+        let re = self.re;
+        let st = self.st;
+        let f = self.body_force;
+        let mut x = [[0.0; 2]; 9];
+        let mut u = [[0.0; 2]; 9];
+        let mut ud = [[0.0; 2]; 9];
+        let mut xd = [[0.0; 2]; 9];
+        let mut p = [0.0; 4];
+        for a in 0..9 {
+            for k in 0..2 {
+                x[a][k] = q[lx(a, k)];
+                u[a][k] = q[lu(a, k)];
+                ud[a][k] = qd[lu(a, k)];
+                xd[a][k] = qd[lx(a, k)];
+            }
+        }
+        for c in 0..4 { p[c] = q[lp(c)]; }
+        let mats = out.want_mats;
+        let shape = mats && self.shape_derivatives;
+        for g in 0..self.tab.w.len() {
+            let nn = &self.tab.n[g];
+            let psi = &self.tab.psi[g];
+            let (gr, det) = match geometry(&x, &self.tab.dn[g]) {
+                Some(v) => v,
+                None => {
+                    // degenerate element: poison the residual so Newton rejects the state
+                    out.r.iter_mut().for_each(|r| *r = f64::NAN);
+                    return;
+                }
+            };
+            let dv = det * self.tab.w[g];
+            // interpolated fields
+            let mut uu = [0.0; 2];
+            let mut ww = [0.0; 2];
+            let mut udd = [0.0; 2];
+            let mut l = [[0.0; 2]; 2]; // l[i][j] = d_j u_i
+            for a in 0..9 {
+                let na = nn[a];
+                for i in 0..2 {
+                    uu[i] += na * u[a][i];
+                    ww[i] += na * xd[a][i];
+                    udd[i] += na * ud[a][i];
+                    l[i][0] += u[a][i] * gr[a][0];
+                    l[i][1] += u[a][i] * gr[a][1];
+                }
+            }
+            ww[0] *= st;
+            ww[1] *= st;
+            let mut pp = 0.0;
+            for c in 0..4 { pp += psi[c] * p[c]; }
+            let cv = [uu[0] - ww[0], uu[1] - ww[1]];
+            let conv = [cv[0] * l[0][0] + cv[1] * l[0][1], cv[0] * l[1][0] + cv[1] * l[1][1]];
+            let s = [[2.0 * l[0][0], l[0][1] + l[1][0]], [l[0][1] + l[1][0], 2.0 * l[1][1]]];
+            let divu = l[0][0] + l[1][1];
+            // body of the momentum row without the test function: Re(St ud + conv) - f
+            let bodyv = [re * (st * udd[0] + conv[0]) - f[0], re * (st * udd[1] + conv[1]) - f[1]];
+            // per-node momentum integrand F_ai and helpers
+            let mut fa = [[0.0; 2]; 9];
+            let mut sg = [[0.0; 2]; 9]; // (S G_a)_i
+            let mut ltg = [[0.0; 2]; 9]; // (L^T G_a)_k = sum_j L_jk G_aj
+            let mut cg = [0.0; 9]; // c . G_a
+            for a in 0..9 {
+                let ga = gr[a];
+                sg[a] = [s[0][0] * ga[0] + s[0][1] * ga[1], s[1][0] * ga[0] + s[1][1] * ga[1]];
+                ltg[a] = [l[0][0] * ga[0] + l[1][0] * ga[1], l[0][1] * ga[0] + l[1][1] * ga[1]];
+                cg[a] = cv[0] * ga[0] + cv[1] * ga[1];
+                for i in 0..2 {
+                    fa[a][i] = bodyv[i] * nn[a] + sg[a][i] - pp * ga[i];
+                    out.r[lu(a, i)] += dv * fa[a][i];
+                }
+            }
+            for c in 0..4 {
+                out.r[lp(c)] -= dv * psi[c] * divu;
+            }
+            if !mats { continue; }
+            let k = &mut out.k;
+            let cm = &mut out.c;
+            let rst = re * st;
+            for a in 0..9 {
+                let na = nn[a] * dv;
+                let ga = gr[a];
+                let ra = lu(a, 0);
+                for b in 0..9 {
+                    let nb = nn[b];
+                    let gb = gr[b];
+                    let gagb = (ga[0] * gb[0] + ga[1] * gb[1]) * dv;
+                    let cb = lu(b, 0);
+                    // velocity-velocity
+                    let diag = re * cg[b] * na + gagb;
+                    let nanb = na * nb;
+                    for i in 0..2 {
+                        let row = (ra + i) * N + cb;
+                        for kk in 0..2 {
+                            let mut v = re * nanb * l[i][kk] + gb[i] * ga[kk] * dv;
+                            if i == kk { v += diag; }
+                            k[row + kk] += v;
+                        }
+                        cm[row + i] += rst * nanb;
+                    }
+                    if shape {
+                        let xb = lx(b, 0);
+                        for i in 0..2 {
+                            let row = (ra + i) * N + xb;
+                            for kk in 0..2 {
+                                // d r_ai / d x_bk
+                                let v = -re * cg[b] * l[i][kk] * na
+                                    - l[i][kk] * gagb
+                                    - gb[i] * ltg[a][kk] * dv
+                                    - ga[kk] * sg[b][i] * dv
+                                    + pp * ga[kk] * gb[i] * dv
+                                    + fa[a][i] * gb[kk] * dv;
+                                k[row + kk] += v;
+                                // d r_ai / d xdot_bk (ALE term, w = St xdot)
+                                cm[row + kk] -= rst * nanb * l[i][kk];
+                            }
+                        }
+                    }
+                }
+                // velocity-pressure
+                for c in 0..4 {
+                    let pc = psi[c] * dv;
+                    for i in 0..2 {
+                        k[(ra + i) * N + lp(c)] -= pc * ga[i];
+                        k[lp(c) * N + ra + i] -= pc * ga[i];
+                    }
+                }
+            }
+            if shape {
+                for c in 0..4 {
+                    let pc = psi[c] * dv;
+                    let row = lp(c) * N;
+                    for b in 0..9 {
+                        let gb = gr[b];
+                        for kk in 0..2 {
+                            k[row + lx(b, kk)] += pc * (ltg[b][kk] - divu * gb[kk]);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::physics::fd_check_element;
+
+    #[test]
+    fn shape_functions_partition_of_unity() {
+        let (n, dn) = q2_shape(0.3, -0.7);
+        assert!((n.iter().sum::<f64>() - 1.0).abs() < 1e-14);
+        assert!(dn.iter().map(|d| d[0]).sum::<f64>().abs() < 1e-14);
+        assert!((q1_shape(0.3, -0.7).iter().sum::<f64>() - 1.0).abs() < 1e-14);
+    }
+
+    #[test]
+    fn element_jacobian_matches_finite_differences() {
+        let mut kern = FluidKernel::new(37.0, 1.3);
+        kern.body_force = [0.4, -0.2];
+        let mut q = vec![0.0; N_LOCAL];
+        let mut qd = vec![0.0; N_LOCAL];
+        // a curved, distorted element
+        for j in 0..3 {
+            for i in 0..3 {
+                let a = 3 * j + i;
+                let (s, t) = (i as f64 - 1.0, j as f64 - 1.0);
+                q[lx(a, 0)] = 0.5 + 0.21 * s + 0.05 * t + 0.03 * s * t + 0.02 * t * t;
+                q[lx(a, 1)] = 0.3 + 0.17 * t - 0.04 * s + 0.025 * s * s;
+                q[lu(a, 0)] = 1.0 + 0.3 * s - 0.2 * t * t + 0.1 * a as f64 / 9.0;
+                q[lu(a, 1)] = -0.4 + 0.2 * s * t + 0.15 * t;
+                qd[lu(a, 0)] = 0.3 - 0.1 * s;
+                qd[lu(a, 1)] = 0.2 * t;
+                qd[lx(a, 0)] = 0.11 * s * t - 0.05;
+                qd[lx(a, 1)] = 0.07 + 0.04 * s;
+            }
+        }
+        for c in 0..4 {
+            q[lp(c)] = 1.5 - 0.7 * c as f64;
+        }
+        let (ek, ec) = fd_check_element(&kern, 0, &q, &qd, 1e-6);
+        assert!(ek < 1e-7, "K error {ek}");
+        assert!(ec < 1e-7, "C error {ec}");
+    }
+}
