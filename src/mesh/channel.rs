@@ -184,6 +184,9 @@ pub enum Fine {
     Both,
 }
 
+/// Exponent of the column lean profile (see [`ChannelMeshOpts::column_lean`]).
+pub const LEAN_POWER: i32 = 3;
+
 /// The two mesh variants.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -219,6 +222,12 @@ pub struct ChannelMeshOpts {
     pub wake_length: f64,
     /// Grading ratio (largest / smallest element) along the splitter, plate and wake.
     pub grading_x: f64,
+    /// Upstream lean delta_tip of the mesh columns above and below the plate:
+    /// the column of plate point xi ends on the wall at x_c + xi - delta(xi),
+    /// delta = delta_tip (xi/l)^LEAN_POWER. An inextensible plate shortens
+    /// (its points move upstream by up to ~0.1 H at 0.4 H tip deflection), so
+    /// leaning columns stay clear of the plate tangent near a wall.
+    pub column_lean: f64,
     /// Grading ratio across the channels.
     pub grading_y: f64,
     /// Explicit plate x-stations (element edges, absolute x from x_c to x_t); overrides level and n_plate.
@@ -239,6 +248,7 @@ impl Default for ChannelMeshOpts {
             wake_length: 2.0,
             grading_x: 3.0,
             grading_y: 3.0,
+            column_lean: 0.15,
             plate_x_stations: None,
             plate_y_stations: None,
         }
@@ -528,15 +538,16 @@ impl ChannelMesh {
         }
         let ctrl = |i: usize, j: usize| ctrl_at[j * nxi + i];
         // node update of the plate block (region B) at grid (i, j), i in [ic, it]
+        let lean = |i: usize| opts.column_lean * ((gxn[i] - xc) / (xt - xc)).max(0.0).powi(LEAN_POWER);
         let plate_expr = |i: usize, j: usize| -> Affine {
             if j <= jb {
                 if j == jb { return Affine::control(ctrl(i, jb)); }
                 let s = (gyn[jb] - gyn[j]) / gyn[jb];
-                Affine::control(ctrl(i, jb)).blend(s, [gxn[i], 0.0])
+                Affine::control(ctrl(i, jb)).blend(s, [gxn[i] - lean(i), 0.0])
             } else if j >= jt {
                 if j == jt { return Affine::control(ctrl(i, jt)); }
                 let s = (gyn[j] - gyn[jt]) / (hc - gyn[jt]);
-                Affine::control(ctrl(i, jt)).blend(s, [gxn[i], hc])
+                Affine::control(ctrl(i, jt)).blend(s, [gxn[i] - lean(i), hc])
             } else {
                 // THICK tip face interior
                 Affine::control(ctrl(i, j))
@@ -564,7 +575,7 @@ impl ChannelMesh {
             upd_ptr.push(upd_w.len());
             upd_c.push(e.c);
         }
-        let mesh = ChannelMesh {
+        let mut mesh = ChannelMesh {
             variant,
             level,
             geom: ChannelGeom { length: len, height: hc, x_clamp: xc, x_tip: xt, y0, y_bottom_face: yb, y_top_face: yt, x_wake: xd },
@@ -581,12 +592,21 @@ impl ChannelMesh {
             upd_c,
             grid,
         };
-        // the update must reproduce the reference mesh
+        // reference positions of the moving block: the node update at the
+        // reference controls (the leaning columns); plate nodes are unchanged
         let p0 = mesh.reference_controls();
         let x0 = mesh.positions(&p0);
-        let err = x0.iter().zip(&mesh.fluid.nodes).fold(0.0f64, |m, (a, b)| m.max((a[0] - b[0]).abs()).max((a[1] - b[1]).abs()));
-        if err > 1e-12 {
-            return Err(VelumError::solver("channel mesh", format!("node update does not reproduce the reference mesh (error {err:.2e})")));
+        for (n, x) in x0.into_iter().enumerate() {
+            if let Some(c) = mesh.node_control(n) {
+                if mesh.controls[c].reference != x {
+                    return Err(VelumError::solver("channel mesh", format!("node update moves plate node {n}")));
+                }
+            }
+            mesh.fluid.nodes[n] = x;
+        }
+        let st = mesh.fluid.min_jacobian(&mesh.fluid.nodes);
+        if !(st.min_det > 0.0) {
+            return Err(VelumError::case("mesh.column_lean", format!("reference mesh has an inverted element ({})", st.element)));
         }
         Ok(mesh)
     }
