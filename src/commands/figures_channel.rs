@@ -1,7 +1,344 @@
-//! Figures (figures_channel). Placeholder.
-use crate::error::Result;
+//! Figures of the channel (issue 4):
+//! * mesh_thick, mesh_slit: the channel mesh undeformed, with a prescribed
+//!   large plate deflection (inextensible cubic centreline, tip deflection
+//!   0.4 H, tip rotation 45 degrees; the node update), and a zoom on the plate;
+//! * rigid_plate_flow: steady flow past the rigid THICK plate at Re = 25.2
+//!   (`cases/channel_rigid_plate.toml`, mesh level 2): speed |u| with
+//!   streamlines (contours of the stream function psi = int (u dy - v dx)
+//!   along the mesh columns from the bottom wall), and the pressure.
+//! Each figure writes its key numbers as CSV beside the PNG.
+
+use crate::case::{Case, ChannelSection};
+use crate::commands::channel::{build_channel, steady_channel};
+use crate::error::{Result, VelumError};
+use crate::mesh::channel::{CantileverShape, ChannelMesh, ChannelMeshOpts, ChannelVariant, FluidMesh};
+use crate::models::channel::{ChannelFlow, PlateMotion};
+use crate::output::{OutDir, Progress};
+use crate::physics::fluid::q2_shape;
+use crate::plots::init_fonts;
+use crate::solvers::newton::NewtonSettings;
+use plotters::coord::Shift;
+use plotters::prelude::*;
 use std::path::Path;
+
 /// Names of the figures this module draws.
-pub const FIGURES: &[&str] = &[];
+pub const FIGURES: &[&str] = &["mesh_thick", "mesh_slit", "rigid_plate_flow"];
+
+const CASE: &str = "cases/channel_rigid_plate.toml";
+
 /// Draw figure `name` into `out`.
-pub fn draw(name: &str, out: &Path, quiet: bool) -> Result<()> { let _ = (name, out, quiet); Ok(()) }
+pub fn draw(name: &str, out: &Path, quiet: bool) -> Result<()> {
+    let dir = OutDir::create(out)?;
+    match name {
+        "mesh_thick" => mesh_figure(&dir, ChannelVariant::Thick, quiet),
+        "mesh_slit" => mesh_figure(&dir, ChannelVariant::Slit, quiet),
+        "rigid_plate_flow" => {
+            let case = Case::load(Path::new(CASE), &["mesh.level=2".to_string()])?;
+            let mut ch = build_channel(&case, PlateMotion::Rigid, 0.0)?;
+            let st = steady_channel(&mut ch, &NewtonSettings::from(&case.newton), &Progress::new(true, 0, ""))?;
+            dir.write_csv("rigid_plate_flow.csv", &["level", "unknowns", "re", "pressure_drop", "drag", "lift"],
+                &[vec![ch.mesh.level as f64, st.unknowns as f64, st.re, st.pressure_drop, st.drag, st.lift]])?;
+            if !quiet { eprintln!("rigid plate, level 2: pressure drop {:.6}, drag {:.6}", st.pressure_drop, st.drag); }
+            flow_figure(&dir.file("rigid_plate_flow.png"), &ch, &st.state)
+        }
+        _ => Ok(()),
+    }
+}
+
+fn perr<E: std::fmt::Display>(what: &Path) -> impl Fn(E) -> VelumError + '_ {
+    move |e| VelumError::Plot { what: what.display().to_string(), detail: e.to_string() }
+}
+
+/// Viridis-like colour map on t in [0, 1].
+pub fn colormap(t: f64) -> RGBColor {
+    const C: [(f64, f64, f64); 6] = [(68.0, 1.0, 84.0), (65.0, 68.0, 135.0), (42.0, 120.0, 142.0), (34.0, 168.0, 132.0), (122.0, 209.0, 81.0), (253.0, 231.0, 37.0)];
+    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+    let x = t * (C.len() - 1) as f64;
+    let i = (x.floor() as usize).min(C.len() - 2);
+    let f = x - i as f64;
+    let l = |a: f64, b: f64| (a + f * (b - a)).round() as u8;
+    RGBColor(l(C[i].0, C[i + 1].0), l(C[i].1, C[i + 1].1), l(C[i].2, C[i + 1].2))
+}
+
+/// Points along the boundary of element `el` (curved Q2 edges, 6 points per edge).
+fn element_outline(el: &[usize; 9], pos: &[[f64; 2]]) -> Vec<(f64, f64)> {
+    let mut pts = Vec::new();
+    let path: [(f64, f64, f64, f64); 4] = [(-1.0, -1.0, 1.0, 0.0), (1.0, -1.0, 0.0, 1.0), (1.0, 1.0, -1.0, 0.0), (-1.0, 1.0, 0.0, -1.0)];
+    for &(s0, t0, ds, dt) in &path {
+        for k in 0..6 {
+            let a = 2.0 * k as f64 / 6.0;
+            let (n, _) = q2_shape(s0 + a * ds, t0 + a * dt);
+            let mut x = [0.0; 2];
+            for b in 0..9 {
+                x[0] += n[b] * pos[el[b]][0];
+                x[1] += n[b] * pos[el[b]][1];
+            }
+            pts.push((x[0], x[1]));
+        }
+    }
+    pts.push(pts[0]);
+    pts
+}
+
+type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+
+fn draw_mesh(area: &Area, title: &str, mesh: &FluidMesh, pos: &[[f64; 2]], xr: (f64, f64), yr: (f64, f64), solid: &[Vec<(f64, f64)>]) -> std::result::Result<(), String> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 22))
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(45)
+        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+        .map_err(|e| e.to_string())?;
+    chart.configure_mesh().disable_mesh().label_style(("sans-serif", 14)).draw().map_err(|e| e.to_string())?;
+    for poly in solid {
+        chart.draw_series(std::iter::once(Polygon::new(poly.clone(), RGBColor(190, 190, 190).filled()))).map_err(|e| e.to_string())?;
+    }
+    let col = RGBColor(31, 90, 160);
+    chart
+        .draw_series(mesh.elems.iter().map(|el| PathElement::new(element_outline(el, pos), col.stroke_width(1))))
+        .map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// Outline of the solid (splitter + plate) for the current control positions.
+fn solid_outline(mesh: &ChannelMesh, p: &[[f64; 2]]) -> Vec<Vec<(f64, f64)>> {
+    let g = mesh.geom;
+    let cp = mesh.control_points();
+    match mesh.variant {
+        ChannelVariant::Thick => {
+            // splitter rectangle, then the plate: bottom face (clamp -> tip), tip, top face (tip -> clamp)
+            let mut plate: Vec<(f64, f64)> = Vec::new();
+            for (c, q) in cp.iter().zip(p) { if c.face == crate::mesh::channel::PlateFace::Bottom { plate.push((q[0], q[1])); } }
+            for (c, q) in cp.iter().zip(p) { if c.face == crate::mesh::channel::PlateFace::Tip { plate.push((q[0], q[1])); } }
+            let mut top: Vec<(f64, f64)> = cp.iter().zip(p).filter(|(c, _)| c.face == crate::mesh::channel::PlateFace::Top).map(|(_, q)| (q[0], q[1])).collect();
+            top.reverse();
+            plate.extend(top);
+            let split = vec![(0.0, g.y_bottom_face), (g.x_clamp, g.y_bottom_face), (g.x_clamp, g.y_top_face), (0.0, g.y_top_face)];
+            vec![split, plate]
+        }
+        ChannelVariant::Slit => {
+            // a thin band around the slit for visibility
+            let w = 0.006;
+            let mut band: Vec<(f64, f64)> = vec![(0.0, g.y0 - w)];
+            band.extend(p.iter().map(|q| (q[0], q[1] - w)));
+            band.extend(p.iter().rev().map(|q| (q[0], q[1] + w)));
+            band.push((0.0, g.y0 + w));
+            vec![band]
+        }
+    }
+}
+
+fn mesh_figure(dir: &OutDir, variant: ChannelVariant, quiet: bool) -> Result<()> {
+    init_fonts();
+    let mut g = ChannelSection::default();
+    if variant == ChannelVariant::Slit { g.thickness = 0.0; }
+    let mesh = ChannelMesh::build(&g, variant, 1, &ChannelMeshOpts::default())?;
+    let (d, th) = (0.4, 45.0f64.to_radians());
+    let sh = CantileverShape::new(g.splitter, g.y0, g.plate, d, th)?;
+    let p = mesh.controls_for_centreline(|xi| sh.eval(xi));
+    let x = mesh.positions(&p);
+    let p0 = mesh.reference_controls();
+    let stats = mesh.fluid.min_jacobian(&x);
+    let name = match variant { ChannelVariant::Thick => "mesh_thick", ChannelVariant::Slit => "mesh_slit" };
+    let path = dir.file(&format!("{name}.png"));
+    {
+        let root = BitMapBackend::new(&path, (1800, 1420)).into_drawing_area();
+        root.fill(&WHITE).map_err(perr(&path))?;
+        let (top, rest) = root.split_vertically(300);
+        let (mid, bottom) = rest.split_vertically(300);
+        let vname = match variant { ChannelVariant::Thick => "thick plate (h = 0.05)", ChannelVariant::Slit => "slit (1-d beam)" };
+        let xr = (0.0, g.length);
+        draw_mesh(&top, &format!("{vname}: level-1 mesh, {} elements, undeformed", mesh.fluid.n_elems()), &mesh.fluid, &mesh.fluid.nodes, xr, (0.0, 1.0), &solid_outline(&mesh, &p0)).map_err(perr(&path))?;
+        draw_mesh(&mid, &format!("node update: tip deflection {d} H, tip rotation 45 deg (min det J / det J_ref = {:.3})", stats.min_ratio), &mesh.fluid, &x, xr, (0.0, 1.0), &solid_outline(&mesh, &p)).map_err(perr(&path))?;
+        draw_mesh(&bottom, "zoom on the deformed plate", &mesh.fluid, &x, (0.9, 4.4), (0.0, 1.0), &solid_outline(&mesh, &p)).map_err(perr(&path))?;
+        root.present().map_err(perr(&path))?;
+    }
+    dir.write_csv(&format!("{name}.csv"), &["tip_deflection", "tip_rotation_deg", "elements", "min_det", "min_det_ratio"],
+        &[vec![d, 45.0, mesh.fluid.n_elems() as f64, stats.min_det, stats.min_ratio]])?;
+    if !quiet { eprintln!("{name}: min det J ratio {:.3}", stats.min_ratio); }
+    Ok(())
+}
+
+/// Stream function at the nodes of a channel flow: psi = int (u dy - v dx)
+/// along each mesh column from the bottom wall (exact for the Q2 fields along
+/// the straight or curved column edges, 3-point Gauss), constant across the plate.
+pub fn stream_function(ch: &ChannelFlow, raw: &[f64]) -> Vec<f64> {
+    let mesh = &ch.mesh;
+    let lay = &ch.model.layout;
+    let nn = mesh.fluid.n_nodes();
+    let (nx, _) = mesh.grid_size();
+    let mut cols: Vec<Vec<(usize, usize)>> = vec![Vec::new(); 2 * nx + 1];
+    for n in 0..nn {
+        let (i, j) = mesh.grid_index(n);
+        cols[i].push((j, n));
+    }
+    let mut psi = vec![0.0; nn];
+    let gp = [-(0.6f64).sqrt(), 0.0, (0.6f64).sqrt()];
+    let gw = [5.0 / 9.0, 8.0 / 9.0, 5.0 / 9.0];
+    let val = |n: usize| -> ([f64; 2], [f64; 2]) { ([raw[lay.pos(n, 0)], raw[lay.pos(n, 1)]], [raw[lay.vel(n, 0)], raw[lay.vel(n, 1)]]) };
+    for col in cols.iter_mut() {
+        // by row; at the SLIT's doubled row the lower copy (created second) comes first
+        col.sort_by_key(|&(j, n)| (j, std::cmp::Reverse(n)));
+        let mut last_even: Option<(usize, usize)> = None; // (row, node)
+        for k in 0..col.len() {
+            let (j, n) = col[k];
+            match last_even {
+                None => psi[n] = 0.0,
+                Some((je, ne)) => {
+                    if j == je {
+                        psi[n] = psi[ne]; // upper copy of the slit: no flux through the plate
+                    } else if j == je + 1 {
+                        if let Some(&(_, n2)) = col[k + 1..].iter().find(|&&(jj, _)| jj == j + 1) {
+                            psi[n] = psi[ne] + edge_flux(&val(ne), &val(n), &val(n2), -1.0, 0.0, &gp, &gw);
+                        }
+                    } else if j == je + 2 && k > 0 && col[k - 1].0 == je + 1 {
+                        let nm = col[k - 1].1;
+                        psi[n] = psi[ne] + edge_flux(&val(ne), &val(nm), &val(n), -1.0, 1.0, &gp, &gw);
+                    } else {
+                        psi[n] = psi[ne]; // across the THICK plate
+                    }
+                }
+            }
+            if j % 2 == 0 { last_even = Some((j, n)); }
+        }
+    }
+    psi
+}
+
+/// int_{s0}^{s1} (u dy/ds - v dx/ds) ds along the quadratic edge (a, m, b).
+fn edge_flux(a: &([f64; 2], [f64; 2]), m: &([f64; 2], [f64; 2]), b: &([f64; 2], [f64; 2]), s0: f64, s1: f64, gp: &[f64; 3], gw: &[f64; 3]) -> f64 {
+    let mut f = 0.0;
+    for (g, w) in gp.iter().zip(gw) {
+        let s = 0.5 * (s0 + s1) + 0.5 * (s1 - s0) * g;
+        let (l, dl) = crate::physics::fluid::lagrange2(s);
+        let mut x = [0.0; 2];
+        let mut u = [0.0; 2];
+        for (c, node) in [a, m, b].iter().enumerate() {
+            for k in 0..2 {
+                x[k] += dl[c] * node.0[k];
+                u[k] += l[c] * node.1[k];
+            }
+        }
+        f += 0.5 * (s1 - s0) * w * (u[0] * x[1] - u[1] * x[0]);
+    }
+    f
+}
+
+/// Sub-triangles of the nine-node elements (each element cut into 4 quads, 8 triangles).
+fn sub_triangles(mesh: &FluidMesh) -> Vec<[usize; 3]> {
+    let mut t = Vec::with_capacity(8 * mesh.n_elems());
+    for el in &mesh.elems {
+        for qj in 0..2 {
+            for qi in 0..2 {
+                let a = el[3 * qj + qi];
+                let b = el[3 * qj + qi + 1];
+                let c = el[3 * (qj + 1) + qi + 1];
+                let d = el[3 * (qj + 1) + qi];
+                t.push([a, b, c]);
+                t.push([a, c, d]);
+            }
+        }
+    }
+    t
+}
+
+fn draw_field(area: &Area, title: &str, pos: &[[f64; 2]], tris: &[[usize; 3]], f: &[f64], range: (f64, f64), contours: Option<(&[f64], &[f64])>, solid: &[Vec<(f64, f64)>], xr: (f64, f64)) -> std::result::Result<(), String> {
+    let (main, bar) = area.split_vertically(area.dim_in_pixel().1 - 70);
+    let mut chart = ChartBuilder::on(&main)
+        .caption(title, ("sans-serif", 22))
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(45)
+        .build_cartesian_2d(xr.0..xr.1, 0.0..1.0)
+        .map_err(|e| e.to_string())?;
+    chart.configure_mesh().disable_mesh().label_style(("sans-serif", 14)).draw().map_err(|e| e.to_string())?;
+    let span = (range.1 - range.0).max(1e-300);
+    chart
+        .draw_series(tris.iter().map(|t| {
+            let v = (f[t[0]] + f[t[1]] + f[t[2]]) / 3.0;
+            let pts: Vec<(f64, f64)> = t.iter().map(|&n| (pos[n][0], pos[n][1])).collect();
+            Polygon::new(pts, colormap((v - range.0) / span).filled())
+        }))
+        .map_err(|e| e.to_string())?;
+    for poly in solid {
+        chart.draw_series(std::iter::once(Polygon::new(poly.clone(), RGBColor(120, 120, 120).filled()))).map_err(|e| e.to_string())?;
+    }
+    if let Some((psi, levels)) = contours {
+        let mut segs = Vec::new();
+        for t in tris {
+            for &lv in levels {
+                let mut cut = Vec::new();
+                for e in 0..3 {
+                    let (a, b) = (t[e], t[(e + 1) % 3]);
+                    let (fa, fb) = (psi[a] - lv, psi[b] - lv);
+                    if (fa < 0.0) != (fb < 0.0) {
+                        let s = fa / (fa - fb);
+                        cut.push((pos[a][0] + s * (pos[b][0] - pos[a][0]), pos[a][1] + s * (pos[b][1] - pos[a][1])));
+                    }
+                }
+                if cut.len() == 2 { segs.push(cut); }
+            }
+        }
+        chart.draw_series(segs.into_iter().map(|s| PathElement::new(s, WHITE.stroke_width(1)))).map_err(|e| e.to_string())?;
+    }
+    // colour bar
+    let mut cb = ChartBuilder::on(&bar)
+        .margin_left(55)
+        .margin_right(600)
+        .margin_bottom(5)
+        .x_label_area_size(25)
+        .build_cartesian_2d(range.0..range.1, 0.0..1.0)
+        .map_err(|e| e.to_string())?;
+    cb.configure_mesh().disable_mesh().disable_y_axis().x_labels(6).label_style(("sans-serif", 13)).draw().map_err(|e| e.to_string())?;
+    let nb = 100;
+    cb.draw_series((0..nb).map(|i| {
+        let a = range.0 + span * i as f64 / nb as f64;
+        let b = range.0 + span * (i + 1) as f64 / nb as f64;
+        Rectangle::new([(a, 0.0), (b, 1.0)], colormap((i as f64 + 0.5) / nb as f64).filled())
+    }))
+    .map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// Speed with streamlines and pressure of a channel flow state `q`.
+pub fn flow_figure(path: &Path, ch: &ChannelFlow, q: &[f64]) -> Result<()> {
+    init_fonts();
+    let (raw, _) = ch.model.raw_state(0.0, q, &vec![0.0; q.len()]);
+    let lay = &ch.model.layout;
+    let mesh = &ch.mesh.fluid;
+    let pos = ch.model.node_positions(&raw);
+    let nn = mesh.n_nodes();
+    let speed: Vec<f64> = (0..nn).map(|n| (raw[lay.vel(n, 0)].powi(2) + raw[lay.vel(n, 1)].powi(2)).sqrt()).collect();
+    // pressure at every node: bilinear interpolation of the corner pressures
+    let mut pres = vec![0.0; nn];
+    for el in &mesh.elems {
+        let pc: Vec<f64> = [0usize, 2, 6, 8].iter().map(|&a| raw[lay.pres(mesh.pressure[el[a]])]).collect();
+        for j in 0..3 {
+            for i in 0..3 {
+                let psi = crate::physics::fluid::q1_shape(i as f64 - 1.0, j as f64 - 1.0);
+                pres[el[3 * j + i]] = psi.iter().zip(&pc).map(|(a, b)| a * b).sum();
+            }
+        }
+    }
+    let psi = stream_function(ch, &raw);
+    let qtot = psi.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let levels: Vec<f64> = (0..20).map(|k| qtot * (k as f64 + 0.5) / 20.0).collect();
+    let tris = sub_triangles(mesh);
+    let smax = speed.iter().cloned().fold(0.0, f64::max);
+    let (pmin, pmax) = pres.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |m, &p| (m.0.min(p), m.1.max(p)));
+    let p0 = ch.mesh.reference_controls();
+    let solid = solid_outline(&ch.mesh, &p0);
+    {
+        let root = BitMapBackend::new(path, (1800, 1250)).into_drawing_area();
+        root.fill(&WHITE).map_err(perr(path))?;
+        let (a, rest) = root.split_vertically(330);
+        let (b, c) = rest.split_vertically(330);
+        let t = format!("rigid plate, Re = {}, {:?} level {}: speed |u| and streamlines", ch.params.re, ch.mesh.variant, ch.mesh.level);
+        draw_field(&a, &t, &pos, &tris, &speed, (0.0, smax), Some((&psi, &levels)), &solid, (0.0, ch.mesh.geom.length)).map_err(perr(path))?;
+        draw_field(&b, "pressure p (units mu U / H)", &pos, &tris, &pres, (pmin, pmax), None, &solid, (0.0, ch.mesh.geom.length)).map_err(perr(path))?;
+        draw_field(&c, "zoom: speed and streamlines around the plate and its wake", &pos, &tris, &speed, (0.0, smax), Some((&psi, &levels)), &solid, (0.9, 4.4)).map_err(perr(path))?;
+        root.present().map_err(perr(path))?;
+    }
+    Ok(())
+}
