@@ -1,1 +1,215 @@
-//! VTK XML (.vtu) output of fields on (deformed) meshes. Placeholder.
+//! VTK XML (.vtu) output of fields on (deformed) meshes, hand-written ASCII.
+//!
+//! An [`UnstructuredGrid`] holds points (x, y, z), cells (VTK cell type +
+//! connectivity in VTK's node order) and named point / cell data arrays
+//! (scalars, or 3-component vectors). `write` produces a VTK XML
+//! UnstructuredGrid file (version 0.1, ascii) readable by ParaView;
+//! [`write_pvd`] writes a time-series collection of such files.
+//!
+//! Cell types used by velum: VTK_VERTEX = 1, VTK_LINE = 3, VTK_TRIANGLE = 5,
+//! VTK_QUAD = 9, VTK_QUADRATIC_TRIANGLE = 22, VTK_QUADRATIC_QUAD = 23,
+//! VTK_BIQUADRATIC_QUAD = 28 (corners counter-clockwise, then the midsides of
+//! edges 0-1, 1-2, 2-3, 3-0, then the centre; [`Q9_TO_VTK`] maps velum's
+//! tensor-product order 3 j + i to it).
+
+use crate::error::{Result, VelumError};
+use std::io::Write;
+use std::path::Path;
+
+pub const VTK_VERTEX: u8 = 1;
+pub const VTK_LINE: u8 = 3;
+pub const VTK_TRIANGLE: u8 = 5;
+pub const VTK_QUAD: u8 = 9;
+pub const VTK_QUADRATIC_TRIANGLE: u8 = 22;
+pub const VTK_QUADRATIC_QUAD: u8 = 23;
+pub const VTK_BIQUADRATIC_QUAD: u8 = 28;
+
+/// VTK_BIQUADRATIC_QUAD node k is velum's Q9 local node Q9_TO_VTK[k] (order 3 j + i).
+pub const Q9_TO_VTK: [usize; 9] = [0, 2, 8, 6, 1, 5, 7, 3, 4];
+
+fn nodes_of(cell_type: u8) -> Option<usize> {
+    match cell_type {
+        VTK_VERTEX => Some(1),
+        VTK_LINE => Some(2),
+        VTK_TRIANGLE => Some(3),
+        VTK_QUAD => Some(4),
+        VTK_QUADRATIC_TRIANGLE => Some(6),
+        VTK_QUADRATIC_QUAD => Some(8),
+        VTK_BIQUADRATIC_QUAD => Some(9),
+        _ => None,
+    }
+}
+
+/// A data array.
+#[derive(Debug, Clone)]
+pub enum Field {
+    Scalar(Vec<f64>),
+    Vector(Vec<[f64; 3]>),
+}
+
+impl Field {
+    fn len(&self) -> usize {
+        match self {
+            Field::Scalar(v) => v.len(),
+            Field::Vector(v) => v.len(),
+        }
+    }
+}
+
+/// An unstructured grid with point and cell data.
+#[derive(Debug, Clone, Default)]
+pub struct UnstructuredGrid {
+    pub points: Vec<[f64; 3]>,
+    pub cell_types: Vec<u8>,
+    pub connectivity: Vec<usize>,
+    pub offsets: Vec<usize>,
+    pub point_data: Vec<(String, Field)>,
+    pub cell_data: Vec<(String, Field)>,
+}
+
+impl UnstructuredGrid {
+    /// Grid on the given points (z = 0 for 2-d meshes).
+    pub fn new(points: Vec<[f64; 3]>) -> Self {
+        UnstructuredGrid { points, ..Default::default() }
+    }
+    /// Grid on 2-d points.
+    pub fn from_2d(points: &[[f64; 2]]) -> Self {
+        Self::new(points.iter().map(|p| [p[0], p[1], 0.0]).collect())
+    }
+    pub fn n_cells(&self) -> usize { self.cell_types.len() }
+
+    /// Add a cell (connectivity in VTK order).
+    pub fn add_cell(&mut self, cell_type: u8, nodes: &[usize]) -> Result<()> {
+        let n = nodes_of(cell_type).ok_or_else(|| VelumError::solver("vtk", format!("unsupported cell type {cell_type}")))?;
+        if nodes.len() != n {
+            return Err(VelumError::solver("vtk", format!("cell type {cell_type} needs {n} nodes, got {}", nodes.len())));
+        }
+        if let Some(&bad) = nodes.iter().find(|&&i| i >= self.points.len()) {
+            return Err(VelumError::solver("vtk", format!("cell node {bad} out of range ({} points)", self.points.len())));
+        }
+        self.connectivity.extend_from_slice(nodes);
+        self.offsets.push(self.connectivity.len());
+        self.cell_types.push(cell_type);
+        Ok(())
+    }
+
+    fn add(list: &mut Vec<(String, Field)>, name: &str, f: Field, n: usize, what: &str) -> Result<()> {
+        if f.len() != n {
+            return Err(VelumError::solver("vtk", format!("{what} `{name}` has {} values for {n} entries", f.len())));
+        }
+        list.push((name.to_string(), f));
+        Ok(())
+    }
+    pub fn add_point_scalar(&mut self, name: &str, v: Vec<f64>) -> Result<()> {
+        let n = self.points.len();
+        Self::add(&mut self.point_data, name, Field::Scalar(v), n, "point data")
+    }
+    pub fn add_point_vector(&mut self, name: &str, v: Vec<[f64; 3]>) -> Result<()> {
+        let n = self.points.len();
+        Self::add(&mut self.point_data, name, Field::Vector(v), n, "point data")
+    }
+    /// 2-d vectors are written with z = 0.
+    pub fn add_point_vector2(&mut self, name: &str, v: &[[f64; 2]]) -> Result<()> {
+        self.add_point_vector(name, v.iter().map(|p| [p[0], p[1], 0.0]).collect())
+    }
+    pub fn add_cell_scalar(&mut self, name: &str, v: Vec<f64>) -> Result<()> {
+        let n = self.n_cells();
+        Self::add(&mut self.cell_data, name, Field::Scalar(v), n, "cell data")
+    }
+    pub fn add_cell_vector(&mut self, name: &str, v: Vec<[f64; 3]>) -> Result<()> {
+        let n = self.n_cells();
+        Self::add(&mut self.cell_data, name, Field::Vector(v), n, "cell data")
+    }
+
+    /// The XML text.
+    pub fn to_xml(&self) -> String {
+        let mut s = String::with_capacity(64 * (self.points.len() + self.connectivity.len()));
+        s.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"0.1\" byte_order=\"LittleEndian\">\n<UnstructuredGrid>\n");
+        s.push_str(&format!("<Piece NumberOfPoints=\"{}\" NumberOfCells=\"{}\">\n", self.points.len(), self.n_cells()));
+        write_data(&mut s, "PointData", &self.point_data);
+        write_data(&mut s, "CellData", &self.cell_data);
+        s.push_str("<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n");
+        for p in &self.points { s.push_str(&format!("{} {} {}\n", num(p[0]), num(p[1]), num(p[2]))); }
+        s.push_str("</DataArray>\n</Points>\n<Cells>\n<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n");
+        let mut k = 0;
+        for &o in &self.offsets {
+            let line: Vec<String> = self.connectivity[k..o].iter().map(|i| i.to_string()).collect();
+            s.push_str(&line.join(" "));
+            s.push('\n');
+            k = o;
+        }
+        s.push_str("</DataArray>\n<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n");
+        for o in &self.offsets { s.push_str(&format!("{o}\n")); }
+        s.push_str("</DataArray>\n<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n");
+        for t in &self.cell_types { s.push_str(&format!("{t}\n")); }
+        s.push_str("</DataArray>\n</Cells>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n");
+        s
+    }
+
+    /// Write the .vtu file.
+    pub fn write(&self, path: &Path) -> Result<()> {
+        let f = std::fs::File::create(path).map_err(|e| VelumError::io(path, e))?;
+        let mut w = std::io::BufWriter::new(f);
+        w.write_all(self.to_xml().as_bytes()).map_err(|e| VelumError::io(path, e))?;
+        w.flush().map_err(|e| VelumError::io(path, e))
+    }
+}
+
+/// Finite numbers in full precision; non-finite values as NaN (ParaView reads it).
+fn num(x: f64) -> String {
+    if x.is_finite() { format!("{x:.10e}") } else { "NaN".into() }
+}
+
+fn xml_escape(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+fn write_data(s: &mut String, tag: &str, list: &[(String, Field)]) {
+    if list.is_empty() { return; }
+    s.push_str(&format!("<{tag}>\n"));
+    for (name, f) in list {
+        match f {
+            Field::Scalar(v) => {
+                s.push_str(&format!("<DataArray type=\"Float64\" Name=\"{}\" format=\"ascii\">\n", xml_escape(name)));
+                for x in v { s.push_str(&num(*x)); s.push('\n'); }
+            }
+            Field::Vector(v) => {
+                s.push_str(&format!("<DataArray type=\"Float64\" Name=\"{}\" NumberOfComponents=\"3\" format=\"ascii\">\n", xml_escape(name)));
+                for p in v { s.push_str(&format!("{} {} {}\n", num(p[0]), num(p[1]), num(p[2]))); }
+            }
+        }
+        s.push_str("</DataArray>\n");
+    }
+    s.push_str(&format!("</{tag}>\n"));
+}
+
+/// Write a ParaView collection (.pvd) of (time, file name relative to the .pvd) entries.
+pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> Result<()> {
+    let mut s = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n");
+    for (t, f) in entries {
+        s.push_str(&format!("<DataSet timestep=\"{}\" part=\"0\" file=\"{}\"/>\n", num(*t), xml_escape(f)));
+    }
+    s.push_str("</Collection>\n</VTKFile>\n");
+    std::fs::write(path, s).map_err(|e| VelumError::io(path, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn writes_a_consistent_grid() {
+        let mut g = UnstructuredGrid::from_2d(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
+        g.add_cell(VTK_QUAD, &[0, 1, 2, 3]).unwrap();
+        g.add_point_scalar("a<b", vec![1.0, 2.0, 3.0, f64::NAN]).unwrap();
+        g.add_point_vector2("u", &[[0.0; 2]; 4]).unwrap();
+        g.add_cell_scalar("c", vec![5.0]).unwrap();
+        assert!(g.add_point_scalar("bad", vec![1.0]).is_err());
+        assert!(g.add_cell(VTK_QUAD, &[0, 1, 2]).is_err());
+        assert!(g.add_cell(VTK_QUAD, &[0, 1, 2, 9]).is_err());
+        let x = g.to_xml();
+        assert!(x.contains("NumberOfPoints=\"4\" NumberOfCells=\"1\""));
+        assert!(x.contains("Name=\"a&lt;b\""));
+        assert!(x.contains("NaN"));
+        assert_eq!(x.matches("<DataArray").count(), 3 + 1 + 3);
+    }
+}

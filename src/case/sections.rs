@@ -119,6 +119,10 @@ pub struct MeshSection {
     /// Grading ratio (largest / smallest element), >= 1.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub grading: Option<f64>,
+    /// 2-d solid: grading across the thickness (largest / smallest element),
+    /// symmetric towards both faces; needs an even `ny` when > 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub grading_y: Option<f64>,
     /// Refinement level of the channel mesh (1 = coarsest); each level doubles
     /// the elements in both directions.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -141,6 +145,7 @@ impl MeshSection {
         if let Some(g) = self.grading { grading_ok(g)?; }
         self.reject("nx", self.nx.is_some(), "invacuo_beam1d")?;
         self.reject("ny", self.ny.is_some(), "invacuo_beam1d")?;
+        self.reject("grading_y", self.grading_y.is_some(), "invacuo_beam1d")?;
         self.reject("level", self.level.is_some(), "invacuo_beam1d")?;
         Ok(())
     }
@@ -150,6 +155,12 @@ impl MeshSection {
         at_least("mesh.nx", nx, 1)?;
         at_least("mesh.ny", ny, 1)?;
         if let Some(g) = self.grading { grading_ok(g)?; }
+        if let Some(g) = self.grading_y {
+            grading_ok(g).map_err(|_| VelumError::case("mesh.grading_y", format!("must be a ratio between 1 and 1000 (got {g})")))?;
+            if g > 1.0 && ny % 2 != 0 {
+                return Err(VelumError::case("mesh.grading_y", format!("needs an even mesh.ny (got {ny})")));
+            }
+        }
         self.reject("elements", self.elements.is_some(), "invacuo_solid2d")?;
         self.reject("level", self.level.is_some(), "invacuo_solid2d")?;
         Ok(())

@@ -114,7 +114,11 @@ pub fn cmd_steady(case: &Case, args: &CaseArgs, out: &OutDir) -> Result<()> {
         let pts: Vec<(f64, f64)> = shape.iter().map(|p| (p[1], p[2])).collect();
         line_chart(&out.file("shape.png"), &Axes::new("steady centreline", "x", "y"), &[Series::line("velum", pts, 1)], (800, 500))?;
     }
-    let s = summary("steady", case, args, &*model, newton_json(case), serde_json::json!({"total_seconds": res.seconds}), vec![], &res);
+    let mut warnings = vec![];
+    if args.vtk && !model.write_vtk(&res.state, &out.file("steady.vtu"))? {
+        warnings.push("--vtk: this model has no VTK output".to_string());
+    }
+    let s = summary("steady", case, args, &*model, newton_json(case), serde_json::json!({"total_seconds": res.seconds}), warnings, &res);
     out.write_json("summary.json", &s)?;
     if !args.quiet {
         println!("tip = ({:.8}, {:.8}), deflection = ({:.4e}, {:.4e}), {} Newton iterations over {} increments",
@@ -141,6 +145,9 @@ pub struct RunResult {
     pub trace: Vec<[f64; 6]>,
     #[serde(skip)]
     pub snapshots: Vec<(f64, Vec<[f64; 3]>)>,
+    /// Full states at the snapshot times (for VTK output).
+    #[serde(skip)]
+    pub snapshot_states: Vec<(f64, Vec<f64>)>,
 }
 
 /// Release from the loaded steady state and integrate freely.
@@ -158,6 +165,7 @@ pub fn run(model: &mut dyn InVacuoModel, case: &Case, progress: &Progress, n_sna
     let mut drift = 0.0f64;
     let snap_every = if n_snapshots > 0 { (tc.steps / n_snapshots).max(1) } else { usize::MAX };
     let mut snaps = vec![(0.0, model.centreline(&q))];
+    let mut snap_states = vec![(0.0, q.clone())];
     let t0 = Instant::now();
     for i in 1..=tc.steps {
         stepper.step(&*model, &mut q)?;
@@ -167,7 +175,10 @@ pub fn run(model: &mut dyn InVacuoModel, case: &Case, progress: &Progress, n_sna
             let tip = model.tip(&q);
             trace.push([stepper.t, tip[0], tip[1], k, s, k + s]);
         }
-        if i % snap_every == 0 { snaps.push((stepper.t, model.centreline(&q))); }
+        if i % snap_every == 0 {
+            snaps.push((stepper.t, model.centreline(&q)));
+            snap_states.push((stepper.t, q.clone()));
+        }
         progress.inc(1);
     }
     let total = t0.elapsed().as_secs_f64();
@@ -187,6 +198,7 @@ pub fn run(model: &mut dyn InVacuoModel, case: &Case, progress: &Progress, n_sna
         initial_tip: tip0,
         trace,
         snapshots: snaps,
+        snapshot_states: snap_states,
     })
 }
 
@@ -204,6 +216,18 @@ pub fn cmd_run(case: &Case, args: &CaseArgs, out: &OutDir) -> Result<()> {
         if !f.omega_trustworthy { warnings.push(format!("frequency fit not trustworthy: {}", f.reasons.join("; "))); }
     } else {
         warnings.push("no oscillation found in the tip trace (fit impossible)".into());
+    }
+    if args.vtk {
+        let mut entries = Vec::new();
+        for (k, (t, q)) in res.snapshot_states.iter().enumerate() {
+            let name = format!("run_{k:04}.vtu");
+            if !model.write_vtk(q, &out.file(&name))? {
+                warnings.push("--vtk: this model has no VTK output".to_string());
+                break;
+            }
+            entries.push((*t, name));
+        }
+        if !entries.is_empty() { crate::vtk::write_pvd(&out.file("run.pvd"), &entries)?; }
     }
     if args.figures {
         let pts: Vec<(f64, f64)> = res.trace.iter().map(|r| (r[0], r[2])).collect();
@@ -326,6 +350,7 @@ pub fn cmd_eigen(case: &Case, args: &CaseArgs, out: &OutDir, export: Option<&std
     )?;
     // mode shapes of the bending modes
     let base = model.centreline(&res.base_state);
+    let mut vtk_ok = args.vtk && model.write_vtk(&res.base_state, &out.file("eigen_base.vtu"))?;
     let mut rows: Vec<Vec<f64>> = base.iter().map(|p| vec![p[0]]).collect();
     let mut header = vec!["xi".to_string()];
     for (p, v) in res.eigenvalues.iter().zip(&res.vectors) {
@@ -336,6 +361,7 @@ pub fn cmd_eigen(case: &Case, args: &CaseArgs, out: &OutDir, export: Option<&std
             let ph = v[ir].conj() / v[ir].norm().max(1e-300);
             let eps = 1e-3 / vmax.max(1e-300);
             let qp: Vec<f64> = res.base_state.iter().zip(v).map(|(b, z)| b + eps * (z * ph).re).collect();
+            if vtk_ok { vtk_ok = model.write_vtk(&qp, &out.file(&format!("eigen_mode{m}.vtu")))?; }
             let sh = model.centreline(&qp);
             let amp = sh.iter().zip(&base).fold(0.0f64, |a, (s, b)| a.max((s[2] - b[2]).abs())).max(1e-300);
             for (r, (s, b)) in rows.iter_mut().zip(sh.iter().zip(&base)) { r.push((s[2] - b[2]) / amp); }
@@ -344,7 +370,8 @@ pub fn cmd_eigen(case: &Case, args: &CaseArgs, out: &OutDir, export: Option<&std
     }
     let hdr: Vec<&str> = header.iter().map(|s| s.as_str()).collect();
     out.write_csv("modes.csv", &hdr, &rows)?;
-    let warnings: Vec<String> = res.eigenvalues.iter().filter(|p| !p.converged).map(|p| format!("eigenvalue {:.6e}{:+.6e}i not converged (residual_rel {:.1e})", p.re, p.im, p.residual_rel)).collect();
+    let mut warnings: Vec<String> = res.eigenvalues.iter().filter(|p| !p.converged).map(|p| format!("eigenvalue {:.6e}{:+.6e}i not converged (residual_rel {:.1e})", p.re, p.im, p.residual_rel)).collect();
+    if args.vtk && !vtk_ok { warnings.push("--vtk: this model has no VTK output".to_string()); }
     let solver = serde_json::json!({"eigen": {"method": "shift-invert Krylov-Schur (faer partial_eigen) on faer sparse LU", "nev": case.eigen.nev, "tol": case.eigen.tol, "shifts": case.eigen.shifts, "convention": "J x = lambda M x, J = dR/dq, M = -dR/d(dq/dt), R = -(weak residual); growth exp(lambda t)"}, "newton": newton_json(case)});
     let timings = serde_json::json!({"assembly_seconds": res.assembly_seconds, "lu_seconds": res.lu_seconds, "arnoldi_seconds": res.arnoldi_seconds, "total_seconds": res.total_seconds});
     let s = summary("eigen", case, args, &*model, solver, timings, warnings, &res);

@@ -49,6 +49,9 @@ pub trait InVacuoModel: System {
     /// theory omega_n = b_n^2 h/(l^2 sqrt(12 Lambda^2 * factor)) (factor = 1 for
     /// the beam, 1 - nu^2 for the plane-strain plate with stresses on E).
     fn beam_theory(&self) -> (f64, f64, f64, f64);
+    /// Write the (deformed) state q as a VTK .vtu file. Returns false when the
+    /// model has no VTK output (the default).
+    fn write_vtk(&self, _q: &[f64], _path: &std::path::Path) -> crate::error::Result<bool> { Ok(false) }
 }
 
 
