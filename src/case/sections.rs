@@ -518,12 +518,44 @@ pub struct FsiSection {
     /// Path in parameter space when Re changes.
     #[serde(default)]
     pub path: RePath,
+    /// How `velum run` starts (see [`FsiStart`]).
+    #[serde(default)]
+    pub start: FsiStart,
+    /// Tip amplitude (units of H) of the perturbation of the base state for
+    /// `start = "base_mode2"` / `"base_eigenvector"`.
+    #[serde(default = "d_pert")]
+    pub perturbation: f64,
+    /// Number of in-vacuo structural modes at whose frequencies `velum eigen`
+    /// and `velum track` place extra shifts i omega_n (besides `eigen.shifts`).
+    #[serde(default = "d_struct_shifts")]
+    pub structural_shifts: usize,
+}
+
+fn d_pert() -> f64 { 1e-3 }
+fn d_struct_shifts() -> usize { 3 }
+
+/// Initial state of an FSI transient.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum FsiStart {
+    /// The paper's start: mode-n deflection `load.amplitude` by an incremental
+    /// steady load with no flow, release, inflow ramped over `time.ramp_steps`.
+    Paper,
+    /// Steady base flow at `flow.re` plus a small mode-2 deflection of the plate.
+    #[default]
+    BaseMode2,
+    /// Steady base flow plus `perturbation` times the leading eigenvector (real part).
+    BaseEigenvector,
 }
 
 impl FsiSection {
     pub fn validate(&self, s: &str) -> Result<()> {
         non_negative(&format!("{s}.q"), self.q)?;
         positive(&format!("{s}.density_ratio"), self.density_ratio)?;
+        finite(&format!("{s}.perturbation"), self.perturbation)?;
+        if self.structural_shifts > 10 {
+            return Err(VelumError::case(format!("{s}.structural_shifts"), "at most 10"));
+        }
         Ok(())
     }
 }

@@ -3,7 +3,7 @@
 
 use crate::case::{Case, ProblemKind};
 use crate::cli::CaseArgs;
-use crate::error::{Result, VelumError};
+use crate::error::Result;
 use crate::output::{OutDir, Summary, VERSION};
 use crate::solvers::jacobian_check::{check, JacobianCheck};
 use crate::solvers::System;
@@ -33,7 +33,7 @@ pub fn cmd_check_jacobian(case: &Case, args: &CaseArgs, out: &OutDir, eps: f64, 
     let (res, info) = match case.problem.kind {
         ProblemKind::InvacuoBeam1d | ProblemKind::InvacuoSolid2d => check_invacuo(case, eps, perturb)?,
         ProblemKind::Channel | ProblemKind::OrrSommerfeld => return crate::commands::channel::cmd_check_jacobian(case, args, out, eps, perturb),
-        k => return Err(VelumError::solver("check-jacobian", format!("not available for kind {} yet", k.as_str()))),
+        ProblemKind::Fsi => return crate::commands::fsi::cmd_check_jacobian(case, args, out, eps, perturb),
     };
     if !args.quiet {
         println!("{:>20} {:>20} {:>14} {:>14}", "rows", "cols", "K rel.err", "C rel.err");

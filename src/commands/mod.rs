@@ -7,6 +7,8 @@ pub mod channel;
 pub mod check;
 pub mod figures_beam;
 pub mod figures_channel;
+pub mod figures_fsi;
+pub mod fsi;
 pub mod figures_solid;
 pub mod invacuo;
 pub mod plot;
@@ -33,7 +35,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
             match case.problem.kind {
                 ProblemKind::InvacuoBeam1d | ProblemKind::InvacuoSolid2d => invacuo::cmd_steady(&case, &a, &out),
                 ProblemKind::Channel | ProblemKind::OrrSommerfeld => channel::cmd_steady(&case, &a, &out),
-                k => Err(not_yet(k, "steady")),
+                ProblemKind::Fsi => fsi::cmd_steady(&case, &a, &out),
             }
         }
         Command::Run(a) => {
@@ -41,7 +43,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
             match case.problem.kind {
                 ProblemKind::InvacuoBeam1d | ProblemKind::InvacuoSolid2d => invacuo::cmd_run(&case, &a, &out),
                 ProblemKind::Channel | ProblemKind::OrrSommerfeld => channel::cmd_run(&case, &a, &out),
-                k => Err(not_yet(k, "run")),
+                ProblemKind::Fsi => fsi::cmd_run(&case, &a, &out),
             }
         }
         Command::Eigen { args, export_matrices } => {
@@ -49,12 +51,15 @@ pub fn dispatch(cli: Cli) -> Result<()> {
             match case.problem.kind {
                 ProblemKind::InvacuoBeam1d | ProblemKind::InvacuoSolid2d => invacuo::cmd_eigen(&case, &args, &out, export_matrices.as_deref()),
                 ProblemKind::Channel | ProblemKind::OrrSommerfeld => channel::cmd_eigen(&case, &args, &out, export_matrices.as_deref()),
-                k => Err(not_yet(k, "eigen")),
+                ProblemKind::Fsi => fsi::cmd_eigen(&case, &args, &out, export_matrices.as_deref()),
             }
         }
         Command::Track(a) => {
-            let (case, _out) = prepare(&a, "track")?;
-            Err(not_yet(case.problem.kind, "track"))
+            let (case, out) = prepare(&a, "track")?;
+            match case.problem.kind {
+                ProblemKind::Fsi => fsi::cmd_track(&case, &a, &out),
+                k => Err(not_yet(k, "track")),
+            }
         }
         Command::CheckJacobian { args, eps, perturb } => {
             let (case, out) = prepare(&args, "check-jacobian")?;

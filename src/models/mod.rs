@@ -4,6 +4,7 @@
 
 pub mod beam1d;
 pub mod channel;
+pub mod fsi;
 pub mod solid2d;
 
 use crate::solvers::System;

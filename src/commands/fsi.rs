@@ -1,0 +1,658 @@
+//! FSI commands (kind `fsi`): steady base states by continuation in Re,
+//! eigenvalues of the monolithic J, M with a multi-shift scan and mode labels,
+//! transient runs with growth-rate fits and the fluid's work on the plate,
+//! tracking of the flutter eigenvalue against Re with the onset located
+//! directly, and the Jacobian check of the coupled system.
+
+use crate::analysis::fit::{fit_damped_sinusoid, Fit};
+use crate::assembly::{Assembled, Want};
+use crate::case::{Case, FsiStart, TimeScheme};
+use crate::cli::CaseArgs;
+use crate::error::{Result, VelumError};
+use crate::models::fsi::Fsi;
+use crate::output::{note, OutDir, Progress, Summary, VERSION};
+use crate::physics::loads::{cantilever_mode, cantilever_mode_slope};
+use crate::solvers::continuation::{continue_to, ContinuationReport, ContinuationSettings, ContinuationStep, Parametric};
+use crate::solvers::eigen::{merge_shifts, shift_invert, EigenPair, EigenSettings, ShiftResult};
+use crate::solvers::linear::{SparseLu, SymbolicFactor};
+use crate::solvers::newton::NewtonSettings;
+use crate::solvers::time::Stepper;
+use crate::solvers::track::{track, TrackResult, TrackSettings};
+use crate::solvers::System;
+use faer::c64;
+use serde::Serialize;
+use std::time::Instant;
+
+/// The FSI model of a case.
+pub fn build(case: &Case) -> Result<Fsi> { Fsi::from_case(case) }
+
+/// Re from which continuation starts (Stokes-like flow, one or two Newton steps).
+pub const RE_START: f64 = 1.0;
+
+/// Continuation settings used for base states.
+pub fn continuation_settings(target: f64) -> ContinuationSettings {
+    ContinuationSettings { initial_step: (0.25 * target).max(1.0), min_step: 1e-4 * target.max(1.0), max_step: (0.5 * target).max(5.0), grow: 1.5, easy_iterations: 5 }
+}
+
+/// Steady base state at `re` by natural continuation from Re = min(1, re).
+pub fn steady_base(m: &mut Fsi, re: f64, ns: &NewtonSettings, progress: &Progress) -> Result<(Vec<f64>, ContinuationReport)> {
+    let sym = SymbolicFactor::new(m.pattern())?;
+    let mut lu = SparseLu::new(&sym);
+    let re0 = RE_START.min(re);
+    m.set_re(re0);
+    let mut q = m.initial_state();
+    let t0 = Instant::now();
+    let its = crate::solvers::continuation::solve_here(&*m, &mut q, ns, &sym, &mut lu)?;
+    let mut rep = ContinuationReport::default();
+    rep.steps.push(ContinuationStep { parameter: re0, accepted: true, newton_iterations: its, note: "start".into() });
+    rep.newton_iterations += its;
+    if re > re0 {
+        let r2 = continue_to(m, &mut q, re, &continuation_settings(re), ns, &sym, &mut lu, |s| {
+            progress.set_message(format!("Re {:.3}{}", s.parameter, if s.accepted { "" } else { " (halved)" }));
+        })?;
+        rep.steps.extend(r2.steps);
+        rep.halvings += r2.halvings;
+        rep.newton_iterations += r2.newton_iterations;
+    }
+    rep.seconds = t0.elapsed().as_secs_f64();
+    Ok((q, rep))
+}
+
+/// A labelled FSI eigenpair.
+#[derive(Debug, Clone, Serialize)]
+pub struct FsiPair {
+    pub re: f64,
+    pub im: f64,
+    pub residual: f64,
+    pub residual_rel: f64,
+    pub converged: bool,
+    pub shift: [f64; 2],
+    /// Share of the kinetic energy in the structure.
+    pub structure_share: f64,
+    /// Nearest in-vacuo mode (by frequency) for structural modes.
+    pub invacuo_mode: Option<usize>,
+    /// omega / omega_n (in vacuo, linear) of that mode.
+    pub omega_over_invacuo: Option<f64>,
+    pub label: String,
+    #[serde(skip)]
+    pub vector: Vec<c64>,
+}
+
+/// Shifts: the case's plus i omega_n at the first `n` in-vacuo frequencies.
+pub fn fsi_shifts(m: &Fsi, case: &Case) -> Vec<c64> {
+    let mut s: Vec<c64> = case.eigen.shifts.iter().map(|v| c64::new(v[0], v[1])).collect();
+    let n = case.fsi.as_ref().map(|f| f.structural_shifts).unwrap_or(3);
+    for k in 1..=n {
+        s.push(c64::new(0.0, m.invacuo_omega(k)));
+    }
+    s
+}
+
+/// Label an eigenpair by its structural share and nearest in-vacuo frequency.
+pub fn label_pair(m: &Fsi, q: &[f64], p: &EigenPair) -> FsiPair {
+    let share = m.structure_share(q, &p.vector);
+    let (mut mode, mut ratio) = (None, None);
+    let mut label = "fluid".to_string();
+    if share >= 0.5 {
+        let w = p.im.abs();
+        let (k, wk) = (1..=6).map(|k| (k, m.invacuo_omega(k))).min_by(|a, b| (a.1 - w).abs().partial_cmp(&(b.1 - w).abs()).unwrap()).unwrap();
+        mode = Some(k);
+        ratio = Some(w / wk);
+        label = if p.im.abs() < 1e-9 * wk { format!("structure (static, near mode {k})") } else { format!("structure mode {k}") };
+    }
+    FsiPair { re: p.re, im: p.im, residual: p.residual, residual_rel: p.residual_rel, converged: p.converged, shift: p.shift, structure_share: share, invacuo_mode: mode, omega_over_invacuo: ratio, label, vector: p.vector.clone() }
+}
+
+/// Result of an FSI eigen solve.
+#[derive(Debug, Clone, Serialize)]
+pub struct FsiEigen {
+    pub re_number: f64,
+    pub eigenvalues: Vec<FsiPair>,
+    pub shifts: Vec<[f64; 2]>,
+    pub per_shift: Vec<ShiftSummary>,
+    /// Converged pair of largest real part.
+    pub leading: Option<FsiPair>,
+    /// Converged structural pair (omega > 0) of largest real part: the flutter candidate.
+    pub flutter: Option<FsiPair>,
+    pub assembly_seconds: f64,
+    pub eigen_seconds: f64,
+}
+
+/// What one shift found.
+#[derive(Debug, Clone, Serialize)]
+pub struct ShiftSummary {
+    pub shift: [f64; 2],
+    pub found: usize,
+    pub converged: usize,
+    pub lu_seconds: f64,
+    pub arnoldi_seconds: f64,
+}
+
+/// Multi-shift eigen analysis about the state q of m.
+pub fn fsi_eigen(m: &Fsi, q: &[f64], shifts: &[c64], es: &EigenSettings) -> Result<FsiEigen> {
+    let ta = Instant::now();
+    let mut a = Assembled::default();
+    m.assemble(0.0, q, &vec![0.0; q.len()], Want::MATRICES, &mut a)?;
+    let assembly_seconds = ta.elapsed().as_secs_f64();
+    let sym = SymbolicFactor::new(m.pattern())?;
+    let te = Instant::now();
+    let mut rs: Vec<ShiftResult> = Vec::new();
+    for &s in shifts {
+        rs.push(shift_invert(&sym, &a.k, &a.c, s, es)?);
+    }
+    let eigen_seconds = te.elapsed().as_secs_f64();
+    let per_shift = rs.iter().map(|r| ShiftSummary { shift: r.shift, found: r.pairs.len(), converged: r.pairs.iter().filter(|p| p.converged).count(), lu_seconds: r.lu_seconds, arnoldi_seconds: r.arnoldi_seconds }).collect();
+    let merged = merge_shifts(&rs, 1e-7);
+    let eigenvalues: Vec<FsiPair> = merged.iter().map(|p| label_pair(m, q, p)).collect();
+    let leading = eigenvalues.iter().filter(|p| p.converged).max_by(|a, b| a.re.partial_cmp(&b.re).unwrap()).cloned();
+    let flutter = eigenvalues.iter().filter(|p| p.converged && p.structure_share >= 0.5 && p.im > 0.0).max_by(|a, b| a.re.partial_cmp(&b.re).unwrap()).cloned();
+    Ok(FsiEigen { re_number: m.params.re, eigenvalues, shifts: shifts.iter().map(|s| [s.re, s.im]).collect(), per_shift, leading, flutter, assembly_seconds, eigen_seconds })
+}
+
+fn summary<R: Serialize>(cmd: &str, case: &Case, args: &CaseArgs, m: &Fsi, solver: serde_json::Value, timings: serde_json::Value, warnings: Vec<String>, results: R) -> Summary<R> {
+    Summary {
+        velum_version: VERSION,
+        command: cmd.into(),
+        case_file: args.case.display().to_string(),
+        case: case.to_json(),
+        model: serde_json::to_value(m.info()).unwrap_or_default(),
+        solver,
+        timings,
+        warnings,
+        results,
+    }
+}
+
+fn solver_json(case: &Case) -> serde_json::Value {
+    serde_json::json!({
+        "newton": {"tol": case.newton.tol, "step_tol": case.newton.step_tol, "max_iter": case.newton.max_iter},
+        "linear": "faer sparse LU (COLAMD, supernodal), symbolic factorisation reused",
+        "eigen": {"method": "shift-invert Krylov-Schur (faer partial_eigen) on faer sparse LU, complex shifts", "nev": case.eigen.nev, "tol": case.eigen.tol,
+                  "convention": "J x = lambda M x, J = dR/dq, M = -dR/d(dq/dt), R = -(weak residual); growth exp(lambda t), lambda in units U/H"},
+        "continuation": "natural parameter in Re from Re = 1, secant predictor, step halving on Newton failure",
+    })
+}
+
+/// Result of `velum steady` for FSI.
+#[derive(Debug, Clone, Serialize)]
+pub struct FsiSteady {
+    pub re_number: f64,
+    pub tip: [f64; 2],
+    pub tip_deflection: [f64; 2],
+    pub continuation: ContinuationReport,
+    pub pressure_drop: f64,
+}
+
+/// Inlet-average minus outlet-average pressure (line averages of nodal pressures).
+pub fn pressure_drop(m: &Fsi, q: &[f64]) -> f64 {
+    use crate::mesh::channel::Boundary;
+    let raw = m.raw(0.0, q);
+    let avg = |bs: &[Boundary]| {
+        let mut s = 0.0;
+        let mut n = 0.0;
+        for b in bs {
+            for &node in m.mesh.boundary(*b) {
+                if let Some(p) = m.mesh.fluid.pressure_index(node) {
+                    s += raw[m.lay.pres(p)];
+                    n += 1.0;
+                }
+            }
+        }
+        if n > 0.0 { s / n } else { 0.0 }
+    };
+    avg(&[Boundary::InletUpper, Boundary::InletLower]) - avg(&[Boundary::Outlet])
+}
+
+pub fn cmd_steady(case: &Case, args: &CaseArgs, out: &OutDir) -> Result<()> {
+    let mut m = build(case)?;
+    let ns = NewtonSettings::from(&case.newton);
+    let re = case.flow.as_ref().map(|f| f.re).unwrap_or(25.2);
+    let pr = Progress::new(args.quiet, 0, "steady");
+    let (q, rep) = steady_base(&mut m, re, &ns, &pr)?;
+    pr.finish();
+    let q0 = m.initial_state();
+    let tip0 = m.tip(&q0);
+    let tip = m.tip(&q);
+    let res = FsiSteady { re_number: re, tip, tip_deflection: [tip[0] - tip0[0], tip[1] - tip0[1]], continuation: rep.clone(), pressure_drop: pressure_drop(&m, &q) };
+    out.write_csv("shape.csv", &["xi", "x", "y"], &m.centreline(&q).iter().map(|p| p.to_vec()).collect::<Vec<_>>())?;
+    out.write_csv("continuation.csv", &["re", "accepted", "newton_iterations"], &rep.steps.iter().map(|s| vec![s.parameter, if s.accepted { 1.0 } else { 0.0 }, s.newton_iterations as f64]).collect::<Vec<_>>())?;
+    if args.vtk { write_vtk(&m, &q, None, &out.file("steady.vtu"))?; }
+    let warnings = if rep.halvings > 0 { vec![format!("continuation halved its step {} times", rep.halvings)] } else { vec![] };
+    let s = summary("steady", case, args, &m, solver_json(case), serde_json::json!({"total_seconds": rep.seconds}), warnings, &res);
+    out.write_json("summary.json", &s)?;
+    if !args.quiet {
+        println!("Re = {re}: tip ({:.8}, {:.8}), deflection ({:.3e}, {:.3e}), pressure drop {:.6}, {} continuation steps ({} halvings), {} Newton iterations, {:.2} s ({} unknowns)",
+            tip[0], tip[1], res.tip_deflection[0], res.tip_deflection[1], res.pressure_drop, rep.steps.len(), rep.halvings, rep.newton_iterations, rep.seconds, m.n_dofs());
+    }
+    Ok(())
+}
+
+/// Eigen settings of a case.
+pub fn eigen_settings(case: &Case) -> EigenSettings { EigenSettings::from(&case.eigen) }
+
+pub fn cmd_eigen(case: &Case, args: &CaseArgs, out: &OutDir, export: Option<&std::path::Path>) -> Result<()> {
+    let mut m = build(case)?;
+    let ns = NewtonSettings::from(&case.newton);
+    let re = case.flow.as_ref().map(|f| f.re).unwrap_or(25.2);
+    let t0 = Instant::now();
+    let pr = Progress::new(args.quiet, 0, "base state");
+    let (q, rep) = steady_base(&mut m, re, &ns, &pr)?;
+    pr.finish();
+    let shifts = fsi_shifts(&m, case);
+    let res = fsi_eigen(&m, &q, &shifts, &eigen_settings(case))?;
+    let total = t0.elapsed().as_secs_f64();
+    if let Some(dir) = export {
+        let mut a = Assembled::default();
+        m.assemble(0.0, &q, &vec![0.0; q.len()], Want::MATRICES, &mut a)?;
+        let d = OutDir::create(dir)?;
+        let j: Vec<f64> = a.k.iter().map(|x| -x).collect();
+        crate::output::write_matrix_market(&d.file("J.mtx"), m.pattern(), &j)?;
+        crate::output::write_matrix_market(&d.file("M.mtx"), m.pattern(), &a.c)?;
+    }
+    write_eigen_outputs(&m, &q, &res, out, args.vtk)?;
+    let mut warnings: Vec<String> = res.eigenvalues.iter().filter(|p| !p.converged).map(|p| format!("eigenvalue {:.6e}{:+.6e}i not converged (residual_rel {:.1e})", p.re, p.im, p.residual_rel)).collect();
+    if res.flutter.is_none() { warnings.push("no converged structural eigenvalue found; add shifts or raise eigen.nev".into()); }
+    let timings = serde_json::json!({"base_state_seconds": rep.seconds, "assembly_seconds": res.assembly_seconds, "eigen_seconds": res.eigen_seconds, "total_seconds": total});
+    let s = summary("eigen", case, args, &m, solver_json(case), timings, warnings, serde_json::json!({"eigen": &res, "base_state": {"continuation": rep, "tip": m.tip(&q)}}));
+    out.write_json("summary.json", &s)?;
+    if !args.quiet {
+        println!("Re = {re}, {} unknowns; {} shifts", m.n_dofs(), shifts.len());
+        println!("{:>22} {:>22} {:>9} {:>7} {:>26}", "sigma", "omega", "resid", "struct", "label");
+        for p in &res.eigenvalues {
+            println!("{:>22.14e} {:>22.14e} {:>9.1e} {:>7.3} {:>26}{}", p.re, p.im, p.residual_rel, p.structure_share, p.label,
+                p.omega_over_invacuo.map(|r| format!("  omega/omega_vac = {r:.5}")).unwrap_or_default());
+        }
+        if let Some(f) = &res.flutter {
+            println!("flutter candidate: lambda = {:.10} {:+.10}i ({}, {})", f.re, f.im, f.label, if f.re > 0.0 { "UNSTABLE" } else { "stable" });
+        }
+        println!("base state {:.2} s, assembly {:.3} s, eigen {:.2} s", rep.seconds, res.assembly_seconds, res.eigen_seconds);
+    }
+    Ok(())
+}
+
+/// Eigenvalues CSV, eigenvector CSVs (structure centreline, real and imaginary parts) and VTK.
+pub fn write_eigen_outputs(m: &Fsi, q: &[f64], res: &FsiEigen, out: &OutDir, vtk: bool) -> Result<()> {
+    out.write_csv_str(
+        "eigenvalues.csv",
+        &["sigma", "omega", "residual", "residual_rel", "converged", "structure_share", "invacuo_mode", "omega_over_invacuo", "label"],
+        &res.eigenvalues.iter().map(|p| vec![
+            format!("{:.15e}", p.re), format!("{:.15e}", p.im), format!("{:.3e}", p.residual), format!("{:.3e}", p.residual_rel), p.converged.to_string(),
+            format!("{:.6}", p.structure_share), p.invacuo_mode.map(|k| k.to_string()).unwrap_or_default(), p.omega_over_invacuo.map(|r| format!("{r:.8}")).unwrap_or_default(), p.label.clone(),
+        ]).collect::<Vec<_>>(),
+    )?;
+    let base = m.centreline(q);
+    for (name, p) in [("leading", &res.leading), ("flutter", &res.flutter)] {
+        let Some(p) = p else { continue };
+        let (re_part, im_part) = mode_shape(m, q, &p.vector);
+        let rows: Vec<Vec<f64>> = base.iter().zip(re_part.iter().zip(&im_part)).map(|(b, (r, i))| vec![b[0], b[1], b[2], r[0], r[1], i[0], i[1]]).collect();
+        out.write_csv(&format!("eigenvector_{name}.csv"), &["xi", "x", "y", "re_dx", "re_dy", "im_dx", "im_dy"], &rows)?;
+        if vtk { write_vtk(m, q, Some(&p.vector), &out.file(&format!("eigenvector_{name}.vtu")))?; }
+    }
+    Ok(())
+}
+
+/// Structural centreline displacement of an eigenvector (real and imaginary
+/// parts), normalised so the largest |displacement| is 1 with the phase making
+/// the largest component real.
+pub fn mode_shape(m: &Fsi, q: &[f64], v: &[c64]) -> (Vec<[f64; 2]>, Vec<[f64; 2]>) {
+    let w = m.structure_weights();
+    let (ir, _) = v.iter().enumerate().fold((0, 0.0f64), |acc, (i, z)| if w[i] > 0.0 && z.norm() > acc.1 { (i, z.norm()) } else { acc });
+    let ph = if v[ir].norm() > 0.0 { v[ir].conj() / v[ir].norm() } else { c64::new(1.0, 0.0) };
+    let base = m.centreline(q);
+    let vmax = v.iter().fold(0.0f64, |a, z| a.max(z.norm())).max(1e-300);
+    let eps = 1e-6 / vmax;
+    let mut parts = Vec::new();
+    for k in 0..2 {
+        let qp: Vec<f64> = q.iter().zip(v).map(|(b, z)| { let zz = z * ph; b + eps * if k == 0 { zz.re } else { zz.im } }).collect();
+        let sh = m.centreline(&qp);
+        parts.push(sh.iter().zip(&base).map(|(s, b)| [(s[1] - b[1]) / eps, (s[2] - b[2]) / eps]).collect::<Vec<_>>());
+    }
+    let amp = parts[0].iter().chain(parts[1].iter()).fold(0.0f64, |a, d| a.max(d[0].hypot(d[1]))).max(1e-300);
+    let norm = |p: &Vec<[f64; 2]>| p.iter().map(|d| [d[0] / amp, d[1] / amp]).collect::<Vec<_>>();
+    (norm(&parts[0]), norm(&parts[1]))
+}
+
+/// VTK of the fluid mesh (deformed) with velocity and pressure; with an
+/// eigenvector, its real and imaginary velocity parts and the mesh displacement.
+pub fn write_vtk(m: &Fsi, q: &[f64], eig: Option<&[c64]>, path: &std::path::Path) -> Result<()> {
+    use crate::vtk::{UnstructuredGrid, Q9_TO_VTK, VTK_BIQUADRATIC_QUAD};
+    let raw = m.raw(0.0, q);
+    let nn = m.mesh.fluid.n_nodes();
+    let pts: Vec<[f64; 2]> = (0..nn).map(|n| [raw[m.lay.pos(n, 0)], raw[m.lay.pos(n, 1)]]).collect();
+    let mut g = UnstructuredGrid::from_2d(&pts);
+    for el in &m.mesh.fluid.elems {
+        let nodes: Vec<usize> = Q9_TO_VTK.iter().map(|&a| el[a]).collect();
+        g.add_cell(VTK_BIQUADRATIC_QUAD, &nodes)?;
+    }
+    g.add_point_vector2("velocity", &(0..nn).map(|n| [raw[m.lay.vel(n, 0)], raw[m.lay.vel(n, 1)]]).collect::<Vec<_>>())?;
+    // pressure: bilinear, interpolate to midside / centre nodes from the corners
+    let mut p = vec![f64::NAN; nn];
+    for n in 0..nn {
+        if let Some(pi) = m.mesh.fluid.pressure_index(n) { p[n] = raw[m.lay.pres(pi)]; }
+    }
+    for el in &m.mesh.fluid.elems {
+        let c = [p[el[0]], p[el[2]], p[el[6]], p[el[8]]];
+        for a in 0..9 {
+            if p[el[a]].is_nan() {
+                let (s, t) = ((a % 3) as f64 - 1.0, (a / 3) as f64 - 1.0);
+                let psi = [0.25 * (1.0 - s) * (1.0 - t), 0.25 * (1.0 + s) * (1.0 - t), 0.25 * (1.0 - s) * (1.0 + t), 0.25 * (1.0 + s) * (1.0 + t)];
+                p[el[a]] = (0..4).map(|k| psi[k] * c[k]).sum();
+            }
+        }
+    }
+    g.add_point_scalar("pressure", p)?;
+    if let Some(v) = eig {
+        for (name, re) in [("re", true), ("im", false)] {
+            let part: Vec<f64> = v.iter().map(|z| if re { z.re } else { z.im }).collect();
+            let r = m.asm.map.expand(&part, Some(&vec![0.0; m.asm.map.n_raw]));
+            g.add_point_vector2(&format!("eigen_velocity_{name}"), &(0..nn).map(|n| [r[m.lay.vel(n, 0)], r[m.lay.vel(n, 1)]]).collect::<Vec<_>>())?;
+            g.add_point_vector2(&format!("eigen_displacement_{name}"), &(0..nn).map(|n| [r[m.lay.pos(n, 0)], r[m.lay.pos(n, 1)]]).collect::<Vec<_>>())?;
+        }
+    }
+    g.write(path)
+}
+
+/// Result of an FSI transient.
+#[derive(Debug, Clone, Serialize)]
+pub struct FsiRun {
+    pub start: String,
+    pub scheme: String,
+    pub dt: f64,
+    pub steps: usize,
+    pub fit: Option<Fit>,
+    /// Fit of the last half of the trace (saturation check).
+    pub fit_late: Option<Fit>,
+    pub tip_initial: [f64; 2],
+    pub tip_base: [f64; 2],
+    /// Work of the fluid on the plate per cycle (structural units), from the fitted period.
+    pub fluid_work_per_cycle: Option<f64>,
+    /// Mean of the same over the whole run divided by cycles, and the relative
+    /// change of the structure's mechanical energy over a cycle.
+    pub fluid_work_total: f64,
+    pub structure_energy_initial: f64,
+    pub structure_energy_final: f64,
+    /// Relative drift of (structure energy - fluid work) for Q = 0 checks (energy balance).
+    pub energy_balance_error: f64,
+    pub newton_iterations_mean: f64,
+    pub seconds_per_step: f64,
+    pub total_seconds: f64,
+    pub base_state_seconds: f64,
+    pub unknowns: usize,
+    #[serde(skip)]
+    pub trace: Vec<Vec<f64>>,
+    #[serde(skip)]
+    pub snapshots: Vec<(f64, Vec<f64>)>,
+}
+
+/// Set up the initial state of a run (and the model's inflow / load state).
+pub fn initial_state(m: &mut Fsi, case: &Case, ns: &NewtonSettings, progress: &Progress) -> Result<(Vec<f64>, Vec<f64>, f64)> {
+    let fsi = case.fsi.as_ref().unwrap();
+    let re = case.flow.as_ref().map(|f| f.re).unwrap_or(25.2);
+    let t0 = Instant::now();
+    let (q0, qbase) = match fsi.start {
+        FsiStart::Paper => {
+            // deflect with no flow (fluid at rest, mesh follows), incremental load
+            m.set_re(re);
+            m.inflow_scale = 0.0;
+            let sym = SymbolicFactor::new(m.pattern())?;
+            let mut lu = SparseLu::new(&sym);
+            let mut q = m.initial_state();
+            let n = case.load.increments.max(1);
+            for i in 1..=n {
+                m.set_load_factor(i as f64 / n as f64);
+                crate::solvers::continuation::solve_here(&*m, &mut q, ns, &sym, &mut lu)?;
+            }
+            m.set_load_factor(0.0);
+            m.inflow_scale = 1.0;
+            m.ramp_time = case.time.ramp_steps as f64 * case.time.dt;
+            let qb = m.initial_state();
+            (q, qb)
+        }
+        FsiStart::BaseMode2 | FsiStart::BaseEigenvector => {
+            let (qb, _) = steady_base(m, re, ns, progress)?;
+            let dq = if fsi.start == FsiStart::BaseMode2 {
+                let (l, _) = m.plate_dims();
+                m.structure_displacement(|xi| (cantilever_mode(2, xi, l), cantilever_mode_slope(2, xi, l)))
+            } else {
+                let shifts = fsi_shifts(m, case);
+                let e = fsi_eigen(m, &qb, &shifts, &eigen_settings(case))?;
+                let f = e.flutter.or(e.leading).ok_or_else(|| VelumError::solver("run", "no eigenvector to perturb along"))?;
+                f.vector.iter().map(|z| z.re).collect()
+            };
+            // scale to the requested tip amplitude
+            let tb = m.tip(&qb);
+            let probe: Vec<f64> = qb.iter().zip(&dq).map(|(a, b)| a + 1e-6 * b).collect();
+            let tp = m.tip(&probe);
+            let unit = ((tp[0] - tb[0]).hypot(tp[1] - tb[1]) / 1e-6).max(1e-300);
+            let s = fsi.perturbation / unit;
+            let q: Vec<f64> = qb.iter().zip(&dq).map(|(a, b)| a + s * b).collect();
+            (q, qb)
+        }
+    };
+    Ok((q0, qbase, t0.elapsed().as_secs_f64()))
+}
+
+/// Integrate the case's transient.
+pub fn run_fsi(m: &mut Fsi, case: &Case, progress: &Progress, n_snapshots: usize) -> Result<FsiRun> {
+    let ns = NewtonSettings::from(&case.newton);
+    let (mut q, qbase, tbase) = initial_state(m, case, &ns, progress)?;
+    let tc = &case.time;
+    let mut stepper = Stepper::new(&*m, tc.scheme, tc.theta, tc.dt, 0.0, ns)?;
+    let tip_base = m.tip(&qbase);
+    let tip0 = m.tip(&q);
+    let (k0, s0) = m.structure_energy(&q);
+    let mut trace = vec![vec![0.0, tip0[0], tip0[1], k0, s0, 0.0, 0.0]];
+    let snap_every = if n_snapshots > 0 { (tc.steps / n_snapshots).max(1) } else { usize::MAX };
+    let mut snaps = vec![(0.0, q.clone())];
+    let mut work = 0.0;
+    let mut p_prev = 0.0;
+    let t0 = Instant::now();
+    for i in 1..=tc.steps {
+        let qn = q.clone();
+        stepper.step(&*m, &mut q)?;
+        // fluid power at the midpoint of the step (trapezoid of end values for BDF2)
+        let qd: Vec<f64> = q.iter().zip(&qn).map(|(a, b)| (a - b) / tc.dt).collect();
+        let qm: Vec<f64> = q.iter().zip(&qn).map(|(a, b)| 0.5 * (a + b)).collect();
+        let p = m.fluid_power(stepper.t - 0.5 * tc.dt, &qm, &qd)?;
+        work += p * tc.dt;
+        p_prev = p;
+        if i % tc.output_every == 0 || i == tc.steps {
+            let tip = m.tip(&q);
+            let (k, s) = m.structure_energy(&q);
+            trace.push(vec![stepper.t, tip[0], tip[1], k, s, work, p]);
+        }
+        if i % snap_every == 0 { snaps.push((stepper.t, q.clone())); }
+        progress.inc(1);
+    }
+    let _ = p_prev;
+    let total = t0.elapsed().as_secs_f64();
+    // fit the transverse tip motion after the ramp (paper start) or from t = 0
+    let t_skip = if m.ramp_time > 0.0 { 2.0 * m.ramp_time } else { 0.0 };
+    let sel: Vec<&Vec<f64>> = trace.iter().filter(|r| r[0] >= t_skip).collect();
+    let tt: Vec<f64> = sel.iter().map(|r| r[0]).collect();
+    let ty: Vec<f64> = sel.iter().map(|r| r[2]).collect();
+    let fit = fit_damped_sinusoid(&tt, &ty);
+    let half = tt.len() / 2;
+    let fit_late = if half > 16 { fit_damped_sinusoid(&tt[half..], &ty[half..]) } else { None };
+    let (kf, sf) = m.structure_energy(&q);
+    let e_init = k0 + s0;
+    let e_fin = kf + sf;
+    let balance = ((e_fin - e_init) - work).abs() / e_init.abs().max(e_fin.abs()).max(1e-300);
+    let work_per_cycle = fit.as_ref().filter(|f| f.omega > 0.0).map(|f| {
+        let period = 2.0 * std::f64::consts::PI / f.omega;
+        let tend = trace.last().unwrap()[0];
+        let w_end = trace.last().unwrap()[5];
+        // work over the last full period
+        let w_start = trace.iter().rev().find(|r| r[0] <= tend - period).map(|r| r[5]).unwrap_or(0.0);
+        w_end - w_start
+    });
+    Ok(FsiRun {
+        start: format!("{:?}", case.fsi.as_ref().unwrap().start),
+        scheme: format!("{:?}", tc.scheme).to_lowercase(),
+        dt: tc.dt,
+        steps: tc.steps,
+        fit,
+        fit_late,
+        tip_initial: tip0,
+        tip_base,
+        fluid_work_per_cycle: work_per_cycle,
+        fluid_work_total: work,
+        structure_energy_initial: e_init,
+        structure_energy_final: e_fin,
+        energy_balance_error: balance,
+        newton_iterations_mean: stepper.total_newton_iterations as f64 / tc.steps as f64,
+        seconds_per_step: total / tc.steps as f64,
+        total_seconds: total,
+        base_state_seconds: tbase,
+        unknowns: m.n_dofs(),
+        trace,
+        snapshots: snaps,
+    })
+}
+
+pub fn cmd_run(case: &Case, args: &CaseArgs, out: &OutDir) -> Result<()> {
+    let mut m = build(case)?;
+    let pr = Progress::new(args.quiet, case.time.steps as u64, "run");
+    let res = run_fsi(&mut m, case, &pr, if args.vtk { 20 } else { 0 })?;
+    pr.finish();
+    out.write_csv("trace.csv", &["t", "tip_x", "tip_y", "structure_kinetic", "structure_strain", "fluid_work", "fluid_power"], &res.trace)?;
+    if args.vtk {
+        let mut entries = Vec::new();
+        for (k, (t, q)) in res.snapshots.iter().enumerate() {
+            let name = format!("run_{k:04}.vtu");
+            write_vtk(&m, q, None, &out.file(&name))?;
+            entries.push((*t, name));
+        }
+        crate::vtk::write_pvd(&out.file("run.pvd"), &entries)?;
+    }
+    let mut warnings = Vec::new();
+    match &res.fit {
+        Some(f) if !f.trustworthy => warnings.push(format!("growth-rate fit not trustworthy: {}", f.reasons.join("; "))),
+        None => warnings.push("no oscillation found in the tip trace".into()),
+        _ => {}
+    }
+    if case.time.scheme == TimeScheme::Bdf2 {
+        warnings.push("BDF2 damps oscillations by about (omega dt)^4/(4 dt): the fitted growth rate is biased low at coarse dt".into());
+    }
+    let w2 = m.invacuo_omega(2);
+    let results = serde_json::json!({"run": &res, "invacuo_omega_mode2": w2,
+        "omega_over_invacuo_mode2": res.fit.as_ref().map(|f| f.omega / w2), "params": m.params});
+    let timings = serde_json::json!({"total_seconds": res.total_seconds, "seconds_per_step": res.seconds_per_step, "base_state_seconds": res.base_state_seconds});
+    let solver = serde_json::json!({"time": {"scheme": res.scheme, "dt": res.dt, "steps": res.steps, "theta": case.time.theta, "ramp_steps": case.time.ramp_steps}, "solver": solver_json(case)});
+    let s = summary("run", case, args, &m, solver, timings, warnings, results);
+    out.write_json("summary.json", &s)?;
+    if !args.quiet {
+        if let Some(f) = &res.fit {
+            println!("growth rate {:.6e} +- {:.1e}, omega {:.6} ({:.4} of in-vacuo mode 2 = {:.6}), quality {:.6}, {}; fluid work per cycle {:.3e}; {:.3} s/step ({} unknowns)",
+                f.growth_rate, f.growth_rate_stderr, f.omega, f.omega / w2, w2, f.quality, if f.trustworthy { "trustworthy".to_string() } else { format!("NOT trustworthy: {}", f.reasons.join("; ")) },
+                res.fluid_work_per_cycle.unwrap_or(f64::NAN), res.seconds_per_step, res.unknowns);
+        } else {
+            note(false, "no fit");
+        }
+    }
+    Ok(())
+}
+
+/// Result of `velum track` for FSI.
+#[derive(Debug, Clone, Serialize)]
+pub struct FsiTrack {
+    pub re_values: Vec<f64>,
+    pub track: TrackResult,
+    pub initial_scan: Vec<FsiPair>,
+    pub total_seconds: f64,
+    pub unknowns: usize,
+}
+
+/// Sweep Re and locate the onset.
+pub fn track_fsi(m: &mut Fsi, case: &Case, progress: &Progress) -> Result<FsiTrack> {
+    let t0 = Instant::now();
+    let tr = case.track.clone().ok_or_else(|| VelumError::case("track", "section [track] (re_start, re_end, steps) is required for velum track"))?;
+    let ns = NewtonSettings::from(&case.newton);
+    let (mut q, _) = steady_base(m, tr.re_start, &ns, progress)?;
+    let shifts = fsi_shifts(m, case);
+    let scan = fsi_eigen(m, &q, &shifts, &eigen_settings(case))?;
+    // branches: the structural modes (omega > 0), one per in-vacuo mode, plus the leading fluid mode
+    let mut init: Vec<(EigenPair, String)> = Vec::new();
+    let mut seen = Vec::new();
+    let mut structural: Vec<&FsiPair> = scan.eigenvalues.iter().filter(|p| p.converged && p.structure_share >= 0.5 && p.im > 1e-9).collect();
+    structural.sort_by(|a, b| b.re.partial_cmp(&a.re).unwrap());
+    for p in structural {
+        let k = p.invacuo_mode.unwrap_or(0);
+        if seen.contains(&k) { continue; }
+        seen.push(k);
+        init.push((EigenPair { re: p.re, im: p.im, residual: p.residual, residual_rel: p.residual_rel, converged: true, shift: p.shift, vector: p.vector.clone() }, p.label.clone()));
+    }
+    if init.is_empty() {
+        return Err(VelumError::solver("track", format!("no structural eigenvalue found at Re = {}; add shifts", tr.re_start)));
+    }
+    let n = tr.steps.max(1);
+    let ps: Vec<f64> = (1..=n).map(|i| tr.re_start + (tr.re_end - tr.re_start) * i as f64 / n as f64).collect();
+    let mut es = eigen_settings(case);
+    es.nev = es.nev.min(6).max(3);
+    let st = TrackSettings {
+        eigen: es,
+        p_tol: tr.re_tol,
+        max_refine: 60,
+        cont: continuation_settings(tr.re_end.max(tr.re_start)),
+        newton: ns,
+        min_overlap: 0.5,
+    };
+    let w = m.structure_weights();
+    let res = track(m, &mut q, &ps, &init, &w, &st, |msg| progress.set_message(msg.to_string()))?;
+    let mut ps_all = vec![tr.re_start];
+    ps_all.extend(ps);
+    Ok(FsiTrack { re_values: ps_all, track: res, initial_scan: scan.eigenvalues, total_seconds: t0.elapsed().as_secs_f64(), unknowns: m.n_dofs() })
+}
+
+pub fn cmd_track(case: &Case, args: &CaseArgs, out: &OutDir) -> Result<()> {
+    let mut m = build(case)?;
+    let pr = Progress::new(args.quiet, 0, "track");
+    let res = track_fsi(&mut m, case, &pr)?;
+    pr.finish();
+    let mut rows = Vec::new();
+    for b in &res.track.branches {
+        for p in &b.points {
+            rows.push(vec![b.id.to_string(), b.label.clone(), format!("{:.12e}", p.p), format!("{:.15e}", p.re), format!("{:.15e}", p.im), format!("{:.3e}", p.residual_rel), format!("{:.4}", p.overlap)]);
+        }
+    }
+    out.write_csv_str("loci.csv", &["branch", "label", "re", "sigma", "omega", "residual_rel", "overlap"], &rows)?;
+    if args.figures { crate::commands::figures_fsi::loci_figures(&res, &m, out, &format!("{} (level {})", case.name(), m.mesh.level))?; }
+    let timings = serde_json::json!({"total_seconds": res.total_seconds, "base_seconds": res.track.seconds_base, "eigen_seconds": res.track.seconds_eigen});
+    let onset = res.track.onset.as_ref().map(|o| serde_json::json!({"re_c": o.p_c, "omega_c": o.omega_c, "bracket": o.bracket, "solves": o.solves, "converged": o.converged, "sigma_at_re_c": o.sigma_at_p_c, "branch": res.track.branches[o.branch].label}));
+    let mut warnings = res.track.warnings.clone();
+    if onset.is_none() { warnings.push("no sign change of Re(lambda) on any tracked branch in the sweep".into()); }
+    let s = summary("track", case, args, &m, solver_json(case), timings, warnings, serde_json::json!({"onset": onset, "track": &res}));
+    out.write_json("summary.json", &s)?;
+    if !args.quiet {
+        match &res.track.onset {
+            Some(o) => println!("onset: Re_c = {:.8}, omega_c = {:.8} (branch {}), bracket [{:.8}, {:.8}], {} refinement solves, {} eigen solves in all, {:.1} s, {} unknowns",
+                o.p_c, o.omega_c, res.track.branches[o.branch].label, o.bracket[0], o.bracket[1], o.solves, res.track.eigen_solves, res.total_seconds, res.unknowns),
+            None => println!("no onset in [{}, {}]", res.re_values[0], res.re_values.last().unwrap()),
+        }
+    }
+    Ok(())
+}
+
+pub fn cmd_check_jacobian(case: &Case, args: &CaseArgs, out: &OutDir, eps: f64, perturb: f64) -> Result<()> {
+    let mut m = build(case)?;
+    m.set_load_factor(0.5);
+    let q0 = m.initial_state();
+    let w = crate::commands::check::wiggle;
+    let q: Vec<f64> = q0.iter().enumerate().map(|(i, v)| v + perturb * w(i, 1)).collect();
+    let qd: Vec<f64> = (0..q.len()).map(|i| perturb * w(i, 2)).collect();
+    let res = crate::solvers::jacobian_check::check(&m as &dyn System, 0.0, &q, &qd, eps, 1500)?;
+    if !args.quiet {
+        println!("{:>20} {:>20} {:>12} {:>12}", "rows", "cols", "K rel.err", "C rel.err");
+        for b in res.blocks.iter().filter(|b| b.jacobian_scale > 0.0 || b.mass_scale > 0.0) {
+            println!("{:>20} {:>20} {:>12.3e} {:>12.3e}", b.rows, b.cols, b.jacobian_error, b.mass_error);
+        }
+        println!("worst: K {:.3e}, C {:.3e} ({} of {} columns). Coupling blocks scale with Q; check them with --set fsi.q=0.01 to lift them above round-off.",
+            res.worst_jacobian, res.worst_mass, res.columns_checked, res.n);
+    }
+    let s = summary("check-jacobian", case, args, &m, serde_json::json!({"eps": eps, "perturbation": perturb}), serde_json::json!({}), vec![], &res);
+    out.write_json("summary.json", &s)?;
+    Ok(())
+}
+
+/// The FSI model as a Parametric trait object (for generic solvers).
+pub fn as_parametric(m: &mut Fsi) -> &mut dyn Parametric { m }
