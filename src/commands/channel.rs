@@ -5,7 +5,7 @@
 //!   Re from a Stokes solve; pressure drop dp = <p>_inlets - <p>_outlet (line
 //!   averages) and the force of the fluid on the plate from the consistent
 //!   reaction (fluid momentum residual summed over the plate nodes, clamp
-//!   section weighted 1/2); `run`: transient from rest with the inflow ramped
+//!   section weighted h_p/(h_s + h_p), see `models::channel`); `run`: transient from rest with the inflow ramped
 //!   over time.ramp_steps steps; `eigen`: modes about the steady flow;
 //!   `check-jacobian`: the assembled K, C with the plate's control points as
 //!   free unknowns (positions deflected, velocities nonzero) so that the shape
@@ -237,7 +237,7 @@ pub fn cmd_steady(case: &Case, args: &CaseArgs, out: &OutDir) -> Result<()> {
                 "steady": &res,
                 "definitions": {
                     "pressure_drop": "line average of p over both inlets (x = 0) minus line average over the outlet (x = L); pressure scale mu U/H",
-                    "drag_lift": "force of the fluid on the plate (x in [x_c, x_t], all faces) from the consistent reaction: minus the raw fluid momentum residual summed over the plate nodes, clamp-section nodes weighted 1/2; force per unit depth on mu U"
+                    "drag_lift": "force of the fluid on the plate (x in [x_c, x_t], all faces) from the consistent reaction: minus the raw fluid momentum residual summed over the plate nodes, clamp-section nodes weighted h_p/(h_s+h_p) with h_s, h_p the adjacent splitter/plate element lengths; force per unit depth on mu U"
                 }
             });
             let timings = serde_json::json!({"total_seconds": res.total_seconds, "seconds_per_jacobian": res.seconds_per_jacobian, "seconds_per_lu": res.seconds_per_lu});
@@ -552,7 +552,8 @@ pub fn cmd_eigen(case: &Case, args: &CaseArgs, out: &OutDir, export: Option<&std
 fn wiggle(i: usize, seed: u64) -> f64 { crate::commands::check::wiggle(i, seed) }
 
 /// Check of the channel model with free control points at a deflected,
-/// moving plate (tip deflection 0.1, rotation 0.2), perturbed by `perturb`.
+/// moving plate (tip deflection 0.1, rotation 0.2); velocities, pressures and
+/// control velocities perturbed by `perturb`.
 pub fn check_channel(case: &Case, eps: f64, perturb: f64, max_columns: usize) -> Result<(JacobianCheck, ModelInfo)> {
     let ch = build_channel(case, PlateMotion::FreeControls, 0.0)?;
     let g: ChannelSection = case.channel.clone().unwrap_or_default();
@@ -568,7 +569,12 @@ pub fn check_channel(case: &Case, eps: f64, perturb: f64, max_columns: usize) ->
         }
     }
     let mut q = ch.model.restrict(&raw);
-    for (i, v) in q.iter_mut().enumerate() { *v += perturb * wiggle(i, 1); }
+    // perturb velocities, pressures and control velocities; the control
+    // positions keep the smooth deflected shape (random moves of the order of
+    // the smallest elements would make the elements nearly degenerate)
+    for (i, v) in q.iter_mut().enumerate() {
+        if ch.dof_field(i) != 3 { *v += perturb * wiggle(i, 1); }
+    }
     let qd: Vec<f64> = (0..q.len()).map(|i| perturb * wiggle(i, 2)).collect();
     let r = check(&ch, 0.0, &q, &qd, eps, max_columns)?;
     Ok((r, channel_info(&ch)))

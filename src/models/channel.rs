@@ -31,7 +31,10 @@
 //! and the force of the fluid on the plate from the consistent reaction
 //! F = - sum_n g_n r_u(n), r_u the raw momentum residual of node n (which is
 //! int (sigma n_fluid) phi_n ds at a converged state), g_n = 1 on the plate
-//! faces and 1/2 on the clamp section, where the plate meets the splitter.
+//! faces and h_p/(h_s + h_p) on the clamp section, where the plate meets the
+//! splitter (h_s, h_p the adjacent splitter and plate element lengths: the
+//! weight function g_h then integrates exactly to the plate's share of the
+//! two elements, so the splitter/plate split of the wall shear is O(h^2)).
 //! Drag = F_x, lift = F_y.
 
 use crate::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
@@ -458,13 +461,20 @@ impl ChannelFlow {
             _ => if ramp > 0.0 { Some(Box::new(ramp_fn)) } else { None },
         };
         let model = FluidModel::new(mesh.fluid.clone(), lay, kernel, db, time_offsets)?;
-        // plate force nodes: union of the plate faces, clamp section weighted 1/2
+        // plate force nodes: union of the plate faces; the clamp-section node is
+        // shared with the splitter face and weighted h_p / (h_s + h_p) (h_s, h_p:
+        // lengths of the adjacent splitter and plate elements), which makes the
+        // weight function integrate exactly to the plate's extent on those two elements
+        let xs = &mesh.xs;
+        let ic = xs.iter().position(|&x| x == mesh.geom.x_clamp).unwrap_or(1).max(1);
+        let (hs, hp) = (xs[ic] - xs[ic - 1], xs[(ic + 1).min(xs.len() - 1)] - xs[ic]);
+        let wc = hp / (hs + hp);
         let mut plate_nodes: Vec<(usize, f64)> = Vec::new();
         for b in [Boundary::PlateUpper, Boundary::PlateLower, Boundary::PlateTip] {
             for &n in mesh.boundary(b) {
                 if plate_nodes.iter().any(|p| p.0 == n) { continue; }
                 let at_clamp = mesh.node_control(n).map(|c| mesh.control_points()[c].at_clamp).unwrap_or(false);
-                plate_nodes.push((n, if at_clamp { 0.5 } else { 1.0 }));
+                plate_nodes.push((n, if at_clamp { wc } else { 1.0 }));
             }
         }
         Ok(ChannelFlow { mesh, model, params, inflow, plate_nodes, free_controls: free })
