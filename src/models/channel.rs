@@ -199,6 +199,109 @@ pub fn apply_channel_bcs(db: &mut DofMapBuilder, mesh: &ChannelMesh, lay: &Fluid
     inflow
 }
 
+/// The fluid element residuals summed into the raw rows of `lay` (no
+/// constraints): at a converged state the momentum entry of a Dirichlet node
+/// is its consistent reaction int (sigma n_fluid) phi_n ds. `raw`, `rate` are
+/// full raw vectors (values and rates); the result has length `raw.len()`.
+pub fn fluid_residual_raw(kernel: &FluidKernel, mesh: &FluidMesh, lay: &FluidLayout, raw: &[f64], rate: &[f64]) -> Vec<f64> {
+    let mut r = vec![0.0; raw.len()];
+    let mut ql = [0.0; N_LOCAL];
+    let mut vl = [0.0; N_LOCAL];
+    let mut eo = ElemOut::new(N_LOCAL);
+    for (e, el) in mesh.elems.iter().enumerate() {
+        let mut loc = [0usize; N_LOCAL];
+        for a in 0..9 {
+            for k in 0..2 {
+                loc[lu(a, k)] = lay.vel(el[a], k);
+                loc[lx(a, k)] = lay.pos(el[a], k);
+            }
+        }
+        for (c, &a) in CORNERS.iter().enumerate() {
+            loc[lp(c)] = lay.pres(mesh.pressure[el[a]]);
+        }
+        for (j, &a) in loc.iter().enumerate() {
+            ql[j] = raw[a];
+            vl[j] = rate[a];
+        }
+        eo.reset(N_LOCAL, false);
+        kernel.eval(e, &ql, &vl, &mut eo);
+        for (j, &a) in loc.iter().enumerate() {
+            r[a] += eo.r[j];
+        }
+    }
+    r
+}
+
+/// Pressure drop <p>_inlets - <p>_outlet: line averages (trapezoidal, exact for
+/// the piecewise linear boundary trace of the bilinear pressure) over both
+/// inlets together and over the outlet, from a raw vector.
+pub fn pressure_drop(mesh: &ChannelMesh, lay: &FluidLayout, raw: &[f64]) -> f64 {
+    let line = |b: Boundary| -> (f64, f64) {
+        let mut pts: Vec<(f64, f64)> = mesh.boundary(b).iter()
+            .filter_map(|&n| mesh.fluid.pressure_index(n).map(|m| (raw[lay.pos(n, 1)], raw[lay.pres(m)])))
+            .collect();
+        pts.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap_or(std::cmp::Ordering::Equal));
+        let mut int = 0.0;
+        let mut len = 0.0;
+        for w in pts.windows(2) {
+            let dy = w[1].0 - w[0].0;
+            int += 0.5 * (w[0].1 + w[1].1) * dy;
+            len += dy;
+        }
+        (int, len)
+    };
+    let (iu, lu_) = line(Boundary::InletUpper);
+    let (il, ll) = line(Boundary::InletLower);
+    let (io, lo) = line(Boundary::Outlet);
+    (iu + il) / (lu_ + ll) - io / lo
+}
+
+/// (node, weight) pairs of the plate force sum: the union of the plate faces;
+/// the clamp-section node, shared with the splitter face, is weighted
+/// h_p / (h_s + h_p) (h_s, h_p: lengths of the adjacent splitter and plate
+/// elements), which makes the weight function integrate exactly to the
+/// plate's share of those two elements.
+pub fn plate_force_weights(mesh: &ChannelMesh) -> Vec<(usize, f64)> {
+    let xs = &mesh.xs;
+    let ic = xs.iter().position(|&x| x == mesh.geom.x_clamp).unwrap_or(1).max(1);
+    let (hs, hp) = (xs[ic] - xs[ic - 1], xs[(ic + 1).min(xs.len() - 1)] - xs[ic]);
+    let wc = hp / (hs + hp);
+    let mut out: Vec<(usize, f64)> = Vec::new();
+    for b in [Boundary::PlateUpper, Boundary::PlateLower, Boundary::PlateTip] {
+        for &n in mesh.boundary(b) {
+            if out.iter().any(|p| p.0 == n) { continue; }
+            let at_clamp = mesh.node_control(n).map(|c| mesh.control_points()[c].at_clamp).unwrap_or(false);
+            out.push((n, if at_clamp { wc } else { 1.0 }));
+        }
+    }
+    out
+}
+
+/// Force of the fluid on the plate from a raw residual `r` of
+/// [`fluid_residual_raw`]: F = - sum_n g_n r_u(n).
+pub fn plate_force(weights: &[(usize, f64)], lay: &FluidLayout, r: &[f64]) -> [f64; 2] {
+    let mut f = [0.0; 2];
+    for &(n, w) in weights {
+        f[0] -= w * r[lay.vel(n, 0)];
+        f[1] -= w * r[lay.vel(n, 1)];
+    }
+    f
+}
+
+/// Offsets of a linear inflow ramp: the inflow raw dofs `inflow` (full values)
+/// are scaled by min(t / ramp_time, 1) (with the matching rate).
+pub fn ramp_offsets(inflow: Vec<(usize, f64)>, ramp_time: f64) -> impl Fn(f64, &mut Offsets) + Send + Sync + Clone {
+    move |t: f64, o: &mut Offsets| {
+        if ramp_time > 0.0 {
+            let (f, fd) = if t < ramp_time { (t.max(0.0) / ramp_time, if t >= 0.0 { 1.0 / ramp_time } else { 0.0 }) } else { (1.0, 0.0) };
+            for &(a, v) in &inflow {
+                o.value[a] = f * v;
+                o.rate[a] = fd * v;
+            }
+        }
+    }
+}
+
 /// Time-dependent offsets: called with (t, offsets) on a copy of the built offsets.
 pub type OffsetFn = Box<dyn Fn(f64, &mut Offsets) + Send + Sync>;
 
@@ -278,24 +381,7 @@ impl FluidModel {
     /// raw momentum residual at a Dirichlet node is its consistent reaction.
     pub fn raw_residual(&self, t: f64, q: &[f64], qdot: &[f64]) -> Vec<f64> {
         let (raw, rate) = self.raw_state(t, q, qdot);
-        let conn = &self.asm.blocks()[0];
-        let mut r = vec![0.0; raw.len()];
-        let mut ql = vec![0.0; N_LOCAL];
-        let mut vl = vec![0.0; N_LOCAL];
-        let mut eo = ElemOut::new(N_LOCAL);
-        for e in 0..conn.n_elem() {
-            let loc = &conn.raw[e * N_LOCAL..(e + 1) * N_LOCAL];
-            for (j, &a) in loc.iter().enumerate() {
-                ql[j] = raw[a];
-                vl[j] = rate[a];
-            }
-            eo.reset(N_LOCAL, false);
-            self.kernel.eval(e, &ql, &vl, &mut eo);
-            for (j, &a) in loc.iter().enumerate() {
-                r[a] += eo.r[j];
-            }
-        }
-        r
+        fluid_residual_raw(&self.kernel, &self.mesh, &self.layout, &raw, &rate)
     }
 
     /// L2 errors of velocity and pressure (pressure up to a constant) against
@@ -408,16 +494,7 @@ impl ChannelFlow {
         kernel.shape_derivatives = free;
         // time-dependent offsets
         let ramp = params.ramp_time;
-        let infl = inflow.clone();
-        let ramp_fn = move |t: f64, o: &mut Offsets| {
-            if ramp > 0.0 {
-                let (f, fd) = if t < ramp { (t.max(0.0) / ramp, if t >= 0.0 { 1.0 / ramp } else { 0.0 }) } else { (1.0, 0.0) };
-                for &(a, v) in &infl {
-                    o.value[a] = f * v;
-                    o.rate[a] = fd * v;
-                }
-            }
-        };
+        let ramp_fn = ramp_offsets(inflow.clone(), ramp);
         let time_offsets: Option<OffsetFn> = match motion {
             PlateMotion::Prescribed(pf) => {
                 // precompute the update and the plate nodes
@@ -461,22 +538,7 @@ impl ChannelFlow {
             _ => if ramp > 0.0 { Some(Box::new(ramp_fn)) } else { None },
         };
         let model = FluidModel::new(mesh.fluid.clone(), lay, kernel, db, time_offsets)?;
-        // plate force nodes: union of the plate faces; the clamp-section node is
-        // shared with the splitter face and weighted h_p / (h_s + h_p) (h_s, h_p:
-        // lengths of the adjacent splitter and plate elements), which makes the
-        // weight function integrate exactly to the plate's extent on those two elements
-        let xs = &mesh.xs;
-        let ic = xs.iter().position(|&x| x == mesh.geom.x_clamp).unwrap_or(1).max(1);
-        let (hs, hp) = (xs[ic] - xs[ic - 1], xs[(ic + 1).min(xs.len() - 1)] - xs[ic]);
-        let wc = hp / (hs + hp);
-        let mut plate_nodes: Vec<(usize, f64)> = Vec::new();
-        for b in [Boundary::PlateUpper, Boundary::PlateLower, Boundary::PlateTip] {
-            for &n in mesh.boundary(b) {
-                if plate_nodes.iter().any(|p| p.0 == n) { continue; }
-                let at_clamp = mesh.node_control(n).map(|c| mesh.control_points()[c].at_clamp).unwrap_or(false);
-                plate_nodes.push((n, if at_clamp { wc } else { 1.0 }));
-            }
-        }
+        let plate_nodes = plate_force_weights(&mesh);
         Ok(ChannelFlow { mesh, model, params, inflow, plate_nodes, free_controls: free })
     }
 
@@ -507,39 +569,16 @@ impl ChannelFlow {
         )
     }
 
-    /// Pressure drop <p>_inlets - <p>_outlet (line averages).
+    /// Pressure drop <p>_inlets - <p>_outlet (line averages), see [`pressure_drop`].
     pub fn pressure_drop(&self, t: f64, q: &[f64]) -> f64 {
         let (raw, _) = self.model.raw_state(t, q, &vec![0.0; q.len()]);
-        let line = |b: Boundary| -> (f64, f64) {
-            let mut pts: Vec<(f64, f64)> = self.mesh.boundary(b).iter()
-                .filter_map(|&n| self.mesh.fluid.pressure_index(n).map(|m| (raw[self.model.layout.pos(n, 1)], raw[self.model.layout.pres(m)])))
-                .collect();
-            pts.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap_or(std::cmp::Ordering::Equal));
-            let mut int = 0.0;
-            let mut len = 0.0;
-            for w in pts.windows(2) {
-                let dy = w[1].0 - w[0].0;
-                int += 0.5 * (w[0].1 + w[1].1) * dy;
-                len += dy;
-            }
-            (int, len)
-        };
-        let (iu, lu_) = line(Boundary::InletUpper);
-        let (il, ll) = line(Boundary::InletLower);
-        let (io, lo) = line(Boundary::Outlet);
-        (iu + il) / (lu_ + ll) - io / lo
+        pressure_drop(&self.mesh, &self.model.layout, &raw)
     }
 
-    /// Force of the fluid on the plate [F_x, F_y] from the consistent reaction.
+    /// Force of the fluid on the plate [F_x, F_y] from the consistent reaction, see [`plate_force`].
     pub fn plate_force(&self, t: f64, q: &[f64], qdot: &[f64]) -> [f64; 2] {
         let r = self.model.raw_residual(t, q, qdot);
-        let lay = &self.model.layout;
-        let mut f = [0.0; 2];
-        for &(n, w) in &self.plate_nodes {
-            f[0] -= w * r[lay.vel(n, 0)];
-            f[1] -= w * r[lay.vel(n, 1)];
-        }
-        f
+        plate_force(&self.plate_nodes, &self.model.layout, &r)
     }
 }
 
