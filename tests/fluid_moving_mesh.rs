@@ -115,11 +115,17 @@ fn explicit_stations_are_honoured() {
 }
 
 /// Prescribed transverse plate motion: each control point moves by
-/// (0, a(t) (xi/l)^2), a(t) = amp sin(omega t).
-fn transverse_motion(mesh: &ChannelMesh, amp: f64, omega: f64) -> impl Fn(f64) -> [Vec<[f64; 2]>; 3] + Send + Sync {
+/// (0, a(t) (xi/l)^2), a(t) = amp sin(omega t), or amp (1 - cos(omega t))/2
+/// when `from_rest` (position and velocity zero at t = 0).
+fn transverse_motion(mesh: &ChannelMesh, amp: f64, omega: f64, from_rest: bool) -> impl Fn(f64) -> [Vec<[f64; 2]>; 3] + Send + Sync {
     let refs: Vec<([f64; 2], f64)> = mesh.control_points().iter().map(|c| (c.reference, (c.lagrangian[0] / 1.6).powi(2))).collect();
     move |t: f64| {
-        let (a, ad, add) = (amp * (omega * t).sin(), amp * omega * (omega * t).cos(), -amp * omega * omega * (omega * t).sin());
+        let (s, c) = ((omega * t).sin(), (omega * t).cos());
+        let (a, ad, add) = if from_rest {
+            (0.5 * amp * (1.0 - c), 0.5 * amp * omega * s, 0.5 * amp * omega * omega * c)
+        } else {
+            (amp * s, amp * omega * c, -amp * omega * omega * s)
+        };
         [
             refs.iter().map(|(r, s)| [r[0], r[1] + a * s]).collect(),
             refs.iter().map(|(_, s)| [0.0, ad * s]).collect(),
@@ -151,7 +157,7 @@ fn geometric_conservation_uniform_flow_on_moving_channel_mesh() {
                 }
             }
             set_pressure_algebraic(&mut db, &lay);
-            let motion = transverse_motion(&mesh, 0.3, 2.0);
+            let motion = transverse_motion(&mesh, 0.3, 2.0, false);
             let upd: Vec<(Vec<(usize, f64)>, [f64; 2])> = (0..mesh.fluid.n_nodes()).map(|n| { let (w, c) = mesh.update_weights(n); (w.to_vec(), c) }).collect();
             let tf: OffsetFn = Box::new(move |t: f64, o: &mut Offsets| {
                 let [p, pd, _] = motion(t);
@@ -265,5 +271,57 @@ fn assembled_jacobian_with_shape_derivatives_matches_finite_differences() {
         assert!(res.blocks.iter().any(|b| b.rows == "velocity" && b.cols == "control position" && b.jacobian_scale > 1e-3));
         assert!(res.blocks.iter().any(|b| b.rows == "velocity" && b.cols == "control position" && b.mass_scale > 1e-3));
         assert!(res.worst_jacobian < 1e-6 && res.worst_mass < 1e-6);
+    }
+}
+
+#[test]
+fn prescribed_plate_motion_channel_transient() {
+    // the rigid-plate steady flow, then the plate oscillates transversally;
+    // BDF2 steps at Re = 25.2, St = 0.8: the plate's fluid nodes follow the
+    // node update of P(t) and carry u = St dP/dt
+    use velum::models::channel::{ChannelFlow, ChannelFlowParams, PlateMotion};
+    use velum::solvers::linear::{SparseLu, SymbolicFactor};
+    use velum::solvers::newton;
+    use velum::solvers::time::SteadyProblem;
+    for variant in [ChannelVariant::Thick, ChannelVariant::Slit] {
+        let mesh = ChannelMesh::build(&geom(variant), variant, 1, &ChannelMeshOpts::default()).unwrap();
+        let motion = transverse_motion(&mesh, 0.2, 3.0, true);
+        let check_motion = transverse_motion(&mesh, 0.2, 3.0, true);
+        let params = ChannelFlowParams { re: 25.2, st: 0.8, u_upper: 1.0, u_lower: 1.0, ramp_time: 0.0 };
+        let ch = ChannelFlow::new(mesh.clone(), params, PlateMotion::Prescribed(Box::new(motion))).unwrap();
+        // at t = 0 the plate is at rest in its reference position: start from the rigid-plate flow
+        let rigid = ChannelFlow::new(mesh.clone(), params, PlateMotion::Rigid).unwrap();
+        let mut q = rigid.initial_guess();
+        let sym = SymbolicFactor::new(velum::solvers::System::pattern(&rigid)).unwrap();
+        let mut lu = SparseLu::new(&sym);
+        newton::solve(&SteadyProblem { sys: &rigid, t: 0.0 }, &mut q, &sym, &mut lu, &NewtonSettings::default()).unwrap();
+        let fr = rigid.plate_force(0.0, &q, &vec![0.0; q.len()]);
+        assert_eq!(q.len(), velum::solvers::System::n_dofs(&ch));
+        let mut st = Stepper::new(&ch, TimeScheme::Bdf2, 0.5, 0.05, 0.0, NewtonSettings::default()).unwrap();
+        let lay = ch.model.layout;
+        let mut lift_max = 0.0f64;
+        for _ in 0..10 {
+            st.step(&ch, &mut q).unwrap();
+            let (raw, rate) = ch.model.raw_state(st.t, &q, &st.rate(&q));
+            let [p, pd, _] = check_motion(st.t);
+            let x = mesh.positions(&p);
+            let mut e = 0.0f64;
+            for n in 0..mesh.fluid.n_nodes() {
+                for k in 0..2 {
+                    e = e.max((raw[lay.pos(n, k)] - x[n][k]).abs());
+                    if let Some(c) = mesh.node_control(n) {
+                        e = e.max((raw[lay.vel(n, k)] - 0.8 * pd[c][k]).abs());
+                    }
+                }
+            }
+            assert!(e < 1e-13, "{variant:?}: boundary kinematics off by {e}");
+            assert!(rate.iter().all(|v| v.is_finite()));
+            assert!(mesh.fluid.min_jacobian(&x).min_det > 0.0);
+            let f = ch.plate_force(st.t, &q, &st.rate(&q));
+            lift_max = lift_max.max(f[1].abs());
+        }
+        println!("{variant:?}: drag at rest {:.6}, lift up to {lift_max:.3} while the plate oscillates", fr[0]);
+        // the moving plate feels a transverse force (zero for the plate at rest)
+        assert!(fr[1].abs() < 1e-8 && lift_max > 1.0);
     }
 }
