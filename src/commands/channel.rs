@@ -20,7 +20,7 @@
 //!   bisects Re(lambda) = 0 in [re_start, re_end] for the critical Re.
 
 use crate::assembly::{Assembled, Want};
-use crate::case::{Case, ChannelSection, ProblemKind, TimeScheme};
+use crate::case::{Case, ChannelSection, ProblemKind};
 use crate::cli::CaseArgs;
 use crate::error::{Result, VelumError};
 use crate::mesh::channel::{Boundary, CantileverShape, ChannelMesh, ChannelMeshOpts};
@@ -607,9 +607,4 @@ pub fn cmd_check_jacobian(case: &Case, args: &CaseArgs, out: &OutDir, eps: f64, 
         serde_json::json!({}), vec![], &res);
     out.write_json("summary.json", &s)?;
     Ok(())
-}
-
-/// Time scheme name (for figures and summaries).
-pub fn scheme_name(s: TimeScheme) -> &'static str {
-    match s { TimeScheme::Midpoint => "midpoint", TimeScheme::Theta => "theta", TimeScheme::Bdf2 => "bdf2" }
 }

@@ -1,4 +1,4 @@
-//! Timings of the fluid stack (run: cargo run --release --example fluid_timing).
+//! Timings of the fluid stack (run: cargo test --release --test fluid_timing -- --ignored --nocapture).
 //! Kernel: one element, K and C, median of repeated evaluations (one thread).
 //! Assembly: K and C of the whole channel (rayon, all cores). LU: numeric
 //! factorisation with the symbolic analysis reused (faer, sequential).
@@ -12,7 +12,9 @@ use velum::physics::{ElemOut, Kernel};
 use velum::solvers::linear::{SparseLu, SymbolicFactor};
 use velum::solvers::System;
 
-fn main() {
+#[test]
+#[ignore]
+fn fluid_timings() {
     // kernel
     for shape in [true, false] {
         let mut k = FluidKernel::new(25.2, 1.0);
