@@ -29,9 +29,14 @@
 //!
 //! * x_ref < x_c (above/below the splitter) and x_ref >= x_d (far wake): rigid,
 //!   w = 0, c = reference position;
-//! * x_c <= x_ref <= x_t (above/below the plate, column of plate node k):
-//!   x = (1 - s) P_k + s (x_ref, wall), s = reference fraction of the distance
-//!   from the plate face to the wall;
+//! * x_c <= x_ref <= x_t (above/below the plate, column of plate node k at
+//!   Lagrangian xi): x = (1 - s) P_k + s W_k, s = reference fraction of the
+//!   distance from the plate face to the wall, W_k = (x_ref - delta(xi), wall)
+//!   fixed on the wall with the upstream lean delta = delta_tip (xi/l)^3
+//!   (`ChannelMeshOpts::column_lean`, default 0.15): an inextensible plate
+//!   shortens, its points move upstream by up to ~0.1 H at 0.4 H tip
+//!   deflection, and vertical columns would then cross the plate tangent
+//!   near a wall; the reference mesh is the update at the reference controls;
 //! * x_t < x_ref < x_d (moving wake block): x = (1 - e) L_j + e (x_d, y_ref),
 //!   e = (x_ref - x_t)/(x_d - x_t), with L_j the node of the same row on the
 //!   column x_ref = x_t (itself affine in the control points: bottom wall -
