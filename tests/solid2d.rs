@@ -12,6 +12,7 @@ use velum::commands::invacuo::{eigen, run, steady, EigenResult};
 use velum::mesh::plate::PlateMesh;
 use velum::models::beam1d::Beam1d;
 use velum::models::solid2d::{timoshenko_cantilever_omega, Solid2d, Solid2dParams};
+use velum::models::InVacuoModel;
 use velum::output::Progress;
 use velum::physics::loads::cantilever_root;
 use velum::case::Constitutive;
@@ -77,10 +78,10 @@ fn assembled_jacobian_matches_finite_differences() {
     for law in ["svk", "neo_hookean"] {
         let l = format!("solid.constitutive=\"{law}\"");
         let case = solid_case(&["mesh.nx=4", "mesh.ny=2", &l]);
-        // a moderately large perturbation (strains ~ 0.3): both matrices exact to FD accuracy
-        let (r, _) = velum::commands::check::check_invacuo(&case, 1e-6, 0.005).unwrap();
-        eprintln!("{law}: perturb 0.005: K {:.2e}, C {:.2e}", r.worst_jacobian, r.worst_mass);
-        assert!(r.worst_jacobian < 1e-5 && r.worst_mass < 1e-5, "{law}: {:?}", r.blocks);
+        // a moderately large perturbation (strains ~ 0.1): both matrices exact to FD accuracy
+        let (r, _) = velum::commands::check::check_invacuo(&case, 1e-6, 0.002).unwrap();
+        eprintln!("{law}: perturb 0.002: K {:.2e}, C {:.2e}", r.worst_jacobian, r.worst_mass);
+        assert!(r.worst_jacobian < 1e-6 && r.worst_mass < 1e-6, "{law}: {:?}", r.blocks);
     }
     // the CLI default (perturbation 0.05, elements inverted): K exact; the C
     // error is round-off of the O(100) residual against O(1e-4) mass entries
@@ -134,13 +135,18 @@ fn thickness_gap_shrinks_cheap() {
     for &h in &[1.0 / 32.0, 1.0 / 64.0] {
         let p = plate_ratios(h, 48, 4, 8.0, 4.0, 2);
         let b = beam_ratios(h, 32, 2);
+        // the beam case in a short mode: Euler-Bernoulli to 1e-6
+        assert!(b.iter().all(|r| (r - 1.0).abs() < 1e-6), "beam {b:?}");
         let g: Vec<f64> = p.iter().zip(&b).map(|(a, c)| a - c).collect();
         let t: Vec<f64> = (1..=2).map(|n| timoshenko_ratio(n, h) - 1.0).collect();
         eprintln!("h/l = 1/{}: gap 2d - 1d = {:?}, Timoshenko {:?}", (1.0 / h).round(), g, t);
         gaps.push(g);
     }
-    // mode 2: a few tenths of a percent at 1/32, shrinking by at least 2.5x at 1/64
+    // mode 2: a few tenths of a percent at 1/32, within 30 % of the Timoshenko
+    // (kappa = 5/6) drop, and shrinking by at least 2.5x at 1/64
+    let t2 = timoshenko_ratio(2, 1.0 / 32.0) - 1.0;
     assert!(gaps[0][1] < -1e-3 && gaps[0][1] > -1e-2, "mode-2 gap {}", gaps[0][1]);
+    assert!((gaps[0][1] - t2).abs() < 0.3 * t2.abs(), "mode-2 gap {} vs Timoshenko {t2}", gaps[0][1]);
     assert!(gaps[1][1].abs() < gaps[0][1].abs() / 2.5, "{:?}", gaps);
 }
 
@@ -212,4 +218,261 @@ fn mesh_xy(h: f64, nx: usize, ny: usize, gx: f64, gy: f64) -> PlateMesh {
     let mut ys: Vec<f64> = half.iter().rev().map(|y| -y).collect();
     ys.extend(half.iter().skip(1));
     PlateMesh::from_stations(&xs, &ys).unwrap()
+}
+
+// ---------------------------------------------------------------------------
+// Statics
+
+/// Centreline tip deflection under a small uniform top-face load vs q l^4/(8B).
+#[test]
+fn static_uniform_load_tip_deflection_vs_beam_theory() {
+    let case = solid_case(&["load.kind=\"uniform\"", "load.value=1e-4", "load.increments=1", "newton.tol=1e-30"]);
+    let mut m = Solid2d::from_case(&case).unwrap();
+    let st = steady(&mut m, &case, &quiet()).unwrap();
+    let eb = 1e-4 / 8.0; // q l^4/(8B) with q = value B/l^3, l = 1
+    let h: f64 = 1.0 / 32.0;
+    let nu: f64 = 0.3333;
+    // Timoshenko shear deflection q l^2/(2 kappa G A), relative to EB: (2/3)(h/l)^2/(kappa (1 - nu))
+    let shear = (2.0 / 3.0) * h * h / (5.0 / 6.0 * (1.0 - nu));
+    let rel = st.tip_deflection[1] / eb - 1.0;
+    eprintln!("uniform load: tip deflection {:.6e}, q l^4/(8B) = {eb:.6e}, relative difference {rel:.3e} (Timoshenko shear term {shear:.3e})", st.tip_deflection[1]);
+    assert!(rel.abs() < 3e-3, "relative error {rel}");
+}
+
+/// Max relative errors (S11, S12, S22) against the St Venant solution for x >= xmin,
+/// sampled at the points `pts` (parametric) of every element.
+fn st_venant_errors(sets: &[&str], pts: &[f64], xmins: &[f64]) -> (Vec<[f64; 3]>, f64) {
+    let mut v = vec!["load.kind=\"tip\"", "load.value=1e-4", "load.increments=1", "newton.tol=1e-30"];
+    v.extend_from_slice(sets);
+    let case = solid_case(&v);
+    let mut m = Solid2d::from_case(&case).unwrap();
+    let st = steady(&mut m, &case, &quiet()).unwrap();
+    let raw = m.raw(&st.state);
+    let (l, h) = (m.params.length, m.params.thickness);
+    let p = 1e-4 * m.params.rigidity() / (l * l);
+    let i = h * h * h / 12.0;
+    let smax = p * l * 0.5 * h / i;
+    let tmax = 1.5 * p / h;
+    let mut out = Vec::new();
+    for &xmin in xmins {
+        let mut err = [0.0f64; 3];
+        for e in 0..m.mesh.n_elements() {
+            let loc = m.local(&raw, e);
+            for &a in pts {
+                for &b in pts {
+                    let s = m.solid.sample(e, &loc, a, b);
+                    let (x, y) = (s.x0[0], s.x0[1]);
+                    if x < xmin { continue; }
+                    let sxx = -p * (l - x) * y / i;
+                    let sxy = p * (0.25 * h * h - y * y) / (2.0 * i);
+                    err[0] = err[0].max((s.s[0] - sxx).abs() / smax);
+                    err[1] = err[1].max((s.s[2] - sxy).abs() / tmax);
+                    err[2] = err[2].max(s.s[1].abs() / smax);
+                }
+            }
+        }
+        out.push(err);
+    }
+    // tip deflection relative to P l^3/(3B)
+    (out, st.tip_deflection[1] / (1e-4 / 3.0) - 1.0)
+}
+
+const BARLOW: [f64; 2] = [-0.577350269189626, 0.577350269189626];
+const GAUSS3: [f64; 3] = [-0.774596669241483, 0.0, 0.774596669241483];
+
+/// Stress field under a parabolic end shear vs the St Venant (Timoshenko-Goodier) solution
+/// sigma_xx = -P (l - x) y / I, sigma_xy = P (h^2/4 - y^2)/(2 I), sigma_yy = 0, I = h^3/12,
+/// sampled at the 2x2 Gauss (Barlow) points, for x >= 4 h.
+#[test]
+fn st_venant_end_shear_stress_field() {
+    let h = 1.0 / 32.0;
+    // shipped mesh: bending stress; the shear stress of slender Q9 elements is poor (dx/h ~ 1.6 at the tip)
+    let (e, tip) = st_venant_errors(&[], &BARLOW, &[4.0 * h]);
+    eprintln!("St Venant, shipped mesh, x >= 4h, Barlow points: S11 {:.3e}, S12 {:.3e}, S22 {:.3e}; tip/(P l^3/3B) - 1 = {tip:.3e}", e[0][0], e[0][1], e[0][2]);
+    assert!(e[0][0] < 5e-3, "{e:?}");
+    // a mesh with dx = h/2 resolves the shear stress too
+    let (e, _) = st_venant_errors(&["mesh.nx=64", "mesh.grading=1.0", "mesh.ny=4", "mesh.grading_y=1.0"], &BARLOW, &[4.0 * h]);
+    eprintln!("St Venant, 64 x 4 uniform, x >= 4h, Barlow points: S11 {:.3e}, S12 {:.3e}, S22 {:.3e}", e[0][0], e[0][1], e[0][2]);
+    assert!(e[0][0] < 2e-3 && e[0][1] < 2e-2 && e[0][2] < 2e-3, "{e:?}");
+}
+
+#[test]
+#[ignore]
+fn study_st_venant() {
+    let h = 1.0 / 32.0;
+    let xm = [1.0 * h, 2.0 * h, 4.0 * h, 8.0 * h];
+    for sets in [vec![], vec!["mesh.nx=64", "mesh.grading=1.0", "mesh.ny=4", "mesh.grading_y=1.0"], vec!["mesh.nx=128", "mesh.grading=1.0", "mesh.ny=4", "mesh.grading_y=1.0"], vec!["mesh.nx=128", "mesh.grading=4.0", "mesh.ny=8", "mesh.grading_y=4.0"]] {
+        for (name, pts) in [("Barlow 2x2", &BARLOW[..]), ("Gauss 3x3", &GAUSS3[..])] {
+            let (e, tip) = st_venant_errors(&sets, pts, &xm);
+            eprintln!("{sets:?} {name}: tip {tip:.3e}");
+            for (x, r) in xm.iter().zip(&e) { eprintln!("   x >= {:.0} h: S11 {:.3e}, S12 {:.3e}, S22 {:.3e}", x / h, r[0], r[1], r[2]); }
+        }
+    }
+}
+
+/// Large deflection under a dead tip load vs the inextensible elastica (alpha = P l^2/B = 2).
+#[test]
+fn large_tip_load_vs_elastica() {
+    let case = solid_case(&["load.kind=\"tip\"", "load.value=2.0", "load.increments=6"]);
+    let mut m = Solid2d::from_case(&case).unwrap();
+    let st = steady(&mut m, &case, &quiet()).unwrap();
+    let (_, d, xt) = velum::analysis::reference::elastica_tip_load(2.0);
+    eprintln!("alpha = 2: tip deflection {:.6} (elastica {d:.6}), tip x {:.6} (elastica {xt:.6})", st.tip_deflection[1], st.tip[0]);
+    assert!((st.tip_deflection[1] / d - 1.0).abs() < 5e-3);
+    assert!((st.tip[0] / xt - 1.0).abs() < 5e-3);
+}
+
+// ---------------------------------------------------------------------------
+// Laws, embedding, output
+
+#[test]
+fn laws_share_the_linearisation() {
+    let a = plate_ratios(1.0 / 32.0, 16, 2, 4.0, 1.0, 3);
+    let c = solid_case(&["mesh.nx=16", "mesh.ny=2", "mesh.grading=4.0", "mesh.grading_y=1.0", "load.kind=\"none\"", "solid.constitutive=\"neo_hookean\""]);
+    let mut m = Solid2d::from_case(&c).unwrap();
+    let b = ratios(&eigen(&mut m, &c).unwrap(), 3);
+    for n in 0..3 { assert!((a[n] - b[n]).abs() < 1e-9, "{a:?} vs {b:?}"); }
+    // ... but not the nonlinear response: the eta0 = 0.2 mode-2 tip differs
+    let mut tips = Vec::new();
+    for law in ["svk", "neo_hookean"] {
+        let l = format!("solid.constitutive=\"{law}\"");
+        let c = solid_case(&["mesh.nx=16", "mesh.ny=2", "load.amplitude=0.2", "load.increments=4", &l]);
+        let mut m = Solid2d::from_case(&c).unwrap();
+        tips.push(steady(&mut m, &c, &quiet()).unwrap().tip_deflection[1]);
+    }
+    eprintln!("eta0 = 0.2 tip: svk {}, neo-Hookean {}", tips[0], tips[1]);
+    assert!(tips[0] != tips[1] && (tips[0] / tips[1] - 1.0).abs() < 0.02);
+}
+
+/// The plate embedded at a raw-dof base inside a larger system gives the same
+/// residual and matrices (the FSI layout contract).
+#[test]
+fn plate_embeds_at_any_base() {
+    use velum::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
+    use velum::models::solid2d::{clamp_upstream_face, edge_block, plate_block};
+    use velum::solvers::System;
+    use velum::mesh::plate::Face;
+    let case = solid_case(&["mesh.nx=6", "mesh.ny=2", "load.kind=\"uniform\"", "load.value=3.0"]);
+    let mut m = Solid2d::from_case(&case).unwrap();
+    m.traction.load_factor = 1.0;
+    let base = 7;
+    let nraw = base + m.mesh.n_raw() + 3;
+    let mut db = DofMapBuilder::new(nraw);
+    for a in 0..base { db.fix(a, 0.0); }
+    for a in base + m.mesh.n_raw()..nraw { db.fix(a, 0.0); }
+    clamp_upstream_face(&mut db, &m.mesh, base);
+    let mut edges = m.mesh.face_edges(Face::Top);
+    edges.extend(m.mesh.face_edges(Face::Tip));
+    let blocks: Vec<BlockConn> = vec![plate_block(&m.mesh, base), edge_block(&edges, base)];
+    let asm = Assembler::new(db.build().unwrap(), blocks).unwrap();
+    let off = Offsets::from_map(&asm.map);
+    assert_eq!(asm.n(), m.n_dofs());
+    let q: Vec<f64> = m.initial_state().iter().enumerate().map(|(i, v)| v + 1e-3 * ((i as f64) * 0.37).sin()).collect();
+    let qd: Vec<f64> = (0..q.len()).map(|i| 1e-2 * ((i as f64) * 0.11).cos()).collect();
+    let (mut a1, mut a2) = (Assembled::default(), Assembled::default());
+    m.assemble(0.0, &q, &qd, Want::ALL, &mut a1).unwrap();
+    asm.assemble(&[&m.solid, &m.traction], &off, &q, &qd, Want::ALL, &mut a2).unwrap();
+    let d = a1.r.iter().zip(&a2.r).fold(0.0f64, |x, (a, b)| x.max((a - b).abs()));
+    assert!(d < 1e-15, "{d}");
+    assert_eq!(a1.k.len(), a2.k.len());
+    let dk = a1.k.iter().zip(&a2.k).fold(0.0f64, |x, (a, b)| x.max((a - b).abs()));
+    assert!(dk < 1e-12, "{dk}");
+    // face lists: corners included, ordered
+    let top = m.mesh.top_face();
+    assert_eq!(top.len(), 2 * 6 + 1);
+    assert_eq!(m.mesh.tip_face().first(), m.mesh.bottom_face().last());
+    assert_eq!(m.mesh.tip_face().last(), top.last());
+}
+
+#[test]
+fn vtk_output_of_a_deformed_plate() {
+    let case = solid_case(&["mesh.nx=8", "mesh.ny=2", "load.amplitude=0.1"]);
+    let mut m = Solid2d::from_case(&case).unwrap();
+    let st = steady(&mut m, &case, &quiet()).unwrap();
+    let dir = std::env::temp_dir().join(format!("velum_solid2d_vtk_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("plate.vtu");
+    assert!(m.write_vtk(&st.state, &path).unwrap());
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.contains(&format!("NumberOfPoints=\"{}\" NumberOfCells=\"{}\"", m.mesh.n_nodes(), m.mesh.n_elements())));
+    for name in ["displacement", "cauchy_xx", "axial_stress", "pk2_11", "von_mises"] {
+        assert!(text.contains(&format!("Name=\"{name}\"")), "{name}");
+    }
+    let types = &text[text.find("Name=\"types\"").unwrap()..];
+    let types = &types[types.find('>').unwrap() + 1..types.find("</DataArray>").unwrap()];
+    assert_eq!(types.split_whitespace().filter(|t| *t == "28").count(), m.mesh.n_elements());
+    // the tip displacement written equals the model's tip deflection at the tip-face midpoint node
+    let g = m.vtk_grid(&st.state).unwrap();
+    let tipnode = m.mesh.tip_face()[m.mesh.tip_face().len() / 2];
+    let (_, f) = g.point_data.iter().find(|(n, _)| n == "displacement").unwrap();
+    if let velum::vtk::Field::Vector(v) = f {
+        assert!((v[tipnode][1] - st.tip_deflection[1]).abs() < 1e-14);
+    } else { panic!("displacement is a vector"); }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Timings at the shipped mesh: one Newton step (assembly + LU + solve) and one eigen solve.
+#[test]
+#[ignore]
+fn study_timings() {
+    use velum::assembly::{Assembled, Want};
+    use velum::solvers::linear::{SparseLu, SymbolicFactor};
+    use velum::solvers::System;
+    let case = solid_case(&["load.kind=\"none\""]);
+    let mut m = Solid2d::from_case(&case).unwrap();
+    let q = m.initial_state();
+    let z = vec![0.0; q.len()];
+    let t = std::time::Instant::now();
+    let sym = SymbolicFactor::new(m.pattern()).unwrap();
+    let t_sym = t.elapsed().as_secs_f64();
+    let mut lu = SparseLu::new(&sym);
+    let reps = 10;
+    let (mut ta, mut tl, mut ts) = (0.0, 0.0, 0.0);
+    for _ in 0..reps {
+        let t = std::time::Instant::now();
+        let mut a = Assembled::default();
+        m.assemble(0.0, &q, &z, Want::ALL, &mut a).unwrap();
+        ta += t.elapsed().as_secs_f64();
+        let t = std::time::Instant::now();
+        lu.factor(&a.k).unwrap();
+        tl += t.elapsed().as_secs_f64();
+        let mut b = vec![1.0; q.len()];
+        let t = std::time::Instant::now();
+        lu.checked_solve(&mut b).unwrap();
+        ts += t.elapsed().as_secs_f64();
+    }
+    let r = reps as f64;
+    eprintln!("shipped mesh: {} unknowns, {} nonzeros; symbolic LU {:.1} ms; per Newton step: assembly {:.2} ms, numeric LU {:.2} ms, solve+check {:.2} ms",
+        m.n_dofs(), m.asm.nnz(), 1e3 * t_sym, 1e3 * ta / r, 1e3 * tl / r, 1e3 * ts / r);
+    let t = std::time::Instant::now();
+    let res = eigen(&mut m, &case).unwrap();
+    eprintln!("eigen (nev {}, 1 shift): total {:.3} s = assembly {:.3} + LU {:.3} + Arnoldi {:.3} (+ steady/setup); wall {:.3} s",
+        case.eigen.nev, res.total_seconds, res.assembly_seconds, res.lu_seconds, res.arnoldi_seconds, t.elapsed().as_secs_f64());
+    let case = solid_case(&["time.steps=40"]);
+    let mut m = Solid2d::from_case(&case).unwrap();
+    let st = steady(&mut m, &case, &quiet()).unwrap();
+    eprintln!("steady mode-2 eta0 = 0.04: {} Newton iterations in {:.3} s", st.newton_iterations_total, st.seconds);
+    let rr = run(&mut m, &case, &quiet(), 0).unwrap();
+    eprintln!("run: {:.1} ms per time step ({:.2} Newton iterations per step)", 1e3 * rr.seconds_per_step, rr.newton_iterations_mean);
+}
+
+/// Mode-2 static tip vs amplitude: load per deformed vs per undeformed top-face length.
+#[test]
+#[ignore]
+fn study_mode_load_measure() {
+    use velum::physics::solid2d::EdgeLoadKind;
+    for &a in &[0.0001, 0.01, 0.02, 0.04] {
+        let am = format!("load.amplitude={a}");
+        let mut tips = Vec::new();
+        for kind in [EdgeLoadKind::PerDeformedLength, EdgeLoadKind::PerUndeformedLength] {
+            let case = solid_case(&[&am]);
+            let mut m = Solid2d::from_case(&case).unwrap();
+            for e in 0..m.n_top_edges { m.traction.edges[e].kind = kind; }
+            tips.push(steady(&mut m, &case, &quiet()).unwrap().tip_deflection[1] / a);
+        }
+        let bc = beam_case(&[&am]);
+        let mut b = Beam1d::from_case(&bc).unwrap();
+        let tb = steady(&mut b, &bc, &quiet()).unwrap().tip_deflection[1] / a;
+        eprintln!("eta0 {a}: tip/eta0: 2-d per deformed {:.6}, per undeformed {:.6}; beam {:.6}", tips[0], tips[1], tb);
+    }
 }
