@@ -179,14 +179,22 @@ fn study_mesh_convergence() {
 #[test]
 #[ignore]
 fn study_thickness_gap() {
-    // x-grading scaled so that the clamp elements shrink with h (dx_min ~ h/12 .. h/25)
-    for &(inv, nx, ny, g) in &[(32.0, 160, 8, 32.0), (32.0, 320, 16, 32.0), (64.0, 160, 8, 64.0), (64.0, 320, 16, 64.0), (128.0, 160, 8, 128.0), (128.0, 320, 16, 128.0)] {
+    // meshes A (320 x 8), B (640 x 8), C (320 x 16); x-grading 32, y-grading 8.
+    // B is reported; max(|B - A|, |C - A|) estimates its discretisation error.
+    for &inv in &[32.0, 64.0, 128.0] {
         let h = 1.0 / inv;
-        let p = plate_ratios(h, nx, ny, g, 8.0, 4);
-        let b = beam_ratios(h, 64, 4);
-        let gap: Vec<f64> = p.iter().zip(&b).map(|(a, c)| a - c).collect();
-        let t: Vec<f64> = (1..=4).map(|n| timoshenko_ratio(n, h) - 1.0).collect();
-        eprintln!("h/l = 1/{inv} ({nx}x{ny}, g {g}): 2d {:?}\n   1d {:?}\n   gap {:?}\n   Timoshenko(5/6) {:?}", p, b, gap, t);
+        let a = plate_ratios(h, 320, 8, 32.0, 8.0, 4);
+        let bm = plate_ratios(h, 640, 8, 32.0, 8.0, 4);
+        let c = plate_ratios(h, 320, 16, 32.0, 8.0, 4);
+        let beam = beam_ratios(h, 64, 4);
+        let beam2 = beam_ratios(h, 128, 4);
+        eprintln!("h/l = 1/{inv}:");
+        for n in 0..4 {
+            let err = (bm[n] - a[n]).abs().max((c[n] - a[n]).abs()) + (beam2[n] - beam[n]).abs();
+            let t = timoshenko_ratio(n + 1, h) - 1.0;
+            eprintln!("  mode {}: 2d {:.7}  1d {:.9}  gap {:+.4e} (+-{:.1e})  Timoshenko(5/6) {:+.4e}  2d - Timoshenko {:+.4e}",
+                n + 1, bm[n], beam2[n], bm[n] - beam2[n], err, t, bm[n] - 1.0 - t);
+        }
     }
 }
 

@@ -30,9 +30,14 @@
 //! at no cost in generality; a fixed structured mesh keeps one sparsity
 //! pattern for all Newton steps, time steps and eigen shifts (one symbolic LU),
 //! needs no projection between meshes in transients, and gives the node-by-node
-//! face lists the conforming FSI mesh is built on. The shipped mesh
-//! (cases/invacuo_solid2d.toml) is chosen from the convergence study in
-//! tests/solid2d.rs.
+//! face lists the conforming FSI mesh is built on. The clamped corners carry a
+//! weak stress singularity, so the mesh is also graded across the thickness
+//! towards both faces (`mesh.grading_y`). The shipped mesh
+//! (cases/invacuo_solid2d.toml: 48 x 4 elements, grading 8 along x, 4 across;
+//! 3456 unknowns) gives omega_n/omega_EB = 1.000165, 0.995220, 0.987498, 0.976645
+//! for modes 1-4 against 1.000037, 0.995044, 0.987209, 0.976163 on 640 x 8
+//! (errors 1.3e-4, 1.8e-4, 2.9e-4, 4.8e-4; tests/solid2d.rs, study_mesh_convergence
+//! and study_thickness_gap), at 22 ms per Newton step and 0.1 s per eigen solve.
 //!
 //! Also here: [`timoshenko_cantilever_omega`], the Timoshenko-beam frequency of a
 //! plane-strain clamped-free strip (shear coefficient kappa, rotary inertia):
