@@ -31,8 +31,55 @@ fn run_case(name: &str) {
             let r = invacuo::run(&mut *m, &c, &q, 0).unwrap();
             assert!(r.energy_drift < 1e-3, "energy drift {}", r.energy_drift); // midpoint: bounded O(dt^2) oscillation for the nonlinear beam
         }
+        "invacuo_solid2d.toml" => {
+            let s = cli(&["eigen", &path(name), "--set", "mesh.nx=8", "--set", "mesh.ny=2", "--set", "load.kind=none"]);
+            let e = s["results"]["eigenvalues"].as_array().unwrap();
+            let m2 = e.iter().find(|p| p["mode"] == 2).expect("mode 2");
+            assert!(m2["relative_error"].as_f64().unwrap().abs() < 2e-2, "{m2}");
+        }
+        "channel_rigid_plate.toml" => {
+            let s = cli(&["steady", &path(name), "--set", "mesh.level=1"]);
+            let r = &s["results"]["steady"];
+            let dp = r["pressure_drop"].as_f64().unwrap();
+            let drag = r["drag"].as_f64().unwrap();
+            // level-1 values within 1 % of the level-4 ones (214.755, 40.527)
+            assert!((dp / 214.755 - 1.0).abs() < 1e-2 && (drag / 40.527 - 1.0).abs() < 1e-2, "dp {dp}, drag {drag}");
+        }
+        "orr_sommerfeld.toml" => {
+            let s = cli(&["eigen", &path(name), "--set", "mesh.nx=8", "--set", "mesh.ny=32"]);
+            let c = &s["results"]["least_stable"]["c"];
+            let (cr, ci) = (c[0].as_f64().unwrap(), c[1].as_f64().unwrap());
+            assert!((cr - 0.23752649).abs() < 1e-3 && (ci - 0.00373967).abs() < 1e-3, "c = {cr} + {ci} i");
+        }
+        "orr_sommerfeld_critical.toml" => {
+            let s = cli(&["eigen", &path(name), "--set", "mesh.nx=8", "--set", "mesh.ny=32", "--set", "track.re_tol=1e-2"]);
+            let rec = s["results"]["critical"]["re_c"].as_f64().unwrap();
+            assert!((rec / 5772.22 - 1.0).abs() < 0.05, "Re_c = {rec}");
+        }
+        n if n.starts_with("fsi_") || n.starts_with("fig9_") => {
+            // coarsest mesh: the eigenvalues are found and labelled, the flutter candidate converged
+            let s = cli(&["eigen", &path(name), "--set", "mesh.level=1", "--set", "eigen.nev=6", "--set", "fsi.structural_shifts=2"]);
+            let f = &s["results"]["eigen"]["flutter"];
+            assert!(f["converged"].as_bool().unwrap(), "{f}");
+            assert!(f["residual_rel"].as_f64().unwrap() < 1e-8);
+            let r = f["omega_over_invacuo"].as_f64().unwrap();
+            assert!(r > 0.5 && r < 1.5, "omega / omega_vac = {r}");
+            // and a few time steps of the case's transient
+            let s = cli(&["run", &path(name), "--set", "mesh.level=1", "--set", "time.steps=3", "--set", "time.ramp_steps=1"]);
+            assert!(s["results"]["run"]["seconds_per_step"].as_f64().unwrap() > 0.0);
+        }
         other => panic!("case file {other} has no short-mode test in tests/cases.rs"),
     }
+}
+
+fn path(name: &str) -> String { format!("cases/{name}") }
+
+/// Run the velum binary quietly into a temporary directory and return summary.json.
+fn cli(args: &[&str]) -> serde_json::Value {
+    let d = std::env::temp_dir().join(format!("velum-cases-{}-{}", std::process::id(), args.join("_").replace(['/', '=', '.'], "-")));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_velum")).args(args).args(["--quiet", "--out"]).arg(&d).output().unwrap();
+    assert!(out.status.success(), "velum {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap()
 }
 
 #[test]

@@ -504,14 +504,21 @@ pub enum RePath {
 fn d_q() -> f64 { 1.05e-6 }
 fn d_ratio() -> f64 { 84.2 }
 
-/// `[fsi]`: coupling parameters, given at the case's `flow.re`.
+/// `[fsi]`: coupling parameters, given at the reference Reynolds number
+/// `re_ref` (default: `flow.re`). With `path = "ray"` an operating point
+/// `flow.re` other than `re_ref` moves along the flow-speed ray:
+/// Q = q flow.re/re_ref, Lambda^2 = ratio flow.re St^2 Q.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FsiSection {
     pub structure: StructureModel,
-    /// FSI parameter Q = mu U / (E H) (2-d) or mu U / (E_eff H) (1-d), at `flow.re`.
+    /// FSI parameter Q = mu U / (E H) (2-d definition; the beam uses
+    /// Q_1d = Q (1 - nu^2)), at `re_ref`.
     #[serde(default = "d_q")]
     pub q: f64,
+    /// Reynolds number at which `q` is given (default: `flow.re`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub re_ref: Option<f64>,
     /// Solid-to-fluid density ratio rho_s / rho_f; Lambda^2 = ratio Re St^2 Q.
     #[serde(default = "d_ratio")]
     pub density_ratio: f64,
@@ -552,6 +559,7 @@ impl FsiSection {
     pub fn validate(&self, s: &str) -> Result<()> {
         non_negative(&format!("{s}.q"), self.q)?;
         positive(&format!("{s}.density_ratio"), self.density_ratio)?;
+        if let Some(r) = self.re_ref { positive(&format!("{s}.re_ref"), r)?; }
         finite(&format!("{s}.perturbation"), self.perturbation)?;
         if self.structural_shifts > 10 {
             return Err(VelumError::case(format!("{s}.structural_shifts"), "at most 10"));

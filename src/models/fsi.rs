@@ -178,16 +178,18 @@ impl Fsi {
             return Err(VelumError::solver("fsi", "channel mesh variant does not match the structure model"));
         }
         let q_struct = |q: f64| match fsi.structure { StructureModel::Beam1d => q * (1.0 - poisson * poisson), StructureModel::Solid2d => q };
-        let qs = q_struct(fsi.q);
+        let re_ref = fsi.re_ref.unwrap_or(flow.re);
+        let q_here = if fsi.path == RePath::Ray { fsi.q * flow.re / re_ref } else { fsi.q };
+        let qs = q_struct(q_here);
         let params = FsiParams {
             re: flow.re,
             st: flow.st,
-            q: fsi.q,
+            q: q_here,
             q_structure: qs,
             lambda_sq: fsi.density_ratio * flow.re * flow.st * flow.st * qs,
             density_ratio: fsi.density_ratio,
             path: fsi.path,
-            re_ref: flow.re,
+            re_ref,
             q_ref: fsi.q,
             poisson,
         };

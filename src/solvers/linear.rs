@@ -59,7 +59,18 @@ pub struct SymbolicFactor {
 impl SymbolicFactor {
     /// COLAMD + symbolic factorisation.
     pub fn new(pattern: &SymbolicSparseColMat<usize>) -> Result<Self> {
-        let lu = factorize_symbolic_lu(pattern.as_ref(), LuSymbolicParams::default())
+        // faer's automatic choice picks the simplicial LU for many FE matrices
+        // here; the supernodal one measured faster (see README, speed); the
+        // environment variable VELUM_LU = simplicial | auto | supernodal selects it
+        // for benchmarking
+        use faer::sparse::linalg::SupernodalThreshold as T;
+        let thr = match std::env::var("VELUM_LU").as_deref() {
+            Ok("simplicial") => T::FORCE_SIMPLICIAL,
+            Ok("auto") => T::AUTO,
+            _ => T::FORCE_SUPERNODAL,
+        };
+        let params = LuSymbolicParams { supernodal_flop_ratio_threshold: thr, ..Default::default() };
+        let lu = factorize_symbolic_lu(pattern.as_ref(), params)
             .map_err(|e| VelumError::solver("symbolic LU", format!("{e:?}")))?;
         Ok(SymbolicFactor { pattern: pattern.clone(), lu: Arc::new(lu) })
     }
