@@ -532,6 +532,11 @@ pub struct FsiSection {
     /// `start = "base_mode2"` / `"base_eigenvector"`.
     #[serde(default = "d_pert")]
     pub perturbation: f64,
+    /// Whether the fluid traction acts on the plate. `false` is the paper's
+    /// "Q = 0" run: the plate does not feel the fluid (it only moves the fluid
+    /// mesh), while its inertia Lambda^2 still follows from `q`.
+    #[serde(default = "d_true")]
+    pub traction: bool,
     /// Number of in-vacuo structural modes at whose frequencies `velum eigen`
     /// and `velum track` place extra shifts i omega_n (besides `eigen.shifts`).
     #[serde(default = "d_struct_shifts")]
@@ -539,6 +544,7 @@ pub struct FsiSection {
 }
 
 fn d_pert() -> f64 { 1e-3 }
+fn d_true() -> bool { true }
 fn d_struct_shifts() -> usize { 3 }
 
 /// Initial state of an FSI transient.

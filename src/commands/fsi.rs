@@ -26,6 +26,11 @@ use std::time::Instant;
 /// The FSI model of a case.
 pub fn build(case: &Case) -> Result<Fsi> { Fsi::from_case(case) }
 
+/// A pair is labelled structural when the structure holds at least this share
+/// of its kinetic energy (fluid modes of the coupled system move the plate by
+/// round-off; structural modes drag fluid along, so their share is O(0.1-1)).
+pub const STRUCTURAL_SHARE: f64 = 0.02;
+
 /// Re from which continuation starts (Stokes-like flow, one or two Newton steps).
 pub const RE_START: f64 = 1.0;
 
@@ -93,7 +98,7 @@ pub fn label_pair(m: &Fsi, q: &[f64], p: &EigenPair) -> FsiPair {
     let share = m.structure_share(q, &p.vector);
     let (mut mode, mut ratio) = (None, None);
     let mut label = "fluid".to_string();
-    if share >= 0.5 {
+    if share >= STRUCTURAL_SHARE {
         let w = p.im.abs();
         let (k, wk) = (1..=6).map(|k| (k, m.invacuo_omega(k))).min_by(|a, b| (a.1 - w).abs().partial_cmp(&(b.1 - w).abs()).unwrap()).unwrap();
         mode = Some(k);
@@ -145,7 +150,7 @@ pub fn fsi_eigen(m: &Fsi, q: &[f64], shifts: &[c64], es: &EigenSettings) -> Resu
     let merged = merge_shifts(&rs, 1e-7);
     let eigenvalues: Vec<FsiPair> = merged.iter().map(|p| label_pair(m, q, p)).collect();
     let leading = eigenvalues.iter().filter(|p| p.converged).max_by(|a, b| a.re.partial_cmp(&b.re).unwrap()).cloned();
-    let flutter = eigenvalues.iter().filter(|p| p.converged && p.structure_share >= 0.5 && p.im > 0.0).max_by(|a, b| a.re.partial_cmp(&b.re).unwrap()).cloned();
+    let flutter = eigenvalues.iter().filter(|p| p.converged && p.structure_share >= STRUCTURAL_SHARE && p.im > 0.0).max_by(|a, b| a.re.partial_cmp(&b.re).unwrap()).cloned();
     Ok(FsiEigen { re_number: m.params.re, eigenvalues, shifts: shifts.iter().map(|s| [s.re, s.im]).collect(), per_shift, leading, flutter, assembly_seconds, eigen_seconds })
 }
 
@@ -574,7 +579,7 @@ pub fn track_fsi(m: &mut Fsi, case: &Case, progress: &Progress) -> Result<FsiTra
     // branches: the structural modes (omega > 0), one per in-vacuo mode, plus the leading fluid mode
     let mut init: Vec<(EigenPair, String)> = Vec::new();
     let mut seen = Vec::new();
-    let mut structural: Vec<&FsiPair> = scan.eigenvalues.iter().filter(|p| p.converged && p.structure_share >= 0.5 && p.im > 1e-9).collect();
+    let mut structural: Vec<&FsiPair> = scan.eigenvalues.iter().filter(|p| p.converged && p.structure_share >= STRUCTURAL_SHARE && p.im > 1e-9).collect();
     structural.sort_by(|a, b| b.re.partial_cmp(&a.re).unwrap());
     for p in structural {
         let k = p.invacuo_mode.unwrap_or(0);

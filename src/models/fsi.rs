@@ -122,6 +122,8 @@ pub struct Fsi {
     /// Inflow scale (0 = no flow) and ramp time (0 = no ramp): inflow(t) = scale ramp(t) profile.
     pub inflow_scale: f64,
     pub ramp_time: f64,
+    /// Fluid traction on the plate on (false: the paper's Q = 0 run, inertia kept).
+    pub traction: bool,
     /// Raw momentum-row dofs of the structure (for the fluid power).
     struct_vel_free: Vec<usize>,
 }
@@ -196,6 +198,8 @@ impl Fsi {
         let law = case.solid.as_ref().map(|s| s.constitutive).unwrap_or_default();
         let n_gauss_beam = case.beam.as_ref().map(|b| b.quadrature).unwrap_or(5);
         let mut m = Self::build(case.name().to_string(), mesh, fsi.structure, params, h, length, law, n_gauss_beam, flow.u_upper, flow.u_lower)?;
+        m.traction = fsi.traction;
+        m.asm.set_group_scale(GROUP_TRACTION, if m.traction { m.params.q_structure } else { 0.0 });
         m.set_start_load(case)?;
         Ok(m)
     }
@@ -306,7 +310,7 @@ impl Fsi {
             }
         }
         let fluid = FluidKernel::new(params.re, params.st);
-        Ok(Fsi { name, mesh, lay, fluid, structure, base, asm, offsets, inflow, params, inflow_scale: 1.0, ramp_time: 0.0, struct_vel_free })
+        Ok(Fsi { name, mesh, lay, fluid, structure, base, asm, offsets, inflow, params, inflow_scale: 1.0, ramp_time: 0.0, traction: true, struct_vel_free })
     }
 
     /// Load of the paper's start (mode-n deflection `load.amplitude`, in H) at factor 1.
@@ -369,7 +373,8 @@ impl Fsi {
             Structure::Beam { kernel, .. } => kernel.lambda_sq = p.lambda_sq,
             Structure::Solid { kernel, .. } => kernel.lambda_sq = p.lambda_sq,
         }
-        self.asm.set_group_scale(GROUP_TRACTION, p.q_structure);
+        let t = if self.traction { p.q_structure } else { 0.0 };
+        self.asm.set_group_scale(GROUP_TRACTION, t);
     }
 
     /// Override Q (keeping Re), e.g. Q = 0 to decouple the structure from the fluid.
@@ -379,7 +384,8 @@ impl Fsi {
         p.q = q;
         p.q_ref = q * p.re_ref / p.re;
         p.q_structure = match self.structure { Structure::Beam { .. } => q * (1.0 - p.poisson * p.poisson), Structure::Solid { .. } => q };
-        self.asm.set_group_scale(GROUP_TRACTION, p.q_structure);
+        let t = if self.traction { p.q_structure } else { 0.0 };
+        self.asm.set_group_scale(GROUP_TRACTION, t);
     }
 
     fn kernels_owned(&self) -> Vec<&dyn Kernel> {
