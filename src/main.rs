@@ -1,6 +1,12 @@
 use clap::Parser;
 
 fn main() {
+    // Behave like a Unix tool when the reader of stdout goes away (`velum ... | head`):
+    // die quietly on SIGPIPE instead of panicking in println!.
+    #[cfg(unix)]
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = velum::cli::Cli::parse();
     if let Err(e) = velum::commands::dispatch(cli) {
         eprintln!("error: {e}");
