@@ -147,7 +147,7 @@ pub fn fsi_eigen(m: &Fsi, q: &[f64], shifts: &[c64], es: &EigenSettings) -> Resu
     }
     let eigen_seconds = te.elapsed().as_secs_f64();
     let per_shift = rs.iter().map(|r| ShiftSummary { shift: r.shift, found: r.pairs.len(), converged: r.pairs.iter().filter(|p| p.converged).count(), lu_seconds: r.lu_seconds, arnoldi_seconds: r.arnoldi_seconds }).collect();
-    let merged = merge_shifts(&rs, 1e-7);
+    let merged = crate::solvers::eigen::with_conjugates(merge_shifts(&rs, 1e-7), 1e-7);
     let eigenvalues: Vec<FsiPair> = merged.iter().map(|p| label_pair(m, q, p)).collect();
     let leading = eigenvalues.iter().filter(|p| p.converged).max_by(|a, b| a.re.partial_cmp(&b.re).unwrap()).cloned();
     let flutter = eigenvalues.iter().filter(|p| p.converged && p.structure_share >= STRUCTURAL_SHARE && p.im > 0.0).max_by(|a, b| a.re.partial_cmp(&b.re).unwrap()).cloned();

@@ -137,7 +137,11 @@ fn smooth_ramp(t: f64, tr: f64) -> (f64, f64) {
 
 impl Fsi {
     /// Build from a case of kind `fsi`.
-    pub fn from_case(case: &Case) -> Result<Self> {
+    pub fn from_case(case: &Case) -> Result<Self> { Self::from_case_opts(case, None) }
+
+    /// Build with explicit channel-mesh options (element counts at level 1;
+    /// None: the defaults with the case's grading).
+    pub fn from_case_opts(case: &Case, opts: Option<crate::mesh::channel::ChannelMeshOpts>) -> Result<Self> {
         let fsi = case.fsi.as_ref().ok_or_else(|| VelumError::case("fsi", "section [fsi] is required"))?;
         let flow = case.flow.as_ref().ok_or_else(|| VelumError::case("flow", "section [flow] is required"))?;
         let mut sec: ChannelSection = case.channel.clone().unwrap_or_default();
@@ -170,7 +174,7 @@ impl Fsi {
         if (sec.plate - length).abs() > 1e-12 {
             return Err(VelumError::case("channel.plate", format!("must equal the structure length {length}")));
         }
-        let mut opts = mesh_opts(case);
+        let mut opts = opts.unwrap_or_else(|| mesh_opts(case));
         if let (StructureModel::Solid2d, Some(ny)) = (fsi.structure, case.mesh.ny) {
             opts.n_thickness = ny;
         }

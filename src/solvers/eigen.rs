@@ -330,11 +330,47 @@ pub fn merge_shifts(results: &[ShiftResult], tol: f64) -> Vec<EigenPair> {
     all
 }
 
-/// Dense reference: all finite eigenvalues of J x = lambda M x (QZ), for small
-/// problems and tests. Returns eigenvalues sorted by decreasing real part.
+extern "C" fn capped_shift_count(n: usize, nh: usize) -> usize {
+    let _ = nh;
+    if n < 30 { 2 } else if n < 60 { 4 } else if n < 150 { 12 } else { 32 }
+}
+extern "C" fn capped_deflation_window(n: usize, nh: usize) -> usize {
+    let _ = nh;
+    if n < 30 { 2 } else if n < 60 { 4 } else if n < 150 { 10 } else { let m = n.min(589) as f64; (m / m.log2()) as usize }
+}
+
+/// J and M are real, so the conjugate of every eigenpair is one too: add the
+/// conjugates that a complex shift did not return (same residual, conjugated
+/// vector), keeping the order by decreasing real part.
+pub fn with_conjugates(pairs: Vec<EigenPair>, tol: f64) -> Vec<EigenPair> {
+    let mut out = pairs.clone();
+    for p in &pairs {
+        if p.im == 0.0 { continue; }
+        let c = c64::new(p.re, -p.im);
+        if !out.iter().any(|q| (q.lambda() - c).norm() < tol * (1.0 + c.norm())) {
+            let mut q = p.clone();
+            q.im = -p.im;
+            q.shift = [p.shift[0], -p.shift[1]];
+            q.vector = p.vector.iter().map(|z| z.conj()).collect();
+            out.push(q);
+        }
+    }
+    out.sort_by(|a, b| b.re.partial_cmp(&a.re).unwrap_or(std::cmp::Ordering::Equal).then(b.im.partial_cmp(&a.im).unwrap_or(std::cmp::Ordering::Equal)));
+    out
+}
+
+/// Dense reference: all finite eigenvalues of J x = lambda M x (real QZ via
+/// faer's `gevd_real`, eigenvalues only), for small problems and tests.
+/// The QZ shift count and deflation window are capped at faer's n < 590
+/// values (faer's defaults above that size are 15-40x slower, see
+/// NUMERICS-NOTES); for a complex pair the second eigenvalue is taken as
+/// conj(alpha_j) / beta_{j+1}. Eigenvalues with |beta| <= 1e-12 max|beta| (or
+/// |lambda| >= 1e12) are infinite and dropped. Sorted by decreasing real part.
 pub fn dense_eigenvalues(pattern: &SymbolicSparseColMat<usize>, k: &[f64], c: &[f64]) -> Result<Vec<c64>> {
+    use faer::linalg::gevd::{gevd_real, gevd_scratch, GevdParams};
+    use faer::linalg::evd::ComputeEigenvectors;
     let n = pattern.nrows();
-    if n > 1500 {
+    if n > 2500 {
         return Err(VelumError::solver("dense eigen", format!("n = {n} too large for the dense reference")));
     }
     let mut j = Mat::<f64>::zeros(n, n);
@@ -347,17 +383,37 @@ pub fn dense_eigenvalues(pattern: &SymbolicSparseColMat<usize>, k: &[f64], c: &[
             m[(ri[p], col)] += c[p];
         }
     }
-    let ge = faer::linalg::solvers::GeneralizedEigen::new_from_real(j.as_ref(), m.as_ref())
+    let mut params: GevdParams = <GevdParams as faer::Auto<f64>>::auto();
+    params.schur.recommended_shift_count = capped_shift_count;
+    params.schur.recommended_deflation_window = capped_deflation_window;
+    let par = Par::Seq;
+    let mut sre = faer::diag::Diag::<f64>::zeros(n);
+    let mut sim = faer::diag::Diag::<f64>::zeros(n);
+    let mut beta = faer::diag::Diag::<f64>::zeros(n);
+    // (eigenvalues only: faer then skips parts of the QZ that the values need,
+    // so the right eigenvectors are requested as its own high-level API does)
+    let mut ur = Mat::<f64>::zeros(n, n);
+    let req = gevd_scratch::<f64>(n, ComputeEigenvectors::No, ComputeEigenvectors::Yes, par, params.into());
+    let mut mem = MemBuffer::new(req);
+    gevd_real(j.as_mut(), m.as_mut(), sre.as_mut(), sim.as_mut(), beta.as_mut(), None, Some(ur.as_mut()), par, MemStack::new(&mut mem), params.into())
         .map_err(|e| VelumError::solver("dense eigen", format!("{e:?}")))?;
-    let sa = ge.S_a();
-    let sb = ge.S_b();
-    let scale = (0..n).map(|i| sb[i].norm()).fold(0.0, f64::max).max(1e-300);
+    let scale = (0..n).map(|i| beta[i].abs()).fold(0.0, f64::max).max(1e-300);
     let mut out = Vec::new();
-    for i in 0..n {
-        let b = sb[i];
-        if b.norm() <= 1e-12 * scale { continue; }
-        let l = sa[i] / b;
-        if l.re.is_finite() && l.im.is_finite() && l.norm() < 1e12 { out.push(l); }
+    let mut i = 0;
+    while i < n {
+        let (a, bi, b) = (sre[i], sim[i], beta[i]);
+        let pair = bi != 0.0 && i + 1 < n;
+        let mut push = |l: c64, bb: f64| {
+            if bb.abs() > 1e-12 * scale && l.re.is_finite() && l.im.is_finite() && l.norm() < 1e12 { out.push(l); }
+        };
+        push(c64::new(a / b, bi / b), b);
+        if pair {
+            let b2 = beta[i + 1];
+            push(c64::new(a / b2, -bi / b2), b2);
+            i += 2;
+        } else {
+            i += 1;
+        }
     }
     out.sort_by(|a, b| b.re.partial_cmp(&a.re).unwrap_or(std::cmp::Ordering::Equal));
     Ok(out)

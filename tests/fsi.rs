@@ -1,0 +1,128 @@
+//! The monolithic FSI system: finite-difference check of the coupled Jacobian
+//! and mass matrix (coupling and shape-derivative blocks included), sparse
+//! shift-invert against dense QZ on a coarse coupled mesh, Q = 0 against the
+//! beam in vacuo, and the reference case's flutter at Re = 25.2.
+
+use faer::c64;
+use velum::assembly::{Assembled, Want};
+use velum::case::Case;
+use velum::commands::check::wiggle;
+use velum::commands::fsi::{fsi_eigen, fsi_shifts, steady_base};
+use velum::mesh::channel::ChannelMeshOpts;
+use velum::models::fsi::Fsi;
+use velum::output::Progress;
+use velum::solvers::eigen::{dense_eigenvalues, EigenSettings};
+use velum::solvers::jacobian_check::check;
+use velum::solvers::newton::NewtonSettings;
+use velum::solvers::System;
+
+fn case(file: &str, sets: &[&str]) -> Case {
+    let s: Vec<String> = sets.iter().map(|x| x.to_string()).collect();
+    Case::load(std::path::Path::new(file), &s).unwrap()
+}
+
+/// A very coarse channel (a few hundred unknowns).
+fn tiny() -> ChannelMeshOpts {
+    ChannelMeshOpts { n_splitter: 1, n_plate: 3, n_wake: 2, n_outlet: 1, n_side: 2, n_thickness: 1, ..Default::default() }
+}
+
+fn quiet() -> Progress { Progress::new(true, 0, "") }
+
+#[test]
+fn coupled_jacobian_and_mass_match_finite_differences() {
+    for file in ["cases/fsi_beam1d.toml", "cases/fsi_solid2d.toml"] {
+        // Q raised to 0.01 so that the coupling blocks are O(1) and above FD round-off
+        let c = case(file, &["mesh.level=1", "fsi.q=0.01"]);
+        let mut m = Fsi::from_case_opts(&c, Some(tiny())).unwrap();
+        m.set_load_factor(0.5);
+        let q0 = m.initial_state();
+        let q: Vec<f64> = q0.iter().enumerate().map(|(i, v)| v + 0.01 * wiggle(i, 3)).collect();
+        let qd: Vec<f64> = (0..q.len()).map(|i| 0.01 * wiggle(i, 4)).collect();
+        let r = check(&m as &dyn System, 0.0, &q, &qd, 1e-6, 100_000).unwrap();
+        for b in &r.blocks {
+            assert!(b.jacobian_error < 1e-6 && b.mass_error < 1e-6, "{file}: block {} x {}: K {:.2e} C {:.2e}", b.rows, b.cols, b.jacobian_error, b.mass_error);
+        }
+        // the coupling blocks exist (structure rows x fluid columns, fluid rows x structure columns)
+        let has = |rows: &str, cols: &str| r.blocks.iter().any(|b| b.rows == rows && b.cols == cols && b.jacobian_scale > 0.0);
+        assert!(has("structure velocity", "fluid pressure"), "{file}: traction block missing");
+        assert!(has("fluid velocity", "structure position"), "{file}: shape-derivative block missing");
+        assert!(r.blocks.iter().any(|b| b.rows == "fluid velocity" && b.cols == "structure position" && b.mass_scale > 0.0), "{file}: ALE mass block missing");
+    }
+}
+
+#[test]
+fn sparse_multishift_matches_dense_qz_on_a_coarse_coupled_mesh() {
+    let c = case("cases/fsi_beam1d.toml", &["mesh.level=1"]);
+    let mut m = Fsi::from_case_opts(&c, Some(tiny())).unwrap();
+    let (q, _) = steady_base(&mut m, 25.2, &NewtonSettings::default(), &quiet()).unwrap();
+    let n = m.n_dofs();
+    assert!(n < 1500, "tiny mesh has {n} unknowns");
+    let mut a = Assembled::default();
+    m.assemble(0.0, &q, &vec![0.0; n], Want::MATRICES, &mut a).unwrap();
+    let dense = dense_eigenvalues(m.pattern(), &a.k, &a.c).unwrap();
+    let es = EigenSettings { nev: 10, tol: 1e-12, ..Default::default() };
+    let res = fsi_eigen(&m, &q, &fsi_shifts(&m, &c), &es).unwrap();
+    for p in res.eigenvalues.iter().filter(|p| p.converged) {
+        let l = c64::new(p.re, p.im);
+        let d = dense.iter().map(|z| (z - l).norm()).fold(f64::INFINITY, f64::min);
+        assert!(d < 1e-7 * (1.0 + l.norm()), "sparse {l} not in dense spectrum (distance {d:.2e})");
+    }
+    // the rightmost dense eigenvalues within the scanned band (shifts at 0 and
+    // i omega_1..3 of the in-vacuo modes) are found by the scan; beyond it
+    // (here the coarse beam's highest discrete modes near 165i and 334i) the
+    // scan claims nothing
+    let band = 1.2 * m.invacuo_omega(3);
+    let inband: Vec<c64> = dense.iter().copied().filter(|z| z.im.abs() <= band).collect();
+    for z in inband.iter().take(6) {
+        assert!(res.eigenvalues.iter().any(|p| (c64::new(p.re, p.im) - z).norm() < 1e-7 * (1.0 + z.norm())), "scan missed {z}; dense leading {:?}", &dense[..6]);
+    }
+    // and the flutter candidate is the rightmost structural pair
+    let f = res.flutter.expect("flutter candidate");
+    assert_eq!(f.invacuo_mode, Some(2));
+}
+
+#[test]
+fn without_traction_the_structure_has_its_invacuo_eigenvalues() {
+    use velum::commands::invacuo;
+    use velum::models::beam1d::Beam1d;
+    let c = case("cases/fsi_beam1d.toml", &["mesh.level=1", "fsi.traction=false"]);
+    let mut m = Fsi::from_case(&c).unwrap();
+    let (q, _) = steady_base(&mut m, 25.2, &NewtonSettings::default(), &quiet()).unwrap();
+    let res = fsi_eigen(&m, &q, &fsi_shifts(&m, &c), &EigenSettings { nev: 8, tol: 1e-12, ..Default::default() }).unwrap();
+    // the same beam alone: same stations, thickness, Lambda^2, in FSI units
+    let xi = m.mesh.plate_xi_stations();
+    let lam = m.params.lambda_sq;
+    let bc = case("cases/invacuo_beam1d.toml", &["load.kind=none", &format!("mesh.elements={}", xi.len() - 1), "eigen.nev=8"]);
+    let mut b = Beam1d::new(1.6, 0.05, lam, xi.len() - 1, 1.0, 5).unwrap();
+    // rebuild on exactly the FSI stations
+    b.beam.elems = xi.windows(2).map(|w| velum::physics::beam::BeamElem { xi_a: w[0], le: w[1] - w[0] }).collect();
+    b.nodes = xi.clone();
+    let e = invacuo::eigen(&mut b, &bc).unwrap();
+    for k in 1..=3 {
+        let wb = e.eigenvalues.iter().find(|p| p.mode == Some(k)).unwrap().im;
+        let p = res.eigenvalues.iter().filter(|p| p.im > 0.0).min_by(|x, y| (x.im - wb).abs().partial_cmp(&(y.im - wb).abs()).unwrap()).unwrap();
+        assert!((p.im - wb).abs() < 1e-9 * wb && p.re.abs() < 1e-9 * wb, "mode {k}: FSI {} {:+}i vs beam {wb}", p.re, p.im);
+        assert!(p.invacuo_mode == Some(k), "mode {k} labelled {:?}", p.label);
+    }
+    // and every other eigenvalue decays (fluid modes)
+    assert!(res.eigenvalues.iter().all(|p| p.re < 1e-9), "a non-structural mode grows");
+}
+
+#[test]
+fn reference_case_flutters_below_the_invacuo_mode_2_frequency() {
+    for file in ["cases/fsi_beam1d.toml", "cases/fsi_solid2d.toml"] {
+        let c = case(file, &["mesh.level=1"]);
+        let mut m = Fsi::from_case(&c).unwrap();
+        let (q, _) = steady_base(&mut m, 25.2, &NewtonSettings::default(), &quiet()).unwrap();
+        let res = fsi_eigen(&m, &q, &fsi_shifts(&m, &c), &EigenSettings { nev: 6, tol: 1e-10, ..Default::default() }).unwrap();
+        let f = res.flutter.expect("flutter candidate");
+        let r = f.omega_over_invacuo.unwrap();
+        assert!(f.re > 0.0, "{file}: Re = 25.2 must be unstable: {f:?}");
+        assert_eq!(f.invacuo_mode, Some(2), "{file}");
+        assert!(r > 0.9 && r < 1.0, "{file}: omega/omega_vac = {r}");
+        // U/10 on the ray is stable
+        let (q, _) = steady_base(&mut m, 2.52, &NewtonSettings::default(), &quiet()).unwrap();
+        let res = fsi_eigen(&m, &q, &fsi_shifts(&m, &c), &EigenSettings { nev: 6, tol: 1e-10, ..Default::default() }).unwrap();
+        assert!(res.leading.unwrap().re < 0.0, "{file}: U/10 must be stable");
+    }
+}
