@@ -591,7 +591,14 @@ pub fn track_fsi(m: &mut Fsi, case: &Case, progress: &Progress) -> Result<FsiTra
         return Err(VelumError::solver("track", format!("no structural eigenvalue found at Re = {}; add shifts", tr.re_start)));
     }
     let n = tr.steps.max(1);
-    let ps: Vec<f64> = (1..=n).map(|i| tr.re_start + (tr.re_end - tr.re_start) * i as f64 / n as f64).collect();
+    // geometric spacing for wide sweeps (eigenvalues scale with powers of U along the ray)
+    let geometric = tr.re_end / tr.re_start > 3.0 || tr.re_start / tr.re_end > 3.0;
+    let ps: Vec<f64> = (1..=n)
+        .map(|i| {
+            let t = i as f64 / n as f64;
+            if geometric { tr.re_start * (tr.re_end / tr.re_start).powf(t) } else { tr.re_start + (tr.re_end - tr.re_start) * t }
+        })
+        .collect();
     let mut es = eigen_settings(case);
     es.nev = es.nev.min(6).max(3);
     let st = TrackSettings {

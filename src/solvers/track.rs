@@ -121,11 +121,30 @@ pub fn eigen_at(sys: &dyn super::System, sym: &SymbolicFactor, q: &[f64], s: c64
     last.unwrap()
 }
 
+/// Predict lambda at p from two points: sigma linearly, omega geometrically
+/// (frequencies scale like powers of the flow speed along the Re ray) with
+/// the change limited to a factor 2, so the prediction never crosses omega = 0.
+pub fn predict(p0: f64, l0: c64, p1: f64, l1: c64, p: f64) -> c64 {
+    let f = (p - p1) / (p1 - p0);
+    let re = l1.re + f * (l1.re - l0.re);
+    let im = if l0.im != 0.0 && l1.im != 0.0 && l0.im.signum() == l1.im.signum() {
+        let g = (l1.im / l0.im).ln() / (p1 / p0).ln().max(1e-300);
+        let ratio = if p0 > 0.0 && p1 > 0.0 && p > 0.0 && g.is_finite() { (p / p1).powf(g) } else { 1.0 + f * (l1.im - l0.im) / l1.im };
+        l1.im * ratio.clamp(0.5, 2.0)
+    } else {
+        l1.im
+    };
+    c64::new(re, im)
+}
+
 /// Pick the pair continuing a branch: largest overlap, ties by distance to the prediction.
 fn pick(pairs: &[EigenPair], prev: &[c64], w: &[f64], pred: c64) -> Option<(EigenPair, f64)> {
+    // x and conj(x) have overlap ~1 for nearly real (standing) mode shapes, so
+    // the sign of the frequency is fixed by the prediction
     pairs
         .iter()
         .filter(|p| p.converged)
+        .filter(|p| pred.im.abs() < 1e-12 || p.im * pred.im > 0.0)
         .map(|p| (p.clone(), overlap(prev, &p.vector, w)))
         .max_by(|a, b| {
             let sa = a.1 - 1e-3 * (a.0.lambda() - pred).norm();
@@ -172,8 +191,7 @@ pub fn track(
             let last = &b.points[n - 1];
             let pred = if n >= 2 {
                 let pr = &b.points[n - 2];
-                let f = (p - last.p) / (last.p - pr.p);
-                c64::new(last.re + f * (last.re - pr.re), last.im + f * (last.im - pr.im))
+                predict(pr.p, c64::new(pr.re, pr.im), last.p, c64::new(last.re, last.im), p)
             } else {
                 c64::new(last.re, last.im)
             };
