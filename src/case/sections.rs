@@ -588,6 +588,9 @@ pub struct TrackSection {
     /// Relative tolerance on the onset Re.
     #[serde(default = "d_refine")]
     pub re_tol: f64,
+    /// In-vacuo mode numbers whose structural branches are tracked (empty: all found).
+    #[serde(default)]
+    pub modes: Vec<usize>,
 }
 
 impl TrackSection {

@@ -583,7 +583,7 @@ pub fn track_fsi(m: &mut Fsi, case: &Case, progress: &Progress) -> Result<FsiTra
     structural.sort_by(|a, b| b.re.partial_cmp(&a.re).unwrap());
     for p in structural {
         let k = p.invacuo_mode.unwrap_or(0);
-        if seen.contains(&k) { continue; }
+        if seen.contains(&k) || (!tr.modes.is_empty() && !tr.modes.contains(&k)) { continue; }
         seen.push(k);
         init.push((EigenPair { re: p.re, im: p.im, residual: p.residual, residual_rel: p.residual_rel, converged: true, shift: p.shift, vector: p.vector.clone() }, p.label.clone()));
     }
