@@ -69,6 +69,22 @@ pub enum Command {
         #[arg(long)]
         quiet: bool,
     },
+    /// Heavier validation studies of the onset: onset-convergence, cross-validation, stability-boundary
+    Validate {
+        /// Study: onset-convergence | cross-validation | stability-boundary
+        study: String,
+        #[command(flatten)]
+        args: CaseArgs,
+        /// Mesh levels (onset-convergence)
+        #[arg(long, value_delimiter = ',', default_value = "1,2,3")]
+        levels: Vec<u32>,
+        /// Reynolds numbers (cross-validation)
+        #[arg(long = "re", value_delimiter = ',', default_value = "12,16,22,25.2")]
+        re_values: Vec<f64>,
+        /// Periods per transient (cross-validation)
+        #[arg(long, default_value_t = 8.0)]
+        periods: f64,
+    },
     /// Speed and accuracy benchmark
     Bench {
         /// Small, fast subset (CI smoke test)

@@ -12,6 +12,7 @@ pub mod fsi;
 pub mod figures_solid;
 pub mod invacuo;
 pub mod plot;
+pub mod validate;
 
 use crate::case::{Case, ProblemKind};
 use crate::cli::{CaseArgs, Cli, Command};
@@ -66,6 +67,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
             check::cmd_check_jacobian(&case, &args, &out, eps, perturb)
         }
         Command::Plot { figure, out, quiet } => plot::cmd_plot(&figure, &out, quiet),
+        Command::Validate { study, args, levels, re_values, periods } => validate::cmd_validate(&study, &args, &levels, &re_values, periods),
         Command::Bench { quick, out, quiet } => bench::cmd_bench(quick, &out, quiet),
     }
 }
