@@ -75,11 +75,12 @@ pub struct Axes {
     pub xrange: Option<(f64, f64)>,
     pub yrange: Option<(f64, f64)>,
     pub logy: bool,
+    pub logx: bool,
 }
 
 impl Axes {
     pub fn new(title: &str, xlabel: &str, ylabel: &str) -> Self {
-        Axes { title: title.into(), xlabel: xlabel.into(), ylabel: ylabel.into(), xrange: None, yrange: None, logy: false }
+        Axes { title: title.into(), xlabel: xlabel.into(), ylabel: ylabel.into(), xrange: None, yrange: None, logy: false, logx: false }
     }
 }
 
@@ -94,6 +95,7 @@ fn bounds(series: &[Series], ax: &Axes) -> ((f64, f64), (f64, f64)) {
         for &(x, y) in &s.points {
             if !(x.is_finite() && y.is_finite()) { continue; }
             if ax.logy && y <= 0.0 { continue; }
+            if ax.logx && x <= 0.0 { continue; }
             xr = (xr.0.min(x), xr.1.max(x));
             yr = (yr.0.min(y), yr.1.max(y));
         }
@@ -105,7 +107,7 @@ fn bounds(series: &[Series], ax: &Axes) -> ((f64, f64), (f64, f64)) {
         let d = (r.1 - r.0).abs().max(1e-12 * (r.0.abs() + r.1.abs()).max(1e-300));
         (r.0 - 0.05 * d, r.1 + 0.05 * d)
     };
-    (ax.xrange.unwrap_or(pad(xr, false)), ax.yrange.unwrap_or(pad(yr, ax.logy)))
+    (ax.xrange.unwrap_or(pad(xr, ax.logx)), ax.yrange.unwrap_or(pad(yr, ax.logy)))
 }
 
 /// Draw a 2-d line/point chart into a PNG file.
@@ -138,7 +140,7 @@ pub fn draw_into<DB: DrawingBackend>(area: &DrawingArea<DB, plotters::coord::Shi
             let mut any_named = false;
             for s in series {
                 let col = palette(s.color);
-                let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|p| p.0.is_finite() && p.1.is_finite() && (!ax.logy || p.1 > 0.0)).collect();
+                let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|p| p.0.is_finite() && p.1.is_finite() && (!ax.logy || p.1 > 0.0) && (!ax.logx || p.0 > 0.0)).collect();
                 if pts.is_empty() { continue; }
                 let named = !s.name.is_empty();
                 any_named |= named;
@@ -172,10 +174,11 @@ pub fn draw_into<DB: DrawingBackend>(area: &DrawingArea<DB, plotters::coord::Shi
             }
         }};
     }
-    if ax.logy {
-        body!(b.build_cartesian_2d(xr.0..xr.1, (yr.0..yr.1).log_scale()).map_err(|e| e.to_string())?);
-    } else {
-        body!(b.build_cartesian_2d(xr.0..xr.1, yr.0..yr.1).map_err(|e| e.to_string())?);
+    match (ax.logx, ax.logy) {
+        (false, true) => body!(b.build_cartesian_2d(xr.0..xr.1, (yr.0..yr.1).log_scale()).map_err(|e| e.to_string())?),
+        (true, false) => body!(b.build_cartesian_2d((xr.0..xr.1).log_scale(), yr.0..yr.1).map_err(|e| e.to_string())?),
+        (true, true) => body!(b.build_cartesian_2d((xr.0..xr.1).log_scale(), (yr.0..yr.1).log_scale()).map_err(|e| e.to_string())?),
+        (false, false) => body!(b.build_cartesian_2d(xr.0..xr.1, yr.0..yr.1).map_err(|e| e.to_string())?),
     }
     Ok(())
 }

@@ -196,6 +196,8 @@ pub struct BoundaryPoint {
     pub value: f64,
     pub re_c: Option<f64>,
     pub omega_c: Option<f64>,
+    /// Branch that goes unstable first (e.g. "structure mode 2").
+    pub mode: String,
     pub note: String,
 }
 
@@ -206,16 +208,16 @@ pub fn stability_boundary(case_path: &Path, sets: &[String], field: &str, values
         .map(|&v| {
             let mut add = vec![format!("{field}={v}")];
             add.extend(extra(v));
-            let r = (|| -> Result<(f64, f64)> {
+            let r = (|| -> Result<(f64, f64, String)> {
                 let c = with_sets(case_path, sets, &add)?;
                 let mut m = build(&c)?;
                 let t = track_fsi(&mut m, &c, &Progress::new(true, 0, ""))?;
-                let o = t.track.onset.ok_or_else(|| VelumError::solver("boundary", "no onset in the sweep"))?;
-                Ok((o.p_c, o.omega_c))
+                let o = t.track.onset.as_ref().ok_or_else(|| VelumError::solver("boundary", "no onset in the sweep"))?;
+                Ok((o.p_c, o.omega_c, t.track.branches[o.branch].label.clone()))
             })();
             match r {
-                Ok((re, w)) => BoundaryPoint { parameter: field.into(), value: v, re_c: Some(re), omega_c: Some(w), note: String::new() },
-                Err(e) => BoundaryPoint { parameter: field.into(), value: v, re_c: None, omega_c: None, note: e.to_string() },
+                Ok((re, w, mode)) => BoundaryPoint { parameter: field.into(), value: v, re_c: Some(re), omega_c: Some(w), mode, note: String::new() },
+                Err(e) => BoundaryPoint { parameter: field.into(), value: v, re_c: None, omega_c: None, mode: String::new(), note: e.to_string() },
             }
         })
         .collect()
@@ -253,21 +255,32 @@ pub fn cmd_validate(study: &str, args: &CaseArgs, levels: &[u32], re_values: &[f
             serde_json::to_value(&r).unwrap_or_default()
         }
         "stability-boundary" => {
-            let ratios = [21.05, 42.1, 84.2, 168.4, 336.8];
+            let ratios: Vec<f64> = (0..9).map(|i| 84.2 * 2f64.powf(i as f64 * 0.5 - 2.0)).collect();
             let b1 = stability_boundary(&args.case, &args.set, "fsi.density_ratio", &ratios, |_| vec![]);
-            let hs = [0.03, 0.04, 0.05, 0.065, 0.08];
+            let hs: Vec<f64> = (0..9).map(|i| 0.05 * 2f64.powf(i as f64 * 0.25 - 1.0)).collect();
             let thick_field = if case.solid.is_some() { "solid.thickness" } else { "beam.thickness" };
             let b2 = stability_boundary(&args.case, &args.set, thick_field, &hs, |h| if case.solid.is_some() { vec![format!("channel.thickness={h}")] } else { vec![] });
             let mut rows = Vec::new();
             for p in b1.iter().chain(b2.iter()) {
-                rows.push(vec![p.parameter.clone(), p.value.to_string(), p.re_c.map(|v| format!("{v:.8}")).unwrap_or_default(), p.omega_c.map(|v| format!("{v:.8}")).unwrap_or_default(), p.note.replace(',', ";")]);
+                rows.push(vec![p.parameter.clone(), p.value.to_string(), p.re_c.map(|v| format!("{v:.8}")).unwrap_or_default(), p.omega_c.map(|v| format!("{v:.8}")).unwrap_or_default(), p.mode.clone(), p.note.replace(',', ";")]);
             }
-            dir.write_csv_str("stability_boundary.csv", &["parameter", "value", "re_c", "omega_c", "note"], &rows)?;
-            let pts = |b: &[BoundaryPoint]| b.iter().filter_map(|p| p.re_c.map(|r| (p.value, r))).collect::<Vec<_>>();
-            panels(&dir.file("stability_boundary.png"), (1, 2), (1300, 520), &[
-                (Axes::new(&format!("onset Re_c against density ratio, {name}"), "rho_s / rho_f", "Re_c"), vec![Series { name: "Re_c (eigen onset)".into(), points: pts(&b1), style: Style::LinePoints, color: 1 }]),
-                (Axes::new("onset Re_c against plate thickness (fixed rho_s)", "h / H", "Re_c"), vec![Series { name: "Re_c (eigen onset)".into(), points: pts(&b2), style: Style::LinePoints, color: 2 }]),
-            ])?;
+            dir.write_csv_str("stability_boundary.csv", &["parameter", "value", "re_c", "omega_c", "mode", "note"], &rows)?;
+            // one series per unstable mode, joined by a grey line
+            let series = |b: &[BoundaryPoint]| {
+                let mut v = vec![Series { name: String::new(), points: b.iter().filter_map(|p| p.re_c.map(|r| (p.value, r))).collect(), style: Style::Line, color: 8 }];
+                let mut modes: Vec<String> = b.iter().filter(|p| p.re_c.is_some()).map(|p| p.mode.clone()).collect();
+                modes.sort();
+                modes.dedup();
+                for (i, m) in modes.iter().enumerate() {
+                    v.push(Series { name: format!("{m} goes unstable"), points: b.iter().filter(|p| &p.mode == m).filter_map(|p| p.re_c.map(|r| (p.value, r))).collect(), style: Style::Points, color: 1 + i });
+                }
+                v
+            };
+            let mut a1 = Axes::new(&format!("onset Re_c against density ratio, {name}"), "rho_s / rho_f (log)", "Re_c");
+            a1.logx = true;
+            let mut a2 = Axes::new("onset Re_c against plate thickness (fixed rho_s)", "h / H (log)", "Re_c");
+            a2.logx = true;
+            panels(&dir.file("stability_boundary.png"), (1, 2), (1300, 520), &[(a1, series(&b1)), (a2, series(&b2))])?;
             if !args.quiet {
                 for p in b1.iter().chain(b2.iter()) { println!("{} = {}: Re_c = {:?} {}", p.parameter, p.value, p.re_c, p.note); }
             }
