@@ -1,7 +1,14 @@
 //! FSI figures: eigenvalue loci coloured by Re, sigma(Re) and omega(Re) of the
-//! tracked branches with the onset marked, and the flutter mode shape.
+//! tracked branches with the onset marked, and the flutter mode shape; and the
+//! `velum plot` entries that compute them from the shipped cases:
+//! loci_fsi_beam1d / loci_fsi_solid2d (`velum track` on the case at its mesh
+//! level), cross_validation_beam1d, stability_boundary_beam1d (level 1, see
+//! `commands::validate`).
 
-use crate::commands::fsi::{mode_shape, FsiTrack};
+use crate::case::Case;
+use crate::commands::fsi::{build, mode_shape, track_fsi, FsiTrack};
+use crate::solvers::System;
+use std::path::Path;
 use crate::error::{Result, VelumError};
 use crate::models::fsi::Fsi;
 use crate::output::OutDir;
@@ -19,9 +26,11 @@ pub fn heat(t: f64) -> RGBColor {
 
 /// loci_<tag>.png (complex plane, points coloured by Re), sigma_omega_<tag>.png and
 /// flutter_mode_<tag>.png into `out`.
-pub fn loci_figures(res: &FsiTrack, m: &Fsi, out: &OutDir, title: &str) -> Result<()> {
+pub fn loci_figures(res: &FsiTrack, m: &Fsi, out: &OutDir, title: &str) -> Result<()> { loci_figures_tagged(res, m, out, title, "track") }
+
+/// As [`loci_figures`], with the file-name tag.
+pub fn loci_figures_tagged(res: &FsiTrack, m: &Fsi, out: &OutDir, title: &str, tag: &str) -> Result<()> {
     init_fonts();
-    let tag = "track";
     let path = out.file(&format!("loci_{tag}.png"));
     let what = path.display().to_string();
     let perr = |e: String| VelumError::Plot { what: what.clone(), detail: e };
@@ -86,4 +95,49 @@ pub fn loci_figures(res: &FsiTrack, m: &Fsi, out: &OutDir, title: &str) -> Resul
         panels(&out.file(&format!("flutter_mode_{tag}.png")), (1, 1), (900, 500), &[(Axes::new(&format!("flutter mode at onset (transverse displacement), {title}"), "xi (along the plate, H)", "dy (normalised)"), ser)])?;
     }
     Ok(())
+}
+
+pub const FIGURES: &[&str] = &["loci_fsi_beam1d", "loci_fsi_solid2d", "cross_validation_beam1d", "stability_boundary_beam1d"];
+
+pub fn draw(name: &str, out: &Path, quiet: bool) -> Result<()> {
+    let dir = OutDir::create(out)?;
+    match name {
+        "loci_fsi_beam1d" | "loci_fsi_solid2d" => {
+            let file = format!("cases/{}.toml", &name[5..]);
+            let case = Case::load(Path::new(&file), &[])?;
+            let mut m = build(&case)?;
+            let res = track_fsi(&mut m, &case, &crate::output::Progress::new(quiet, 0, "track"))?;
+            let title = format!("{} (level {}, {} unknowns)", case.name(), m.mesh.level, m.n_dofs());
+            loci_figures_tagged(&res, &m, &dir, &title, &name[5..])?;
+            let mut rows = Vec::new();
+            for b in &res.track.branches {
+                for p in &b.points { rows.push(vec![b.id as f64, p.p, p.re, p.im, p.residual_rel, p.overlap]); }
+            }
+            dir.write_csv(&format!("loci_{}.csv", &name[5..]), &["branch", "re", "sigma", "omega", "residual_rel", "overlap"], &rows)?;
+            Ok(())
+        }
+        "cross_validation_beam1d" => {
+            let sets = vec!["mesh.level=1".to_string()];
+            let r = crate::commands::validate::cross_validation(Path::new("cases/fsi_beam1d.toml"), &sets, &[12.0, 16.0, 22.0, 25.2], 8.0, quiet)?;
+            crate::commands::validate::cross_validation_figure(&r, &dir.file("cross_validation_beam1d.png"), "fsi_beam1d (level 1)")?;
+            dir.write_json("cross_validation_beam1d.json", &r)?;
+            Ok(())
+        }
+        "stability_boundary_beam1d" => {
+            let args = crate::cli::CaseArgs {
+                case: "cases/fsi_beam1d.toml".into(),
+                set: vec!["mesh.level=1".into(), "track.re_start=2".into(), "track.re_end=400".into(), "track.steps=12".into(), "track.modes=[1, 2, 3]".into()],
+                out: Some(dir.path.join("stability_boundary_beam1d")),
+                quiet,
+                figures: false,
+                vtk: false,
+            };
+            crate::commands::validate::cmd_validate("stability-boundary", &args, &[], &[], 0.0)?;
+            std::fs::copy(dir.path.join("stability_boundary_beam1d/stability_boundary.png"), dir.file("stability_boundary_beam1d.png")).map_err(|e| VelumError::io(dir.file("stability_boundary_beam1d.png"), e))?;
+            std::fs::copy(dir.path.join("stability_boundary_beam1d/stability_boundary.csv"), dir.file("stability_boundary_beam1d.csv")).map_err(|e| VelumError::io(dir.file("stability_boundary_beam1d.csv"), e))?;
+            let _ = std::fs::remove_dir_all(dir.path.join("stability_boundary_beam1d"));
+            Ok(())
+        }
+        _ => Ok(()),
+    }
 }
