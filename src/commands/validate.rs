@@ -129,6 +129,12 @@ pub struct CrossValidation {
     /// The paper's method: interpolated zero of the transient growth rates (midpoint runs).
     pub transient_onset: Option<f64>,
     pub transient_onset_bdf2: Option<f64>,
+    /// The paper's estimate reconstructed: linear interpolation, between the
+    /// lowest and highest Re of the study, of the AMPLITUDE RATIO
+    /// A(T)/A(0) = exp(sigma T) over a run of length T = ln(20)/sigma(Re_max)
+    /// (the paper's reference run grows about 20-fold), to the value 1.
+    pub amplitude_ratio_onset: Option<f64>,
+    pub amplitude_ratio_run_length: Option<f64>,
 }
 
 /// Linear interpolation of the first sign change of y(x).
@@ -186,7 +192,21 @@ pub fn cross_validation(case_path: &Path, sets: &[String], res: &[f64], periods:
     let eig: Vec<(f64, f64)> = rows.iter().filter(|r| r.scheme == "midpoint").map(|r| (r.re_number, r.eigen_sigma)).collect();
     let tr: Vec<(f64, f64)> = rows.iter().filter(|r| r.scheme == "midpoint").filter_map(|r| r.transient_sigma.map(|s| (r.re_number, s))).collect();
     let tb: Vec<(f64, f64)> = rows.iter().filter(|r| r.scheme == "bdf2").filter_map(|r| r.transient_sigma.map(|s| (r.re_number, s))).collect();
-    Ok(CrossValidation { rows, eigen_onset: interpolated_zero(&eig), transient_onset: interpolated_zero(&tr), transient_onset_bdf2: interpolated_zero(&tb) })
+    let (aro, arl) = amplitude_ratio_onset(&tr);
+    Ok(CrossValidation { rows, eigen_onset: interpolated_zero(&eig), transient_onset: interpolated_zero(&tr), transient_onset_bdf2: interpolated_zero(&tb), amplitude_ratio_onset: aro, amplitude_ratio_run_length: arl })
+}
+
+/// The paper's onset estimate from (Re, sigma) of its two end runs: the
+/// amplitude ratio exp(sigma T) over T = ln(20)/sigma_max interpolated
+/// linearly in Re to 1. Returns (Re estimate, T).
+pub fn amplitude_ratio_onset(pts: &[(f64, f64)]) -> (Option<f64>, Option<f64>) {
+    let mut v: Vec<(f64, f64)> = pts.to_vec();
+    v.sort_by(|a, b| a.0.partial_cmp(&b.0).unwrap());
+    let (Some(lo), Some(hi)) = (v.first().copied(), v.last().copied()) else { return (None, None) };
+    if !(hi.1 > 0.0 && lo.1 < 0.0) { return (None, None); }
+    let t = 20f64.ln() / hi.1;
+    let (rl, rh) = ((lo.1 * t).exp(), (hi.1 * t).exp());
+    (Some(lo.0 + (1.0 - rl) * (hi.0 - lo.0) / (rh - rl)), Some(t))
 }
 
 /// One point of a stability boundary.
@@ -251,6 +271,7 @@ pub fn cmd_validate(study: &str, args: &CaseArgs, levels: &[u32], re_values: &[f
             cross_validation_figure(&r, &dir.file("cross_validation.png"), &name)?;
             if !args.quiet {
                 println!("eigen onset (interpolated between sweep points) {:?}, transient onset (paper's method, midpoint) {:?}, with BDF2 at dt = T/12 {:?}", r.eigen_onset, r.transient_onset, r.transient_onset_bdf2);
+                println!("paper's estimate reconstructed (amplitude ratio over a {:?}-long run interpolated between the end Re values): {:?}", r.amplitude_ratio_run_length, r.amplitude_ratio_onset);
             }
             serde_json::to_value(&r).unwrap_or_default()
         }
