@@ -97,7 +97,7 @@ pub fn loci_figures_tagged(res: &FsiTrack, m: &Fsi, out: &OutDir, title: &str, t
     Ok(())
 }
 
-pub const FIGURES: &[&str] = &["loci_fsi_beam1d", "loci_fsi_solid2d", "cross_validation_beam1d", "stability_boundary_beam1d"];
+pub const FIGURES: &[&str] = &["loci_fsi_beam1d", "loci_fsi_solid2d", "cross_validation_beam1d", "cross_validation_solid2d", "stability_boundary_beam1d"];
 
 pub fn draw(name: &str, out: &Path, quiet: bool) -> Result<()> {
     let dir = OutDir::create(out)?;
@@ -116,11 +116,12 @@ pub fn draw(name: &str, out: &Path, quiet: bool) -> Result<()> {
             dir.write_csv(&format!("loci_{}.csv", &name[5..]), &["branch", "re", "sigma", "omega", "residual_rel", "overlap"], &rows)?;
             Ok(())
         }
-        "cross_validation_beam1d" => {
+        "cross_validation_beam1d" | "cross_validation_solid2d" => {
+            let model = &name[17..];
             let sets = vec!["mesh.level=1".to_string()];
-            let r = crate::commands::validate::cross_validation(Path::new("cases/fsi_beam1d.toml"), &sets, &[12.0, 16.0, 22.0, 25.2], 8.0, quiet)?;
-            crate::commands::validate::cross_validation_figure(&r, &dir.file("cross_validation_beam1d.png"), "fsi_beam1d (level 1)")?;
-            dir.write_json("cross_validation_beam1d.json", &r)?;
+            let r = crate::commands::validate::cross_validation(Path::new(&format!("cases/fsi_{model}.toml")), &sets, &[2.52, 12.0, 16.0, 22.0, 25.2], 8.0, quiet)?;
+            crate::commands::validate::cross_validation_figure(&r, &dir.file(&format!("{name}.png")), &format!("fsi_{model} (level 1)"))?;
+            dir.write_json(&format!("{name}.json"), &r)?;
             Ok(())
         }
         "stability_boundary_beam1d" => {
