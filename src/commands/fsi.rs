@@ -129,6 +129,10 @@ pub struct ShiftSummary {
     pub shift: [f64; 2],
     pub found: usize,
     pub converged: usize,
+    /// Shift-invert returns the eigenvalues nearest the shift: every eigenvalue
+    /// with |lambda - shift| < radius was found (radius = distance of the
+    /// farthest converged one). The union of these discs is what the scan covers.
+    pub radius: f64,
     pub lu_seconds: f64,
     pub arnoldi_seconds: f64,
 }
@@ -146,7 +150,14 @@ pub fn fsi_eigen(m: &Fsi, q: &[f64], shifts: &[c64], es: &EigenSettings) -> Resu
         rs.push(shift_invert(&sym, &a.k, &a.c, s, es)?);
     }
     let eigen_seconds = te.elapsed().as_secs_f64();
-    let per_shift = rs.iter().map(|r| ShiftSummary { shift: r.shift, found: r.pairs.len(), converged: r.pairs.iter().filter(|p| p.converged).count(), lu_seconds: r.lu_seconds, arnoldi_seconds: r.arnoldi_seconds }).collect();
+    let per_shift = rs
+        .iter()
+        .map(|r| {
+            let s = c64::new(r.shift[0], r.shift[1]);
+            let radius = r.pairs.iter().filter(|p| p.converged).map(|p| (p.lambda() - s).norm()).fold(0.0, f64::max);
+            ShiftSummary { shift: r.shift, found: r.pairs.len(), converged: r.pairs.iter().filter(|p| p.converged).count(), radius, lu_seconds: r.lu_seconds, arnoldi_seconds: r.arnoldi_seconds }
+        })
+        .collect();
     let merged = crate::solvers::eigen::with_conjugates(merge_shifts(&rs, 1e-7), 1e-7);
     let eigenvalues: Vec<FsiPair> = merged.iter().map(|p| label_pair(m, q, p)).collect();
     let leading = eigenvalues.iter().filter(|p| p.converged).max_by(|a, b| a.re.partial_cmp(&b.re).unwrap()).cloned();
