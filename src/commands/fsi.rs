@@ -319,33 +319,24 @@ pub fn mode_shape(m: &Fsi, q: &[f64], v: &[c64]) -> (Vec<[f64; 2]>, Vec<[f64; 2]
 
 /// VTK of the fluid mesh (deformed) with velocity and pressure; with an
 /// eigenvector, its real and imaginary velocity parts and the mesh displacement.
+/// The inflow is that of t = 0 (steady and eigen states); transients use
+/// [`write_vtk_at`] with the snapshot's time.
 pub fn write_vtk(m: &Fsi, q: &[f64], eig: Option<&[c64]>, path: &std::path::Path) -> Result<()> {
+    write_vtk_at(m, 0.0, q, eig, path)
+}
+
+/// [`write_vtk`] at time t (inflow ramp of a paper-start run at its time).
+pub fn write_vtk_at(m: &Fsi, t: f64, q: &[f64], eig: Option<&[c64]>, path: &std::path::Path) -> Result<()> {
     use crate::vtk::{UnstructuredGrid, Q9_TO_VTK, VTK_BIQUADRATIC_QUAD};
-    let raw = m.raw(0.0, q);
+    let f = m.sample_fields(t, q);
     let nn = m.mesh.fluid.n_nodes();
-    let pts: Vec<[f64; 2]> = (0..nn).map(|n| [raw[m.lay.pos(n, 0)], raw[m.lay.pos(n, 1)]]).collect();
-    let mut g = UnstructuredGrid::from_2d(&pts);
+    let mut g = UnstructuredGrid::from_2d(&f.pos);
     for el in &m.mesh.fluid.elems {
         let nodes: Vec<usize> = Q9_TO_VTK.iter().map(|&a| el[a]).collect();
         g.add_cell(VTK_BIQUADRATIC_QUAD, &nodes)?;
     }
-    g.add_point_vector2("velocity", &(0..nn).map(|n| [raw[m.lay.vel(n, 0)], raw[m.lay.vel(n, 1)]]).collect::<Vec<_>>())?;
-    // pressure: bilinear, interpolate to midside / centre nodes from the corners
-    let mut p = vec![f64::NAN; nn];
-    for n in 0..nn {
-        if let Some(pi) = m.mesh.fluid.pressure_index(n) { p[n] = raw[m.lay.pres(pi)]; }
-    }
-    for el in &m.mesh.fluid.elems {
-        let c = [p[el[0]], p[el[2]], p[el[6]], p[el[8]]];
-        for a in 0..9 {
-            if p[el[a]].is_nan() {
-                let (s, t) = ((a % 3) as f64 - 1.0, (a / 3) as f64 - 1.0);
-                let psi = [0.25 * (1.0 - s) * (1.0 - t), 0.25 * (1.0 + s) * (1.0 - t), 0.25 * (1.0 - s) * (1.0 + t), 0.25 * (1.0 + s) * (1.0 + t)];
-                p[el[a]] = (0..4).map(|k| psi[k] * c[k]).sum();
-            }
-        }
-    }
-    g.add_point_scalar("pressure", p)?;
+    g.add_point_vector2("velocity", &f.vel)?;
+    g.add_point_scalar("pressure", f.pressure)?;
     if let Some(v) = eig {
         for (name, re) in [("re", true), ("im", false)] {
             let part: Vec<f64> = v.iter().map(|z| if re { z.re } else { z.im }).collect();
@@ -357,6 +348,57 @@ pub fn write_vtk(m: &Fsi, q: &[f64], eig: Option<&[c64]>, path: &std::path::Path
     g.write(path)
 }
 
+/// VTK of the structure's own mesh on its deformed configuration: the 2-d
+/// solid's Q9 elements (VTK_BIQUADRATIC_QUAD), or the beam's nodes joined by
+/// VTK_LINE cells; point data displacement R - r and velocity V.
+pub fn write_structure_vtk(m: &Fsi, t: f64, q: &[f64], path: &std::path::Path) -> Result<()> {
+    use crate::vtk::{UnstructuredGrid, Q9_TO_VTK, VTK_BIQUADRATIC_QUAD, VTK_LINE};
+    let f = m.sample_fields(t, q);
+    let mut g = UnstructuredGrid::from_2d(&f.structure_pos);
+    if f.structure_elems.is_empty() {
+        for i in 1..f.structure_pos.len() { g.add_cell(VTK_LINE, &[i - 1, i])?; }
+    } else {
+        for el in &f.structure_elems {
+            let nodes: Vec<usize> = Q9_TO_VTK.iter().map(|&a| el[a]).collect();
+            g.add_cell(VTK_BIQUADRATIC_QUAD, &nodes)?;
+        }
+    }
+    let disp: Vec<[f64; 2]> = f.structure_pos.iter().zip(&f.structure_ref).map(|(p, r)| [p[0] - r[0], p[1] - r[1]]).collect();
+    g.add_point_vector2("displacement", &disp)?;
+    g.add_point_vector2("velocity", &f.structure_vel)?;
+    g.write(path)
+}
+
+/// ParaView collection with two parts per time (0 = fluid, 1 = structure).
+pub fn write_pvd_parts(path: &std::path::Path, entries: &[(f64, String, String)]) -> Result<()> {
+    let esc = |s: &str| s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;");
+    let mut s = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n");
+    for (t, fl, st) in entries {
+        s.push_str(&format!("<DataSet timestep=\"{t:.10e}\" part=\"0\" file=\"{}\"/>\n", esc(fl)));
+        s.push_str(&format!("<DataSet timestep=\"{t:.10e}\" part=\"1\" file=\"{}\"/>\n", esc(st)));
+    }
+    s.push_str("</Collection>\n</VTKFile>\n");
+    std::fs::write(path, s).map_err(|e| VelumError::io(path, e))
+}
+
+/// Fit window rule (see [`fit_window`]): periods T_2 = 2 pi/omega_vac,2 skipped after the start-up.
+pub const FIT_SKIP_PERIODS: f64 = 1.0;
+/// Decaying runs: the window ends where the tip excursion falls below this
+/// fraction of its largest value in the window (Newton-tolerance noise below).
+pub const FIT_NOISE_REL: f64 = 1e-6;
+/// The growth rates fitted on the two halves of the window must agree within
+/// this fraction of |sigma| plus 3 combined standard errors.
+pub const FIT_HALVES_REL: f64 = 0.1;
+
+/// The part of the tip trace that is fitted.
+#[derive(Debug, Clone, Serialize)]
+pub struct FitWindow {
+    pub t_start: f64,
+    pub t_end: f64,
+    pub samples: usize,
+    pub rule: String,
+}
+
 /// Result of an FSI transient.
 #[derive(Debug, Clone, Serialize)]
 pub struct FsiRun {
@@ -364,36 +406,73 @@ pub struct FsiRun {
     pub scheme: String,
     pub dt: f64,
     pub steps: usize,
+    /// Steps completed (< steps if a step failed: see `stopped_early`).
+    pub steps_done: usize,
+    pub stopped_early: Option<String>,
+    /// Damped-sinusoid fit of the transverse tip position on `fit_window`;
+    /// `trustworthy` also requires the two halves of the window to agree.
     pub fit: Option<Fit>,
-    /// Fit of the last half of the trace (saturation check).
+    pub fit_window: FitWindow,
+    /// Fits of the first and second half of the window (saturation / mode-mixing check).
+    pub fit_early: Option<Fit>,
     pub fit_late: Option<Fit>,
+    /// Fit of the whole trace after 2 x the ramp time (no start-up skip), for comparison.
+    pub fit_all: Option<Fit>,
+    /// Eigenvalue the run was started along (start = base_eigenvector), [sigma, omega].
+    pub start_eigenvalue: Option<[f64; 2]>,
     pub tip_initial: [f64; 2],
     pub tip_base: [f64; 2],
-    /// Work of the fluid on the plate per cycle (structural units), from the fitted period.
+    /// Largest |tip_y - tip_base_y| in the fit window, in H and in plate lengths.
+    pub tip_excursion_max: f64,
+    pub tip_excursion_max_over_length: f64,
+    /// Work of the fluid on the plate over the last fitted period (structural units).
     pub fluid_work_per_cycle: Option<f64>,
-    /// Mean of the same over the whole run divided by cycles, and the relative
-    /// change of the structure's mechanical energy over a cycle.
+    /// Change of the structure's mechanical energy over the same period.
+    pub structure_energy_change_per_cycle: Option<f64>,
+    /// Linear prediction of that work from the fit: E_p(t_end) (1 - exp(-2 sigma T)),
+    /// E_p = E - E_base the perturbation energy.
+    pub fluid_work_per_cycle_linear: Option<f64>,
+    /// Work of the fluid over the whole run.
     pub fluid_work_total: f64,
     pub structure_energy_initial: f64,
     pub structure_energy_final: f64,
-    /// Relative drift of (structure energy - fluid work) for Q = 0 checks (energy balance).
+    /// Structure energy of the base state (steady flow, or the undeformed plate for the paper start).
+    pub structure_energy_base: f64,
+    /// |(E_final - E_initial) - W| / max(E_initial, E_final): the discrete energy
+    /// balance d(structure energy)/dt = fluid power over the run.
     pub energy_balance_error: f64,
+    /// (E_final - E_initial) - W (structural units).
+    pub energy_balance_residual: f64,
     pub newton_iterations_mean: f64,
     pub seconds_per_step: f64,
     pub total_seconds: f64,
     pub base_state_seconds: f64,
     pub unknowns: usize,
+    /// Rows [t, tip_x, tip_y, structure_kinetic, structure_strain, fluid_work, fluid_power].
     #[serde(skip)]
     pub trace: Vec<Vec<f64>>,
     #[serde(skip)]
     pub snapshots: Vec<(f64, Vec<f64>)>,
 }
 
+/// Start of a transient.
+pub struct StartState {
+    pub q: Vec<f64>,
+    pub q_base: Vec<f64>,
+    pub seconds: f64,
+    /// The eigenvalue perturbed along (base_eigenvector start).
+    pub eigenvalue: Option<c64>,
+}
+
 /// Set up the initial state of a run (and the model's inflow / load state).
-pub fn initial_state(m: &mut Fsi, case: &Case, ns: &NewtonSettings, progress: &Progress) -> Result<(Vec<f64>, Vec<f64>, f64)> {
-    let fsi = case.fsi.as_ref().unwrap();
+pub fn initial_state(m: &mut Fsi, case: &Case, ns: &NewtonSettings, progress: &Progress) -> Result<StartState> {
+    let fsi = case.fsi.as_ref().ok_or_else(|| VelumError::case("fsi", "section [fsi] is required"))?;
     let re = case.flow.as_ref().map(|f| f.re).unwrap_or(25.2);
     let t0 = Instant::now();
+    m.ramp_time = 0.0;
+    m.inflow_scale = 1.0;
+    m.set_load_factor(0.0);
+    let mut eigenvalue = None;
     let (q0, qbase) = match fsi.start {
         FsiStart::Paper => {
             // deflect with no flow (fluid at rest, mesh follows), incremental load
@@ -404,6 +483,7 @@ pub fn initial_state(m: &mut Fsi, case: &Case, ns: &NewtonSettings, progress: &P
             let mut q = m.initial_state();
             let n = case.load.increments.max(1);
             for i in 1..=n {
+                progress.set_message(format!("start load {i}/{n}"));
                 m.set_load_factor(i as f64 / n as f64);
                 crate::solvers::continuation::solve_here(&*m, &mut q, ns, &sym, &mut lu)?;
             }
@@ -422,7 +502,20 @@ pub fn initial_state(m: &mut Fsi, case: &Case, ns: &NewtonSettings, progress: &P
                 let shifts = fsi_shifts(m, case);
                 let e = fsi_eigen(m, &qb, &shifts, &eigen_settings(case))?;
                 let f = e.flutter.or(e.leading).ok_or_else(|| VelumError::solver("run", "no eigenvector to perturb along"))?;
-                f.vector.iter().map(|z| z.re).collect()
+                eigenvalue = Some(c64::new(f.re, f.im));
+                // rotate the phase so that the tip's transverse displacement is real and
+                // largest: the real part then starts the mode at its tip extreme
+                let tb = m.tip(&qb);
+                let tip_of = |v: &[f64]| {
+                    let eps = 1e-6 / v.iter().fold(0.0f64, |a, x| a.max(x.abs())).max(1e-300);
+                    let p: Vec<f64> = qb.iter().zip(v).map(|(a, b)| a + eps * b).collect();
+                    (m.tip(&p)[1] - tb[1]) / eps
+                };
+                let re_part: Vec<f64> = f.vector.iter().map(|z| z.re).collect();
+                let im_part: Vec<f64> = f.vector.iter().map(|z| z.im).collect();
+                let c = c64::new(tip_of(&re_part), tip_of(&im_part));
+                let ph = if c.norm() > 0.0 { c.conj() / c.norm() } else { c64::new(1.0, 0.0) };
+                f.vector.iter().map(|z| (z * ph).re).collect()
             };
             // scale to the requested tip amplitude
             let tb = m.tip(&qb);
@@ -434,81 +527,205 @@ pub fn initial_state(m: &mut Fsi, case: &Case, ns: &NewtonSettings, progress: &P
             (q, qb)
         }
     };
-    Ok((q0, qbase, t0.elapsed().as_secs_f64()))
+    Ok(StartState { q: q0, q_base: qbase, seconds: t0.elapsed().as_secs_f64(), eigenvalue })
+}
+
+/// Snapshot selection of a run.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SnapshotPlan {
+    /// Keep every n-th step (0 = none; the initial state is kept whenever n > 0).
+    pub every: usize,
+    /// Keep only steps at times >= this.
+    pub from_time: f64,
+}
+
+/// Integrate the case's transient with `n_snapshots` evenly spaced snapshots.
+pub fn run_fsi(m: &mut Fsi, case: &Case, progress: &Progress, n_snapshots: usize) -> Result<FsiRun> {
+    let every = if n_snapshots > 0 { (case.time.steps / n_snapshots).max(1) } else { 0 };
+    run_fsi_with(m, case, progress, SnapshotPlan { every, from_time: 0.0 })
+}
+
+/// The window of the trace that is fitted: from t_s = 2 t_ramp + FIT_SKIP_PERIODS T_2
+/// (T_2 = 2 pi/omega_vac,2) to the last sample whose excursion |y - y_base|
+/// exceeds FIT_NOISE_REL times the largest excursion after t_s.
+pub fn fit_window(t: &[f64], y: &[f64], y_base: f64, t_ramp: f64, period: f64) -> (usize, usize, FitWindow) {
+    let ts = 2.0 * t_ramp + FIT_SKIP_PERIODS * period;
+    let i0 = t.iter().position(|&x| x >= ts - 1e-12).unwrap_or(t.len());
+    let emax = y[i0.min(y.len())..].iter().fold(0.0f64, |a, v| a.max((v - y_base).abs()));
+    let mut i1 = t.len();
+    if emax > 0.0 {
+        if let Some(k) = y.iter().rposition(|v| (v - y_base).abs() > FIT_NOISE_REL * emax) {
+            i1 = (k + 1).max(i0);
+        }
+    }
+    let w = FitWindow {
+        t_start: t.get(i0).copied().unwrap_or(f64::NAN),
+        t_end: if i1 > i0 { t[i1 - 1] } else { f64::NAN },
+        samples: i1.saturating_sub(i0),
+        rule: format!("t >= 2 t_ramp + {FIT_SKIP_PERIODS} T_2 (T_2 = 2 pi/omega_vac,2 = {period:.5}, t_ramp = {t_ramp:.5}); ends where |tip_y - y_base| < {FIT_NOISE_REL:.0e} x its window maximum"),
+    };
+    (i0, i1, w)
+}
+
+/// Fit of a window with the two-halves consistency check added to the reasons.
+pub fn fit_with_halves(t: &[f64], y: &[f64]) -> (Option<Fit>, Option<Fit>, Option<Fit>) {
+    let mut fit = fit_damped_sinusoid(t, y);
+    if t.len() < 2 { return (fit, None, None); }
+    let tm = 0.5 * (t[0] + t[t.len() - 1]);
+    let h = t.iter().position(|&x| x >= tm).unwrap_or(t.len());
+    let early = fit_damped_sinusoid(&t[..h], &y[..h]);
+    let late = fit_damped_sinusoid(&t[h..], &y[h..]);
+    if let (Some(f), Some(e), Some(l)) = (fit.as_mut(), early.as_ref(), late.as_ref()) {
+        let tol = FIT_HALVES_REL * f.growth_rate.abs() + 3.0 * e.growth_rate_stderr.hypot(l.growth_rate_stderr);
+        let d = (e.growth_rate - l.growth_rate).abs();
+        if !(d <= tol) {
+            f.reasons.push(format!(
+                "growth rate differs between the window's halves ({:.4e} then {:.4e}; allowed {:.1e}): nonlinear saturation or mode mixing",
+                e.growth_rate, l.growth_rate, tol
+            ));
+            f.trustworthy = false;
+        }
+    }
+    (fit, early, late)
+}
+
+/// Linear interpolation of column `c` of the trace at time t.
+fn trace_at(trace: &[Vec<f64>], c: usize, t: f64) -> f64 {
+    let k = trace.partition_point(|r| r[0] < t);
+    if k == 0 { return trace[0][c]; }
+    if k >= trace.len() { return trace[trace.len() - 1][c]; }
+    let (a, b) = (&trace[k - 1], &trace[k]);
+    let s = if b[0] > a[0] { (t - a[0]) / (b[0] - a[0]) } else { 1.0 };
+    a[c] + s * (b[c] - a[c])
 }
 
 /// Integrate the case's transient.
-pub fn run_fsi(m: &mut Fsi, case: &Case, progress: &Progress, n_snapshots: usize) -> Result<FsiRun> {
+///
+/// Energy: the fluid power P = -sum_j F_j V_j (F the fluid's, Q-scaled,
+/// contribution to the structure's momentum rows) is evaluated where the
+/// scheme enforces the residual: midpoint / theta at q_theta (pressures at
+/// q_{n+1}), rate (q_{n+1} - q_n)/dt, time t_n + theta dt, work += P dt (with
+/// these the midpoint rule's discrete balance E_{n+1} - E_n = P dt is exact
+/// for quadratic structure energy); BDF2 at q_{n+1} with the BDF2 rate,
+/// trapezoid in time (BDF2 dissipates, so its balance is approximate).
+/// A step that fails ends the run early (`stopped_early`); the trace so far is kept.
+pub fn run_fsi_with(m: &mut Fsi, case: &Case, progress: &Progress, plan: SnapshotPlan) -> Result<FsiRun> {
     let ns = NewtonSettings::from(&case.newton);
-    let (mut q, qbase, tbase) = initial_state(m, case, &ns, progress)?;
+    let st = initial_state(m, case, &ns, progress)?;
+    let (mut q, qbase) = (st.q, st.q_base);
     let tc = &case.time;
-    let mut stepper = Stepper::new(&*m, tc.scheme, tc.theta, tc.dt, 0.0, ns)?;
+    let dt = tc.dt;
+    let mut stepper = Stepper::new(&*m, tc.scheme, tc.theta, dt, 0.0, ns)?;
+    let theta = stepper.theta;
+    let alg: Vec<bool> = m.algebraic().to_vec();
     let tip_base = m.tip(&qbase);
     let tip0 = m.tip(&q);
     let (k0, s0) = m.structure_energy(&q);
-    let mut trace = vec![vec![0.0, tip0[0], tip0[1], k0, s0, 0.0, 0.0]];
-    let snap_every = if n_snapshots > 0 { (tc.steps / n_snapshots).max(1) } else { usize::MAX };
-    let mut snaps = vec![(0.0, q.clone())];
+    let (kb, sb) = m.structure_energy(&qbase);
+    let zeros = vec![0.0; q.len()];
+    let mut p_end_prev = m.fluid_power(0.0, &q, &zeros)?;
+    let mut trace = vec![vec![0.0, tip0[0], tip0[1], k0, s0, 0.0, p_end_prev]];
+    let mut snaps = Vec::new();
+    if plan.every > 0 && plan.from_time <= 0.0 { snaps.push((0.0, q.clone())); }
     let mut work = 0.0;
-    let mut p_prev = 0.0;
+    let mut q_nm1: Option<Vec<f64>> = None;
+    let mut stopped = None;
+    let mut steps_done = 0;
     let t0 = Instant::now();
     for i in 1..=tc.steps {
         let qn = q.clone();
-        stepper.step(&*m, &mut q)?;
-        // fluid power at the midpoint of the step (trapezoid of end values for BDF2)
-        let qd: Vec<f64> = q.iter().zip(&qn).map(|(a, b)| (a - b) / tc.dt).collect();
-        let qm: Vec<f64> = q.iter().zip(&qn).map(|(a, b)| 0.5 * (a + b)).collect();
-        let p = m.fluid_power(stepper.t - 0.5 * tc.dt, &qm, &qd)?;
-        work += p * tc.dt;
-        p_prev = p;
+        if let Err(e) = stepper.step(&*m, &mut q) {
+            q = qn;
+            stopped = Some(format!("step {i} (t = {:.5}) failed: {e}", stepper.t + dt));
+            break;
+        }
+        steps_done = i;
+        let t1 = stepper.t;
+        let bdf = tc.scheme == TimeScheme::Bdf2 && q_nm1.is_some();
+        let p = if bdf {
+            let qm1 = q_nm1.as_ref().unwrap();
+            let qd: Vec<f64> = (0..q.len()).map(|j| (3.0 * q[j] - 4.0 * qn[j] + qm1[j]) / (2.0 * dt)).collect();
+            let pe = m.fluid_power(t1, &q, &qd)?;
+            work += 0.5 * dt * (p_end_prev + pe);
+            p_end_prev = pe;
+            pe
+        } else {
+            let qd: Vec<f64> = q.iter().zip(&qn).map(|(a, b)| (a - b) / dt).collect();
+            let qt: Vec<f64> = (0..q.len()).map(|j| if alg[j] { q[j] } else { theta * q[j] + (1.0 - theta) * qn[j] }).collect();
+            let pm = m.fluid_power(t1 - (1.0 - theta) * dt, &qt, &qd)?;
+            work += pm * dt;
+            if tc.scheme == TimeScheme::Bdf2 {
+                p_end_prev = m.fluid_power(t1, &q, &qd)?;
+            }
+            pm
+        };
+        q_nm1 = Some(qn);
         if i % tc.output_every == 0 || i == tc.steps {
             let tip = m.tip(&q);
             let (k, s) = m.structure_energy(&q);
-            trace.push(vec![stepper.t, tip[0], tip[1], k, s, work, p]);
+            trace.push(vec![t1, tip[0], tip[1], k, s, work, p]);
         }
-        if i % snap_every == 0 { snaps.push((stepper.t, q.clone())); }
+        if plan.every > 0 && i % plan.every == 0 && t1 >= plan.from_time - 1e-12 { snaps.push((t1, q.clone())); }
         progress.inc(1);
     }
-    let _ = p_prev;
+    if trace.last().map(|r| r[0]) != Some(stepper.t) {
+        let tip = m.tip(&q);
+        let (k, s) = m.structure_energy(&q);
+        trace.push(vec![stepper.t, tip[0], tip[1], k, s, work, f64::NAN]);
+    }
     let total = t0.elapsed().as_secs_f64();
-    // fit the transverse tip motion after the ramp (paper start) or from t = 0
-    let t_skip = if m.ramp_time > 0.0 { 2.0 * m.ramp_time } else { 0.0 };
-    let sel: Vec<&Vec<f64>> = trace.iter().filter(|r| r[0] >= t_skip).collect();
-    let tt: Vec<f64> = sel.iter().map(|r| r[0]).collect();
-    let ty: Vec<f64> = sel.iter().map(|r| r[2]).collect();
-    let fit = fit_damped_sinusoid(&tt, &ty);
-    let half = tt.len() / 2;
-    let fit_late = if half > 16 { fit_damped_sinusoid(&tt[half..], &ty[half..]) } else { None };
+    // fits of the transverse tip motion
+    let tt: Vec<f64> = trace.iter().map(|r| r[0]).collect();
+    let ty: Vec<f64> = trace.iter().map(|r| r[2]).collect();
+    let period2 = 2.0 * std::f64::consts::PI / m.invacuo_omega(2);
+    let (i0, i1, window) = fit_window(&tt, &ty, tip_base[1], m.ramp_time, period2);
+    let (fit, fit_early, fit_late) = if i1 > i0 { fit_with_halves(&tt[i0..i1], &ty[i0..i1]) } else { (None, None, None) };
+    let ia = tt.iter().position(|&x| x >= 2.0 * m.ramp_time).unwrap_or(tt.len());
+    let fit_all = fit_damped_sinusoid(&tt[ia..], &ty[ia..]);
+    let excursion = ty[i0.min(ty.len())..i1.max(i0)].iter().fold(0.0f64, |a, v| a.max((v - tip_base[1]).abs()));
     let (kf, sf) = m.structure_energy(&q);
     let e_init = k0 + s0;
     let e_fin = kf + sf;
-    let balance = ((e_fin - e_init) - work).abs() / e_init.abs().max(e_fin.abs()).max(1e-300);
-    let work_per_cycle = fit.as_ref().filter(|f| f.omega > 0.0).map(|f| {
-        let period = 2.0 * std::f64::consts::PI / f.omega;
-        let tend = trace.last().unwrap()[0];
-        let w_end = trace.last().unwrap()[5];
-        // work over the last full period
-        let w_start = trace.iter().rev().find(|r| r[0] <= tend - period).map(|r| r[5]).unwrap_or(0.0);
-        w_end - w_start
-    });
+    let e_base = kb + sb;
+    let residual = (e_fin - e_init) - work;
+    let balance = residual.abs() / e_init.abs().max(e_fin.abs()).max(1e-300);
+    // energy over the last fitted period
+    let tend = stepper.t;
+    let per_cycle = fit.as_ref().filter(|f| f.omega > 0.0).map(|f| 2.0 * std::f64::consts::PI / f.omega).filter(|&p| p <= tend);
+    let energy = |t: f64| trace_at(&trace, 3, t) + trace_at(&trace, 4, t);
+    let work_per_cycle = per_cycle.map(|p| trace_at(&trace, 5, tend) - trace_at(&trace, 5, tend - p));
+    let de_per_cycle = per_cycle.map(|p| energy(tend) - energy(tend - p));
+    let work_linear = per_cycle.zip(fit.as_ref()).map(|(p, f)| (e_fin - e_base) * (1.0 - (-2.0 * f.growth_rate * p).exp()));
     Ok(FsiRun {
-        start: format!("{:?}", case.fsi.as_ref().unwrap().start),
+        start: format!("{:?}", case.fsi.as_ref().map(|f| f.start).unwrap_or_default()),
         scheme: format!("{:?}", tc.scheme).to_lowercase(),
-        dt: tc.dt,
+        dt,
         steps: tc.steps,
+        steps_done,
+        stopped_early: stopped,
         fit,
+        fit_window: window,
+        fit_early,
         fit_late,
+        fit_all,
+        start_eigenvalue: st.eigenvalue.map(|z| [z.re, z.im]),
         tip_initial: tip0,
         tip_base,
+        tip_excursion_max: excursion,
+        tip_excursion_max_over_length: excursion / m.plate_dims().0,
         fluid_work_per_cycle: work_per_cycle,
+        structure_energy_change_per_cycle: de_per_cycle,
+        fluid_work_per_cycle_linear: work_linear,
         fluid_work_total: work,
         structure_energy_initial: e_init,
         structure_energy_final: e_fin,
+        structure_energy_base: e_base,
         energy_balance_error: balance,
-        newton_iterations_mean: stepper.total_newton_iterations as f64 / tc.steps as f64,
-        seconds_per_step: total / tc.steps as f64,
+        energy_balance_residual: residual,
+        newton_iterations_mean: stepper.total_newton_iterations as f64 / steps_done.max(1) as f64,
+        seconds_per_step: total / steps_done.max(1) as f64,
         total_seconds: total,
-        base_state_seconds: tbase,
+        base_state_seconds: st.seconds,
         unknowns: m.n_dofs(),
         trace,
         snapshots: snaps,
@@ -525,15 +742,18 @@ pub fn cmd_run(case: &Case, args: &CaseArgs, out: &OutDir) -> Result<()> {
         let mut entries = Vec::new();
         for (k, (t, q)) in res.snapshots.iter().enumerate() {
             let name = format!("run_{k:04}.vtu");
-            write_vtk(&m, q, None, &out.file(&name))?;
-            entries.push((*t, name));
+            let sname = format!("run_{k:04}_structure.vtu");
+            write_vtk_at(&m, *t, q, None, &out.file(&name))?;
+            write_structure_vtk(&m, *t, q, &out.file(&sname))?;
+            entries.push((*t, name, sname));
         }
-        crate::vtk::write_pvd(&out.file("run.pvd"), &entries)?;
+        write_pvd_parts(&out.file("run.pvd"), &entries)?;
     }
     let mut warnings = Vec::new();
+    if let Some(s) = &res.stopped_early { warnings.push(format!("run stopped early: {s}")); }
     match &res.fit {
         Some(f) if !f.trustworthy => warnings.push(format!("growth-rate fit not trustworthy: {}", f.reasons.join("; "))),
-        None => warnings.push("no oscillation found in the tip trace".into()),
+        None => warnings.push("no oscillation found in the fit window of the tip trace".into()),
         _ => {}
     }
     if case.time.scheme == TimeScheme::Bdf2 {
@@ -541,16 +761,18 @@ pub fn cmd_run(case: &Case, args: &CaseArgs, out: &OutDir) -> Result<()> {
     }
     let w2 = m.invacuo_omega(2);
     let results = serde_json::json!({"run": &res, "invacuo_omega_mode2": w2,
-        "omega_over_invacuo_mode2": res.fit.as_ref().map(|f| f.omega / w2), "params": m.params});
+        "omega_over_invacuo_mode2": res.fit.as_ref().map(|f| f.omega / w2), "params": m.params,
+        "conventions": "tip trace y(t) = c + exp(sigma tau) (a cos omega tau + b sin omega tau), sigma and omega in U/H (angular); energies and work in structural units (beam: E_eff h H, solid: E H^2 per unit depth); fluid power = work rate of the fluid on the plate"});
     let timings = serde_json::json!({"total_seconds": res.total_seconds, "seconds_per_step": res.seconds_per_step, "base_state_seconds": res.base_state_seconds});
     let solver = serde_json::json!({"time": {"scheme": res.scheme, "dt": res.dt, "steps": res.steps, "theta": case.time.theta, "ramp_steps": case.time.ramp_steps}, "solver": solver_json(case)});
     let s = summary("run", case, args, &m, solver, timings, warnings, results);
     out.write_json("summary.json", &s)?;
     if !args.quiet {
+        if let Some(s) = &res.stopped_early { println!("stopped early: {s}"); }
         if let Some(f) = &res.fit {
-            println!("growth rate {:.6e} +- {:.1e}, omega {:.6} ({:.4} of in-vacuo mode 2 = {:.6}), quality {:.6}, {}; fluid work per cycle {:.3e}; {:.3} s/step ({} unknowns)",
+            println!("growth rate {:.6e} +- {:.1e}, omega {:.6} ({:.4} of in-vacuo mode 2 = {:.6}), quality {:.6}, {}; fluid work per cycle {:.3e} (energy change {:.3e}); {:.3} s/step ({} unknowns)",
                 f.growth_rate, f.growth_rate_stderr, f.omega, f.omega / w2, w2, f.quality, if f.trustworthy { "trustworthy".to_string() } else { format!("NOT trustworthy: {}", f.reasons.join("; ")) },
-                res.fluid_work_per_cycle.unwrap_or(f64::NAN), res.seconds_per_step, res.unknowns);
+                res.fluid_work_per_cycle.unwrap_or(f64::NAN), res.structure_energy_change_per_cycle.unwrap_or(f64::NAN), res.seconds_per_step, res.unknowns);
         } else {
             note(false, "no fit");
         }

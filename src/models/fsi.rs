@@ -702,3 +702,69 @@ impl Parametric for Fsi {
     fn parameter_name(&self) -> &'static str { "Re" }
 }
 
+
+/// Sampled fields of a state for figures and VTK (transient side, issue 5).
+///
+/// Nodal values on the deformed fluid mesh: positions x_n, velocities u_n and
+/// the pressure p (bilinear on the corner nodes, interpolated to midside and
+/// centre nodes with the Q1 shape functions psi_k(s, t) of each element); the
+/// structure's own nodes (2-d solid: its Q9 mesh; beam: its Hermite nodes)
+/// with reference position, current position R and velocity V = dR/dt.
+#[derive(Debug, Clone)]
+pub struct FieldSample {
+    pub pos: Vec<[f64; 2]>,
+    pub vel: Vec<[f64; 2]>,
+    pub pressure: Vec<f64>,
+    pub structure_ref: Vec<[f64; 2]>,
+    pub structure_pos: Vec<[f64; 2]>,
+    pub structure_vel: Vec<[f64; 2]>,
+    /// Q9 elements of the 2-d solid (local order 3 j + i); empty for the beam.
+    pub structure_elems: Vec<[usize; 9]>,
+}
+
+impl Fsi {
+    /// Fields of state q at time t (the inflow offsets of time t, so a ramped
+    /// paper-start run shows its inflow at that time).
+    pub fn sample_fields(&self, t: f64, q: &[f64]) -> FieldSample {
+        let raw = self.raw(t, q);
+        let nn = self.mesh.fluid.n_nodes();
+        let pos: Vec<[f64; 2]> = (0..nn).map(|n| [raw[self.lay.pos(n, 0)], raw[self.lay.pos(n, 1)]]).collect();
+        let vel: Vec<[f64; 2]> = (0..nn).map(|n| [raw[self.lay.vel(n, 0)], raw[self.lay.vel(n, 1)]]).collect();
+        let mut p = vec![f64::NAN; nn];
+        for n in 0..nn {
+            if let Some(pi) = self.mesh.fluid.pressure_index(n) { p[n] = raw[self.lay.pres(pi)]; }
+        }
+        for el in &self.mesh.fluid.elems {
+            let c = [p[el[0]], p[el[2]], p[el[6]], p[el[8]]];
+            for a in 0..9 {
+                if p[el[a]].is_nan() {
+                    let (s, t) = ((a % 3) as f64 - 1.0, (a / 3) as f64 - 1.0);
+                    let psi = [0.25 * (1.0 - s) * (1.0 - t), 0.25 * (1.0 + s) * (1.0 - t), 0.25 * (1.0 - s) * (1.0 + t), 0.25 * (1.0 + s) * (1.0 + t)];
+                    p[el[a]] = (0..4).map(|k| psi[k] * c[k]).sum();
+                }
+            }
+        }
+        let (mut sr, mut sp, mut sv, mut se) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        match &self.structure {
+            Structure::Beam { xi, .. } => {
+                let g = self.mesh.geom;
+                for (i, &x) in xi.iter().enumerate() {
+                    let b = self.base + BEAM_DOFS * i;
+                    sr.push([g.x_clamp + x, g.y0]);
+                    sp.push([raw[b], raw[b + 2]]);
+                    sv.push([raw[b + 4], raw[b + 6]]);
+                }
+            }
+            Structure::Solid { mesh, .. } => {
+                for i in 0..mesh.n_nodes() {
+                    sr.push(mesh.coords(i));
+                    sp.push([raw[PlateMesh::raw_dof(self.base, i, 0)], raw[PlateMesh::raw_dof(self.base, i, 1)]]);
+                    sv.push([raw[PlateMesh::raw_dof(self.base, i, 2)], raw[PlateMesh::raw_dof(self.base, i, 3)]]);
+                }
+                se = mesh.elements.clone();
+            }
+        }
+        FieldSample { pos, vel, pressure: p, structure_ref: sr, structure_pos: sp, structure_vel: sv, structure_elems: se }
+    }
+
+}
