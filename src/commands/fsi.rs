@@ -381,7 +381,10 @@ pub fn write_pvd_parts(path: &std::path::Path, entries: &[(f64, String, String)]
     std::fs::write(path, s).map_err(|e| VelumError::io(path, e))
 }
 
-/// Fit window rule (see [`fit_window`]): periods T_2 = 2 pi/omega_vac,2 skipped after the start-up.
+/// Fit window rule (see [`fit_window`]): oscillation periods skipped after the
+/// start-up of the paper start and the mode-2 start (whose shapes are not the
+/// coupled eigenvector; their other modal content decays within about a
+/// period at Re = 25.2). The eigenvector start skips none.
 pub const FIT_SKIP_PERIODS: f64 = 1.0;
 /// Decaying runs: the window ends where the tip excursion falls below this
 /// fraction of its largest value in the window (Newton-tolerance noise below).
@@ -420,6 +423,8 @@ pub struct FsiRun {
     pub fit_all: Option<Fit>,
     /// Eigenvalue the run was started along (start = base_eigenvector), [sigma, omega].
     pub start_eigenvalue: Option<[f64; 2]>,
+    /// The same as the time stepper reproduces it at this dt ([`discrete_eigenvalue`]).
+    pub start_eigenvalue_discrete: Option<[f64; 2]>,
     pub tip_initial: [f64; 2],
     pub tip_base: [f64; 2],
     /// Largest |tip_y - tip_base_y| in the fit window, in H and in plate lengths.
@@ -453,6 +458,22 @@ pub struct FsiRun {
     pub trace: Vec<Vec<f64>>,
     #[serde(skip)]
     pub snapshots: Vec<(f64, Vec<f64>)>,
+}
+
+/// The growth rate a time stepper reproduces for a linear mode exp(lambda t):
+/// ln(z)/dt with z the scheme's (principal) amplification factor at lambda dt,
+/// theta / midpoint z = (1 + (1 - theta) lambda dt)/(1 - theta lambda dt), BDF2 the
+/// principal root of (3/2 - lambda dt) z^2 - 2 z + 1/2 = 0. Midpoint to leading
+/// order: sigma (1 - omega^2 dt^2/4), omega (1 - omega^2 dt^2/12) for |sigma| << omega.
+pub fn discrete_eigenvalue(lambda: c64, dt: f64, scheme: TimeScheme, theta: f64) -> c64 {
+    let z = lambda * dt;
+    let one = c64::new(1.0, 0.0);
+    let amp = match scheme {
+        TimeScheme::Midpoint => (one + z * 0.5) / (one - z * 0.5),
+        TimeScheme::Theta => (one + z * (1.0 - theta)) / (one - z * theta),
+        TimeScheme::Bdf2 => (c64::new(2.0, 0.0) + (one + z * 2.0).sqrt()) / (c64::new(3.0, 0.0) - z * 2.0),
+    };
+    amp.ln() / dt
 }
 
 /// Start of a transient.
@@ -545,11 +566,31 @@ pub fn run_fsi(m: &mut Fsi, case: &Case, progress: &Progress, n_snapshots: usize
     run_fsi_with(m, case, progress, SnapshotPlan { every, from_time: 0.0 })
 }
 
-/// The window of the trace that is fitted: from t_s = 2 t_ramp + FIT_SKIP_PERIODS T_2
-/// (T_2 = 2 pi/omega_vac,2) to the last sample whose excursion |y - y_base|
-/// exceeds FIT_NOISE_REL times the largest excursion after t_s.
-pub fn fit_window(t: &[f64], y: &[f64], y_base: f64, t_ramp: f64, period: f64) -> (usize, usize, FitWindow) {
-    let ts = 2.0 * t_ramp + FIT_SKIP_PERIODS * period;
+/// Period of y(t) from its crossings of `level` at t >= t_from: twice the
+/// median spacing of successive crossings (None with fewer than 3 crossings).
+pub fn crossing_period(t: &[f64], y: &[f64], level: f64, t_from: f64) -> Option<f64> {
+    let mut c = Vec::new();
+    for i in 1..t.len().min(y.len()) {
+        if t[i - 1] < t_from { continue; }
+        let (a, b) = (y[i - 1] - level, y[i] - level);
+        if (a < 0.0) != (b < 0.0) && a != b { c.push(t[i - 1] + (t[i] - t[i - 1]) * a / (a - b)); }
+    }
+    if c.len() < 3 { return None; }
+    let mut d: Vec<f64> = c.windows(2).map(|w| w[1] - w[0]).collect();
+    d.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+    Some(2.0 * d[d.len() / 2])
+}
+
+/// The window of the trace that is fitted: from t_s = 2 t_ramp + `skip_periods` T
+/// (T the period from the crossings of y_base after 2 t_ramp, or `period_fallback`)
+/// to the last sample whose excursion |y - y_base| exceeds FIT_NOISE_REL times
+/// the largest excursion after t_s.
+pub fn fit_window(t: &[f64], y: &[f64], y_base: f64, t_ramp: f64, skip_periods: f64, period_fallback: f64) -> (usize, usize, FitWindow) {
+    let (period, src) = match crossing_period(t, y, y_base, 2.0 * t_ramp) {
+        Some(p) => (p, "from the trace's crossings of the base tip position"),
+        None => (period_fallback, "of in-vacuo mode 2 (too few crossings)"),
+    };
+    let ts = 2.0 * t_ramp + skip_periods * period;
     let i0 = t.iter().position(|&x| x >= ts - 1e-12).unwrap_or(t.len());
     let emax = y[i0.min(y.len())..].iter().fold(0.0f64, |a, v| a.max((v - y_base).abs()));
     let mut i1 = t.len();
@@ -562,7 +603,7 @@ pub fn fit_window(t: &[f64], y: &[f64], y_base: f64, t_ramp: f64, period: f64) -
         t_start: t.get(i0).copied().unwrap_or(f64::NAN),
         t_end: if i1 > i0 { t[i1 - 1] } else { f64::NAN },
         samples: i1.saturating_sub(i0),
-        rule: format!("t >= 2 t_ramp + {FIT_SKIP_PERIODS} T_2 (T_2 = 2 pi/omega_vac,2 = {period:.5}, t_ramp = {t_ramp:.5}); ends where |tip_y - y_base| < {FIT_NOISE_REL:.0e} x its window maximum"),
+        rule: format!("t >= 2 t_ramp + {skip_periods} T (T = {period:.5} {src}, t_ramp = {t_ramp:.5}); ends where |tip_y - y_base| < {FIT_NOISE_REL:.0e} x its window maximum"),
     };
     (i0, i1, w)
 }
@@ -678,7 +719,8 @@ pub fn run_fsi_with(m: &mut Fsi, case: &Case, progress: &Progress, plan: Snapsho
     let tt: Vec<f64> = trace.iter().map(|r| r[0]).collect();
     let ty: Vec<f64> = trace.iter().map(|r| r[2]).collect();
     let period2 = 2.0 * std::f64::consts::PI / m.invacuo_omega(2);
-    let (i0, i1, window) = fit_window(&tt, &ty, tip_base[1], m.ramp_time, period2);
+    let skip = if case.fsi.as_ref().map(|f| f.start) == Some(FsiStart::BaseEigenvector) { 0.0 } else { FIT_SKIP_PERIODS };
+    let (i0, i1, window) = fit_window(&tt, &ty, tip_base[1], m.ramp_time, skip, period2);
     let (fit, fit_early, fit_late) = if i1 > i0 { fit_with_halves(&tt[i0..i1], &ty[i0..i1]) } else { (None, None, None) };
     let ia = tt.iter().position(|&x| x >= 2.0 * m.ramp_time).unwrap_or(tt.len());
     let fit_all = fit_damped_sinusoid(&tt[ia..], &ty[ia..]);
@@ -709,6 +751,10 @@ pub fn run_fsi_with(m: &mut Fsi, case: &Case, progress: &Progress, plan: Snapsho
         fit_late,
         fit_all,
         start_eigenvalue: st.eigenvalue.map(|z| [z.re, z.im]),
+        start_eigenvalue_discrete: st.eigenvalue.map(|z| {
+            let d = discrete_eigenvalue(z, dt, tc.scheme, theta);
+            [d.re, d.im]
+        }),
         tip_initial: tip0,
         tip_base,
         tip_excursion_max: excursion,

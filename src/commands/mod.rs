@@ -8,6 +8,7 @@ pub mod check;
 pub mod figures_beam;
 pub mod figures_channel;
 pub mod figures_fsi;
+pub mod figures_fsi_transient;
 pub mod fsi;
 pub mod figures_solid;
 pub mod invacuo;

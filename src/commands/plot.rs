@@ -2,7 +2,7 @@
 //! into a directory (default `figures/`). Each figure module lists the names
 //! it draws; `all` draws every one.
 
-use super::{figures_beam, figures_channel, figures_solid};
+use super::{figures_beam, figures_channel, figures_fsi_transient, figures_solid};
 use crate::error::{Result, VelumError};
 use crate::output::OutDir;
 use std::path::Path;
@@ -14,6 +14,7 @@ fn registry() -> Vec<(&'static [&'static str], Drawer)> {
         (figures_beam::FIGURES, figures_beam::draw as Drawer),
         (figures_solid::FIGURES, figures_solid::draw as Drawer),
         (figures_channel::FIGURES, figures_channel::draw as Drawer),
+        (figures_fsi_transient::FIGURES, figures_fsi_transient::draw as Drawer),
     ]
 }
 
