@@ -522,7 +522,14 @@ pub fn initial_state(m: &mut Fsi, case: &Case, ns: &NewtonSettings, progress: &P
             } else {
                 let shifts = fsi_shifts(m, case);
                 let e = fsi_eigen(m, &qb, &shifts, &eigen_settings(case))?;
-                let f = e.flutter.or(e.leading).ok_or_else(|| VelumError::solver("run", "no eigenvector to perturb along"))?;
+                // the flutter candidate (structural, omega > 0, largest sigma); near-ties
+                // (Q = 0: every structural mode neutral) go to the one nearest omega_vac,2
+                let w2 = m.invacuo_omega(2);
+                let structural: Vec<&FsiPair> = e.eigenvalues.iter().filter(|p| p.converged && p.structure_share >= STRUCTURAL_SHARE && p.im > 0.0).collect();
+                let smax = structural.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max);
+                let tie = |p: &&&FsiPair| p.re >= smax - 1e-6 * (1.0 + smax.abs());
+                let pick = structural.iter().filter(tie).min_by(|a, b| (a.im - w2).abs().partial_cmp(&(b.im - w2).abs()).unwrap_or(std::cmp::Ordering::Equal)).map(|p| (*p).clone());
+                let f = pick.or(e.flutter.clone()).or(e.leading.clone()).ok_or_else(|| VelumError::solver("run", "no eigenvector to perturb along"))?;
                 eigenvalue = Some(c64::new(f.re, f.im));
                 // rotate the phase so that the tip's transverse displacement is real and
                 // largest: the real part then starts the mode at its tip extreme
