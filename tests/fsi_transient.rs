@@ -140,18 +140,18 @@ fn fit_flags_saturation_too_few_cycles_and_noise() {
     let t: Vec<f64> = (0..3000).map(|i| i as f64 * 0.01).collect();
     // clean growth: trusted, recovered
     let y: Vec<f64> = t.iter().map(|&t| 0.5 + 1e-3 * (0.09 * t).exp() * (2.7 * t).cos()).collect();
-    let (f, _, _) = fit_with_halves(&t, &y);
+    let (f, _, _, _) = fit_with_halves(&t, &y, 0.5);
     let f = f.unwrap();
     assert!(f.trustworthy && (f.growth_rate - 0.09).abs() < 1e-6, "{f:?}");
     // growth rate halves midway (saturation-like), same waveform: the halves disagree
     let y2: Vec<f64> = t.iter().map(|&t| { let g = if t < 15.0 { 0.09 * t } else { 1.35 + 0.045 * (t - 15.0) }; 0.5 + 1e-3 * g.exp() * (2.7 * t).cos() }).collect();
-    let (f2, e2, l2) = fit_with_halves(&t, &y2);
+    let (f2, e2, l2, _) = fit_with_halves(&t, &y2, 0.5);
     let f2 = f2.unwrap();
     assert!(!f2.trustworthy, "{f2:?}");
     assert!((e2.unwrap().growth_rate - 0.09).abs() < 5e-3 && (l2.unwrap().growth_rate - 0.045).abs() < 5e-3);
     // two cycles only
     let n = 470;
-    let (f3, _, _) = fit_with_halves(&t[..n], &y[..n]);
+    let (f3, _, _, _) = fit_with_halves(&t[..n], &y[..n], 0.5);
     let f3 = f3.unwrap();
     assert!(!f3.trustworthy && f3.reasons.iter().any(|s| s.contains("cycles")), "{:?}", f3.reasons);
     // growth rate below the noise: tiny sigma, noisy samples
@@ -160,6 +160,13 @@ fn fit_flags_saturation_too_few_cycles_and_noise() {
     let y4: Vec<f64> = t.iter().map(|&t| (1e-4 * t).exp() * (2.7 * t).cos() + 0.2 * noise()).collect();
     let f4 = fit_damped_sinusoid(&t, &y4).unwrap();
     assert!(!f4.trustworthy && f4.reasons.iter().any(|s| s.contains("not resolved")), "{f4:?}");
+    // growth by 160x per cycle (10U): no three crossings of the mean, the envelope-normalised fit recovers it
+    let t6: Vec<f64> = (0..300).map(|i| i as f64 * 0.05).collect();
+    let y6: Vec<f64> = t6.iter().map(|&t| 0.5 + 1e-7 * (0.75 * t).exp() * (0.93 * t + 0.3).cos()).collect();
+    assert!(fit_damped_sinusoid(&t6, &y6).is_none());
+    let (f6, method) = velum::commands::fsi::fit_trace(&t6, &y6, 0.5);
+    let f6 = f6.expect("envelope-normalised fit");
+    assert!(method.contains("envelope") && (f6.growth_rate - 0.75).abs() < 1e-6 && (f6.omega - 0.93).abs() < 1e-6, "{f6:?}");
     // window: starts after 2 t_ramp + 1 period, ends where a decaying trace reaches the noise
     let y5: Vec<f64> = t.iter().map(|&t| 0.5 + 1e-2 * (-1.0 * t).exp() * (6.0 * t).cos()).collect();
     let (i0, i1, w) = fit_window(&t, &y5, 0.5, 0.5, 1.0, 1.0);
@@ -310,9 +317,9 @@ fn study_reference_convergence() {
 fn study_fig9_cases() {
     let level = std::env::var("VELUM_STUDY_LEVEL").ok().and_then(|s| s.parse::<u32>().ok()).unwrap_or(1);
     // (file, eigenvector-start perturbation, steps of the eigenvector run)
-    let cases = [("fig9_U_over_10.toml", 1e-3, 370), ("fig9_U.toml", 1e-3, 400), ("fig9_2U.toml", 1e-5, 300), ("fig9_10U.toml", 1e-7, 400),
+    let cases = [("fig9_U_over_10.toml", 1e-3, 370), ("fig9_U.toml", 1e-3, 400), ("fig9_2U.toml", 1e-5, 300), ("fig9_10U.toml", 1e-7, 300),
         ("fig9_Q0.toml", 1e-3, 450), ("fig9_U_2H.toml", 1e-3, 310), ("fig9_U_2h.toml", 1e-3, 300), ("fig9_U_10rho.toml", 1e-6, 300)];
-    println!("| case | Re | eigenvalue | dt-mapped | fit (eigenvector start) | trusted | fit (paper start) | trusted | paper-start max tip excursion | stopped |");
+    println!("| case | Re | eigenvalue (start) | dt-mapped | fit (eigenvector start) | trusted | fit (paper start) | trusted | eigenvalue nearest the paper-start omega | paper-start max tip excursion | stopped |");
     for (file, pert, steps) in cases {
         let lv = format!("mesh.level={level}");
         let p = format!("fsi.perturbation={pert}");
@@ -320,7 +327,9 @@ fn study_fig9_cases() {
         let c = case(file, &[&lv, "fsi.start=base_eigenvector", &p, &st]);
         let mut m = Fsi::from_case(&c).unwrap();
         let r = run_fsi_with(&mut m, &c, &Progress::new(true, 0, ""), SnapshotPlan::default()).unwrap();
-        let c2 = case(file, &[&lv]);
+        // the paper-start run of the case file (VELUM_STUDY_SKIP_PAPER=1: 1 step only; the figure runs print these fits)
+        let skip_paper = std::env::var("VELUM_STUDY_SKIP_PAPER").is_ok();
+        let c2 = if skip_paper { case(file, &[&lv, "time.steps=1"]) } else { case(file, &[&lv]) };
         let mut m2 = Fsi::from_case(&c2).unwrap();
         let r2 = run_fsi_with(&mut m2, &c2, &Progress::new(true, 0, ""), SnapshotPlan::default()).unwrap();
         let e = r.start_eigenvalue.unwrap();
@@ -328,6 +337,44 @@ fn study_fig9_cases() {
         let fs = |f: &Option<velum::analysis::fit::Fit>| f.as_ref().map(|f| (format!("{:.4} + {:.4}i", f.growth_rate, f.omega), if f.trustworthy { "yes".to_string() } else { format!("no: {}", f.reasons.join("; ")) })).unwrap_or(("none".into(), "-".into()));
         let (a, at) = fs(&r.fit);
         let (b, bt) = fs(&r2.fit);
-        println!("| {file} | {} | {:.4} + {:.4}i | {:.4} + {:.4}i | {a} | {at} | {b} | {bt} | {:.3} | {} |", m.params.re, e[0], e[1], d[0], d[1], r2.tip_excursion_max, r2.stopped_early.as_deref().map(|s| &s[..s.len().min(40)]).unwrap_or("no"));
+        // the structural eigenvalue nearest the paper-start run's frequency (the mode its trace shows)
+        let w_near = r2.fit.as_ref().map(|f| f.omega).or(if skip_paper { r.fit.as_ref().map(|f| f.omega) } else { None });
+        let near = w_near.map(|w| {
+            let ns = velum::solvers::newton::NewtonSettings::from(&c2.newton);
+            let mut m3 = Fsi::from_case(&c2).unwrap();
+            let (qb, _) = velum::commands::fsi::steady_base(&mut m3, c2.flow.as_ref().unwrap().re, &ns, &Progress::new(true, 0, "")).unwrap();
+            let ev = velum::commands::fsi::fsi_eigen(&m3, &qb, &velum::commands::fsi::fsi_shifts(&m3, &c2), &velum::commands::fsi::eigen_settings(&c2)).unwrap();
+            ev.eigenvalues.iter().filter(|p| p.converged && p.structure_share >= velum::commands::fsi::STRUCTURAL_SHARE && p.im > 0.0)
+                .min_by(|x, y| (x.im - w).abs().partial_cmp(&(y.im - w).abs()).unwrap())
+                .map(|p| format!("{:.4} + {:.4}i ({})", p.re, p.im, p.label)).unwrap_or("none".into())
+        }).unwrap_or("-".into());
+        println!("| {file} | {} | {:.4} + {:.4}i | {:.4} + {:.4}i | {a} | {at} | {b} | {bt} | {near} | {:.3} | {} |", m.params.re, e[0], e[1], d[0], d[1], r2.tip_excursion_max, r2.stopped_early.as_deref().map(|s| &s[..s.len().min(40)]).unwrap_or("no"));
     }
+}
+
+/// Draw figs 6-11 into figures/ in one process (the runs are shared between figures):
+/// VELUM_FIG_LEVEL=2 (default) cargo test --release --test fsi_transient draw_transient_figures -- --ignored --nocapture
+#[test]
+#[ignore]
+fn draw_transient_figures() {
+    let s = velum::commands::figures_fsi_transient::FigSettings::from_env();
+    let dir = std::env::var("VELUM_FIG_DIR").unwrap_or_else(|_| "figures".into());
+    for f in velum::commands::figures_fsi_transient::FIGURES {
+        let t = std::time::Instant::now();
+        velum::commands::figures_fsi_transient::draw_with(f, Path::new(&dir), false, &s).unwrap();
+        println!("{f}: {:.1} s", t.elapsed().as_secs_f64());
+    }
+}
+
+/// The figure code on a short level-1 run (fast; checks the files appear).
+#[test]
+fn transient_figures_draw_at_level_1() {
+    let s = velum::commands::figures_fsi_transient::FigSettings { level: 1, steps_scale: 0.1 };
+    let d = std::env::temp_dir().join(format!("velum-fsi-figs-{}", std::process::id()));
+    velum::commands::figures_fsi_transient::draw_with("fig8", &d, true, &s).unwrap();
+    let png = d.join("fig8_tip_traces.png");
+    assert!(std::fs::metadata(&png).map(|m| m.len() > 10_000).unwrap_or(false));
+    let csv = std::fs::read_to_string(d.join("fig8_tip_traces.csv")).unwrap();
+    assert!(csv.lines().count() > 100);
+    let _ = std::fs::remove_dir_all(&d);
 }

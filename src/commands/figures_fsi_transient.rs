@@ -391,7 +391,7 @@ fn fig_fields(dir: &OutDir, quiet: bool, s: &FigSettings, beam: bool) -> Result<
             let t = run.snapshots[ks[i]].0;
             let lab = if beam { "axial velocity u_1" } else { "speed |u|" };
             draw_panel(&areas[i + 1], &FieldPanel {
-                title: format!("(b{}) {lab} (U), t = {t:.3} H/U, tip y - y0 = {:+.4} H", i + 1, smp.structure_pos.last().map(|_| tip_y(m, smp)).unwrap_or(0.0) - g.y0),
+                title: format!("(b{}) {lab} (U), t = {t:.3} H/U, tip y - y0 = {:+.4} H", i + 1, tip_y(m, smp) - g.y0),
                 pos: &smp.pos, tris: &tris, values: v, range: vr, xr, yr, solids: &so, arrows: None, mesh_elems: None, colorbar: i + 1 == n_ph,
             }).map_err(perr(&path))?;
         }

@@ -416,6 +416,8 @@ pub struct FsiRun {
     /// `trustworthy` also requires the two halves of the window to agree.
     pub fit: Option<Fit>,
     pub fit_window: FitWindow,
+    /// How `fit` was obtained ([`fit_trace`]).
+    pub fit_method: String,
     /// Fits of the first and second half of the window (saturation / mode-mixing check).
     pub fit_early: Option<Fit>,
     pub fit_late: Option<Fit>,
@@ -615,14 +617,52 @@ pub fn fit_window(t: &[f64], y: &[f64], y_base: f64, t_ramp: f64, skip_periods: 
     (i0, i1, w)
 }
 
-/// Fit of a window with the two-halves consistency check added to the reasons.
-pub fn fit_with_halves(t: &[f64], y: &[f64]) -> (Option<Fit>, Option<Fit>, Option<Fit>) {
-    let mut fit = fit_damped_sinusoid(t, y);
-    if t.len() < 2 { return (fit, None, None); }
+/// Damped-sinusoid fit of y(t) about the base level y_base. The plain fit
+/// ([`fit_damped_sinusoid`]) finds its start from crossings of the trace's
+/// mean, which a trace growing (or decaying) by orders of magnitude per cycle
+/// never crosses; then the trace is divided by its peak envelope,
+/// z = (y - y_base) exp(-sigma_0 (t - t_0)) (sigma_0 the log-linear slope of the
+/// peaks of |y - y_base|), z is fitted and sigma_0 added back; the second
+/// return value says which was used. R^2, envelope curvature and cycles then
+/// refer to z (a stricter curvature test: it is relative to sigma - sigma_0).
+pub fn fit_trace(t: &[f64], y: &[f64], y_base: f64) -> (Option<Fit>, String) {
+    if let Some(f) = fit_damped_sinusoid(t, y) {
+        return (Some(f), "damped sinusoid on the tip trace".into());
+    }
+    let pk = crate::analysis::fit::peaks(t, y, y_base);
+    if pk.len() < 3 || t.is_empty() {
+        return (None, "no fit: fewer than 3 crossings of the mean and fewer than 3 peaks about the base".into());
+    }
+    let m = pk.len() as f64;
+    let (st, sl) = pk.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0, a.1 + p.1.max(1e-300).ln()));
+    let (stt, stl) = pk.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0 * p.0, a.1 + p.0 * p.1.max(1e-300).ln()));
+    let den = m * stt - st * st;
+    if !(den.abs() > 0.0) {
+        return (None, "no fit: degenerate peak envelope".into());
+    }
+    let s0 = (m * stl - st * sl) / den;
+    let t0 = t[0];
+    let z: Vec<f64> = t.iter().zip(y).map(|(&tt, &yy)| (yy - y_base) * (-s0 * (tt - t0)).exp()).collect();
+    match fit_damped_sinusoid(t, &z) {
+        Some(mut f) => {
+            f.growth_rate += s0;
+            f.offset += y_base;
+            (Some(f), format!("damped sinusoid on the envelope-normalised trace (y - y_base) exp(-sigma_0 t), sigma_0 = {s0:.5} (the trace never crosses its mean three times)"))
+        }
+        None => (None, "no fit: the envelope-normalised trace has fewer than 3 crossings".into()),
+    }
+}
+
+/// Fit of a window with the two-halves consistency check added to the reasons
+/// (fits by [`fit_trace`]; returns the whole, first-half and second-half fits
+/// and the method of the whole).
+pub fn fit_with_halves(t: &[f64], y: &[f64], y_base: f64) -> (Option<Fit>, Option<Fit>, Option<Fit>, String) {
+    let (mut fit, method) = fit_trace(t, y, y_base);
+    if t.len() < 2 { return (fit, None, None, method); }
     let tm = 0.5 * (t[0] + t[t.len() - 1]);
     let h = t.iter().position(|&x| x >= tm).unwrap_or(t.len());
-    let early = fit_damped_sinusoid(&t[..h], &y[..h]);
-    let late = fit_damped_sinusoid(&t[h..], &y[h..]);
+    let early = fit_trace(&t[..h], &y[..h], y_base).0;
+    let late = fit_trace(&t[h..], &y[h..], y_base).0;
     if let (Some(f), Some(e), Some(l)) = (fit.as_mut(), early.as_ref(), late.as_ref()) {
         let tol = FIT_HALVES_REL * f.growth_rate.abs() + 3.0 * e.growth_rate_stderr.hypot(l.growth_rate_stderr);
         let d = (e.growth_rate - l.growth_rate).abs();
@@ -634,7 +674,7 @@ pub fn fit_with_halves(t: &[f64], y: &[f64]) -> (Option<Fit>, Option<Fit>, Optio
             f.trustworthy = false;
         }
     }
-    (fit, early, late)
+    (fit, early, late, method)
 }
 
 /// Linear interpolation of column `c` of the trace at time t.
@@ -728,9 +768,9 @@ pub fn run_fsi_with(m: &mut Fsi, case: &Case, progress: &Progress, plan: Snapsho
     let period2 = 2.0 * std::f64::consts::PI / m.invacuo_omega(2);
     let skip = if case.fsi.as_ref().map(|f| f.start) == Some(FsiStart::BaseEigenvector) { 0.0 } else { FIT_SKIP_PERIODS };
     let (i0, i1, window) = fit_window(&tt, &ty, tip_base[1], m.ramp_time, skip, period2);
-    let (fit, fit_early, fit_late) = if i1 > i0 { fit_with_halves(&tt[i0..i1], &ty[i0..i1]) } else { (None, None, None) };
+    let (fit, fit_early, fit_late, fit_method) = if i1 > i0 { fit_with_halves(&tt[i0..i1], &ty[i0..i1], tip_base[1]) } else { (None, None, None, "no fit: empty window".to_string()) };
     let ia = tt.iter().position(|&x| x >= 2.0 * m.ramp_time).unwrap_or(tt.len());
-    let fit_all = fit_damped_sinusoid(&tt[ia..], &ty[ia..]);
+    let fit_all = fit_trace(&tt[ia..], &ty[ia..], tip_base[1]).0;
     let excursion = ty[i0.min(ty.len())..i1.max(i0)].iter().fold(0.0f64, |a, v| a.max((v - tip_base[1]).abs()));
     let (kf, sf) = m.structure_energy(&q);
     let e_init = k0 + s0;
@@ -754,6 +794,7 @@ pub fn run_fsi_with(m: &mut Fsi, case: &Case, progress: &Progress, plan: Snapsho
         stopped_early: stopped,
         fit,
         fit_window: window,
+        fit_method,
         fit_early,
         fit_late,
         fit_all,
