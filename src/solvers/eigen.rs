@@ -5,20 +5,32 @@
 //! M may be singular (pressures, constraints): those eigenvalues are infinite.
 //!
 //! For a shift s (real or complex) we factorise A = J - s M once (faer sparse
-//! LU on the shared symbolic analysis) and run faer's Krylov-Schur
-//! (`partial_eigen`) on the operator
+//! LU on the shared symbolic analysis) and run Krylov-Schur on the operator
 //!
 //!   T = (J - s M)^{-1} M,   T y = nu y  <=>  lambda = s + 1/nu.
 //!
+//! M is applied from a compact copy holding only its nonzeros ([`CompactM`]).
 //! Infinite eigenvalues map to nu = 0 and are never among the largest |nu|
 //! (any |nu| below 1e-6 ||T|| is dropped: round-off splits the index-2 Jordan
-//! blocks of nu = 0 into |nu| ~ sqrt(eps) ||T||);
-//! the start vector is T applied to a random vector so it has no component in
-//! the infinite eigenspace. faer's tolerance is absolute on the nu scale, so it
-//! is scaled by a power-iteration estimate of |nu_max|. Every reported pair is
-//! checked independently: residual = ||J x - lambda M x||_2 / ||x||_2, and
-//! residual_rel = residual / (||J||_1 + |lambda| ||M||_1); `converged` needs
-//! Krylov-Schur convergence and residual_rel below `accept_tol`.
+//! blocks of nu = 0 into |nu| ~ sqrt(eps) ||T||); the start vector is T^3
+//! applied to a random vector, so it has no component in the infinite
+//! eigenspace. Two Krylov-Schur implementations ([`KrylovMethod`]):
+//!
+//! * `Velum` (default): complex arithmetic with a subspace of
+//!   m = max(2 nev + 16, 28) vectors, thick restart on the wanted Ritz vectors
+//!   ([`krylov_schur`]), a Ritz pair converged when its residual
+//!   |b^H y| <= tol |nu| (relative to its own nu). For a real shift the
+//!   complex operator costs one real solve with two right-hand sides.
+//!   Falls back to `Faer` if it has not converged after
+//!   [`VELUM_MAX_RESTARTS`] restarts.
+//! * `Faer`: faer's `partial_eigen` (whose subspace is never below 32..64
+//!   vectors, i.e. >= 64 solves); its tolerance is absolute on the nu scale,
+//!   so it is scaled by a power-iteration estimate of |nu_max|.
+//!
+//! Every reported pair is checked independently: residual =
+//! ||J x - lambda M x||_2 / ||x||_2, and residual_rel = residual /
+//! (||J||_1 + |lambda| ||M||_1); `converged` needs Krylov-Schur convergence
+//! and residual_rel below `accept_tol`.
 
 use super::linear::{LuScalar, SparseLu, SymbolicFactor};
 use crate::assembly::spmv;
@@ -42,17 +54,42 @@ pub struct EigenSettings {
     pub accept_tol: f64,
     /// Seed of the random start vector.
     pub seed: u64,
+    /// Krylov-Schur implementation.
+    pub method: KrylovMethod,
+}
+
+/// Which Krylov-Schur runs on the shift-invert operator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KrylovMethod {
+    /// velum's own (complex arithmetic, subspace m = max(2 nev + 16, 28),
+    /// thick restart on the wanted Ritz vectors, per-pair relative tolerance);
+    /// falls back to `Faer` if it does not converge.
+    Velum,
+    /// faer's `partial_eigen` (its subspace is at least 32..64 vectors).
+    Faer,
+}
+
+impl KrylovMethod {
+    /// The default: `Velum`, or `Faer` when the environment variable
+    /// VELUM_EIGEN = faer (for benchmarking one against the other).
+    pub fn from_env() -> Self {
+        match std::env::var("VELUM_EIGEN").as_deref() {
+            Ok("faer") => KrylovMethod::Faer,
+            _ => KrylovMethod::Velum,
+        }
+    }
 }
 
 impl Default for EigenSettings {
     fn default() -> Self {
-        EigenSettings { nev: 6, tol: 1e-10, max_dim: 0, max_restarts: 1000, accept_tol: 1e-8, seed: 12345 }
+        EigenSettings { nev: 6, tol: 1e-10, max_dim: 0, max_restarts: 1000, accept_tol: 1e-8, seed: 12345, method: KrylovMethod::from_env() }
     }
 }
 
 impl From<&crate::case::EigenSection> for EigenSettings {
     fn from(s: &crate::case::EigenSection) -> Self {
-        EigenSettings { nev: s.nev, tol: s.tol, max_dim: s.max_dim, max_restarts: s.max_restarts, accept_tol: (100.0 * s.tol).max(1e-8), seed: 12345 }
+        EigenSettings { nev: s.nev, tol: s.tol, max_dim: s.max_dim, max_restarts: s.max_restarts, accept_tol: (100.0 * s.tol).max(1e-8), seed: 12345, method: KrylovMethod::from_env() }
     }
 }
 
@@ -88,14 +125,20 @@ pub struct ShiftResult {
     pub lu_seconds: f64,
     pub arnoldi_seconds: f64,
     pub lu_residual: f64,
+    /// Applications of T = (J - sM)^{-1} M (one sparse solve each), start-up included.
+    pub operator_applications: usize,
+    /// Krylov-Schur restarts (velum's method; 0 for faer's).
+    pub restarts: usize,
+    /// The method that produced the pairs (velum's falls back to faer's).
+    pub method: KrylovMethod,
 }
 
 /// Operator T = (J - s M)^{-1} M.
 struct ShiftInvert<'a, T: LuScalar> {
     lu: &'a SparseLu<T>,
-    pattern: &'a SymbolicSparseColMat<usize>,
-    m: &'a [f64],
+    m: &'a CompactM,
     n: usize,
+    applies: std::sync::atomic::AtomicUsize,
 }
 
 impl<T: LuScalar> std::fmt::Debug for ShiftInvert<'_, T> {
@@ -104,7 +147,78 @@ impl<T: LuScalar> std::fmt::Debug for ShiftInvert<'_, T> {
     }
 }
 
-/// M x for real M and a column of scalars.
+/// M in compressed columns holding only its nonzeros (M = C has far fewer
+/// nonzeros than the J pattern it is assembled on: no pressure columns, no
+/// stiffness couplings). Same entries in the same order as the pattern walk
+/// that skips zeros, so products are bit-identical to it.
+#[derive(Debug, Clone)]
+pub struct CompactM {
+    col_ptr: Vec<usize>,
+    row_idx: Vec<u32>,
+    vals: Vec<f64>,
+}
+
+impl CompactM {
+    pub fn new(pattern: &SymbolicSparseColMat<usize>, m: &[f64]) -> Self {
+        let cp = pattern.col_ptr();
+        let ri = pattern.row_idx();
+        let mut col_ptr = Vec::with_capacity(pattern.ncols() + 1);
+        let mut row_idx = Vec::new();
+        let mut vals = Vec::new();
+        col_ptr.push(0);
+        for j in 0..pattern.ncols() {
+            for k in cp[j]..cp[j + 1] {
+                if m[k] != 0.0 {
+                    row_idx.push(ri[k] as u32);
+                    vals.push(m[k]);
+                }
+            }
+            col_ptr.push(vals.len());
+        }
+        CompactM { col_ptr, row_idx, vals }
+    }
+    pub fn nnz(&self) -> usize { self.vals.len() }
+    /// y = M x.
+    pub fn apply<T: LuScalar>(&self, x: &[T], y: &mut [T]) {
+        y.iter_mut().for_each(|v| *v = T::zero_val());
+        for j in 0..self.col_ptr.len() - 1 {
+            let xj = x[j];
+            for k in self.col_ptr[j]..self.col_ptr[j + 1] {
+                let r = self.row_idx[k] as usize;
+                y[r] = y[r] + scale::<T>(self.vals[k], xj);
+            }
+        }
+    }
+    /// y = M x for complex x (real M: two real multiply-adds per entry).
+    fn apply_c64(&self, x: &[c64], y: &mut [c64]) {
+        y.iter_mut().for_each(|v| *v = c64::new(0.0, 0.0));
+        for j in 0..self.col_ptr.len() - 1 {
+            let xj = x[j];
+            for k in self.col_ptr[j]..self.col_ptr[j + 1] {
+                let r = self.row_idx[k] as usize;
+                let a = self.vals[k];
+                y[r].re += a * xj.re;
+                y[r].im += a * xj.im;
+            }
+        }
+    }
+    /// [yr | yi] = M [Re x | Im x] for complex x into one real n x 2 column-major buffer.
+    fn apply_split(&self, x: &[c64], y: &mut [f64]) {
+        let n = x.len();
+        y.iter_mut().for_each(|v| *v = 0.0);
+        let (yr, yi) = y.split_at_mut(n);
+        for j in 0..self.col_ptr.len() - 1 {
+            let xj = x[j];
+            for k in self.col_ptr[j]..self.col_ptr[j + 1] {
+                let r = self.row_idx[k] as usize;
+                yr[r] += self.vals[k] * xj.re;
+                yi[r] += self.vals[k] * xj.im;
+            }
+        }
+    }
+}
+
+/// M x for real M and a column of scalars (walking the full pattern).
 fn m_apply<T: LuScalar>(pattern: &SymbolicSparseColMat<usize>, m: &[f64], x: &[T], y: &mut [T]) {
     y.iter_mut().for_each(|v| *v = T::zero_val());
     let cp = pattern.col_ptr();
@@ -122,6 +236,30 @@ fn m_apply<T: LuScalar>(pattern: &SymbolicSparseColMat<usize>, m: &[f64], x: &[T
 
 fn scale<T: LuScalar>(a: f64, x: T) -> T { T::from_f64(a) * x }
 
+impl<T: LuScalar> ShiftInvert<'_, T> {
+    /// y = T x on a complex vector: one complex solve (complex shift), or one
+    /// real solve with the two right-hand sides M Re x, M Im x (real shift).
+    fn apply_complex(&self, x: &[c64], y: &mut [c64], buf: &mut Vec<T>, stack: &mut MemStack) {
+        let n = self.n;
+        self.applies.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        if <T as faer::traits::ComplexField>::IS_REAL {
+            buf.resize(2 * n, T::zero_val());
+            // T = f64 here: reinterpret the buffer through from_f64 / to_c64
+            let mut tmp = vec![0.0f64; 2 * n];
+            self.m.apply_split(x, &mut tmp);
+            for i in 0..2 * n { buf[i] = T::from_f64(tmp[i]); }
+            let _ = self.lu.solve_with_stack(MatMut::from_column_major_slice_mut(&mut buf[..], n, 2), stack);
+            for i in 0..n { y[i] = c64::new(buf[i].to_c64().re, buf[n + i].to_c64().re); }
+        } else {
+            buf.resize(n, T::zero_val());
+            self.m.apply_c64(x, y);
+            for i in 0..n { buf[i] = T::from_c64(y[i]); }
+            let _ = self.lu.solve_with_stack(MatMut::from_column_major_slice_mut(&mut buf[..], n, 1), stack);
+            for i in 0..n { y[i] = buf[i].to_c64(); }
+        }
+    }
+}
+
 impl<T: LuScalar> LinOp<T> for ShiftInvert<'_, T> {
     fn apply_scratch(&self, rhs_ncols: usize, _par: Par) -> StackReq {
         StackReq::and(self.lu.solve_scratch(rhs_ncols), StackReq::new::<T>(self.n * rhs_ncols))
@@ -130,11 +268,12 @@ impl<T: LuScalar> LinOp<T> for ShiftInvert<'_, T> {
     fn ncols(&self) -> usize { self.n }
     fn apply(&self, mut out: MatMut<'_, T>, rhs: MatRef<'_, T>, _par: Par, stack: &mut MemStack) {
         let n = self.n;
+        self.applies.fetch_add(rhs.ncols(), std::sync::atomic::Ordering::Relaxed);
         let mut x = vec![T::zero_val(); n];
         let mut y = vec![T::zero_val(); n];
         for c in 0..rhs.ncols() {
             for i in 0..n { x[i] = rhs[(i, c)]; }
-            m_apply(self.pattern, self.m, &x, &mut y);
+            self.m.apply(&x, &mut y);
             {
                 let ym = MatMut::from_column_major_slice_mut(&mut y, n, 1);
                 let _ = self.lu.solve_with_stack(ym, stack);
@@ -223,11 +362,13 @@ fn run<T: LuScalar>(sym: &SymbolicFactor, k: &[f64], c: &[f64], s: c64, vals: Ve
     let t0 = std::time::Instant::now();
     let mut lu = SparseLu::<T>::new(sym);
     lu.factor(&vals)?;
+    drop(vals);
     let lu_seconds = t0.elapsed().as_secs_f64();
-    let op = ShiftInvert { lu: &lu, pattern: &sym.pattern, m: c, n };
+    let mc = CompactM::new(&sym.pattern, c);
+    let op = ShiftInvert { lu: &lu, m: &mc, n, applies: Default::default() };
     let par = Par::Seq;
-    let mut mem = MemBuffer::new(op.apply_scratch(1, par));
-    // start vector: T * random, then a few power iterations for |nu_max|
+    let mut mem = MemBuffer::new(StackReq::or(op.apply_scratch(1, par), lu.solve_scratch(2)));
+    // start vector: T * random
     let r = random_vec(n, st.seed);
     let mut v = Mat::<T>::zeros(n, 1);
     for i in 0..n { v[(i, 0)] = to_t::<T>(r[i]); }
@@ -254,49 +395,73 @@ fn run<T: LuScalar>(sym: &SymbolicFactor, k: &[f64], c: &[f64], s: c64, vals: Ve
             detail: format!("relative residual {lu_residual:.3e} at shift {s}: J - sigma M singular (shift on an eigenvalue?)"),
         });
     }
-    let mut nu_est = 0.0;
-    for _ in 0..8 {
-        let nrm = (0..n).map(|i| to_c64(w[(i, 0)]).norm_sqr()).sum::<f64>().sqrt();
-        if nrm == 0.0 { break; }
-        for i in 0..n { v[(i, 0)] = w[(i, 0)] * to_t::<T>(1.0 / nrm); }
-        op.apply(w.as_mut(), v.as_ref(), par, MemStack::new(&mut mem));
-        nu_est = (0..n).map(|i| to_c64(w[(i, 0)]).norm_sqr()).sum::<f64>().sqrt();
-    }
-    if nu_est == 0.0 {
-        return Err(VelumError::solver("eigen", "M annihilates the start vector (M = 0?)"));
-    }
-    let nrm = (0..n).map(|i| to_c64(w[(i, 0)]).norm_sqr()).sum::<f64>().sqrt();
-    for i in 0..n { v[(i, 0)] = w[(i, 0)] * to_t::<T>(1.0 / nrm); }
-
     let nev = st.nev.min(n);
-    let params = PartialEigenParams { max_dim: if st.max_dim == 0 { (2 * nev + 16).max(48) } else { st.max_dim }, max_restarts: st.max_restarts, ..Default::default() };
     let t1 = std::time::Instant::now();
-    let mut vecs = Mat::<c64>::zeros(n, nev);
-    let mut vals_out = vec![c64::new(0.0, 0.0); nev];
-    let req = partial_eigen_scratch::<T>(&op, nev, par, params);
-    let mut emem = MemBuffer::new(req);
-    let info = partial_eigen::<T>(
-        vecs.as_mut(),
-        &mut vals_out,
-        &op,
-        v.col(0),
-        st.tol * nu_est,
-        par,
-        MemStack::new(&mut emem),
-        params,
-    );
+    // (nu, vector, Krylov-converged) of the wanted pairs, and |nu_max|
+    let mut found: Option<(Vec<(c64, Vec<c64>, bool)>, usize, f64, usize)> = None;
+    let mut method = st.method;
+    let m_dim = if st.max_dim == 0 { (2 * nev + 16).max(28) } else { st.max_dim };
+    if method == KrylovMethod::Velum && m_dim + 2 < n {
+        // two more products: the start vector T^3 r has no component in the
+        // infinite eigenspace (Jordan chains of nu = 0 have length <= 2 here)
+        let mut x: Vec<c64> = (0..n).map(|i| to_c64(w[(i, 0)])).collect();
+        let mut y = vec![c64::new(0.0, 0.0); n];
+        let mut buf = Vec::new();
+        for _ in 0..2 {
+            let nrm = x.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
+            if nrm == 0.0 { break; }
+            x.iter_mut().for_each(|z| *z *= 1.0 / nrm);
+            op.apply_complex(&x, &mut y, &mut buf, MemStack::new(&mut mem));
+            std::mem::swap(&mut x, &mut y);
+        }
+        if x.iter().all(|z| z.norm_sqr() == 0.0) {
+            return Err(VelumError::solver("eigen", "M annihilates the start vector (M = 0?)"));
+        }
+        let mut apply = |xx: &[c64], yy: &mut [c64]| op.apply_complex(xx, yy, &mut buf, MemStack::new(&mut mem));
+        match krylov_schur(n, &mut apply, &x, nev, m_dim, st.tol, st.max_restarts.min(VELUM_MAX_RESTARTS), st.seed) {
+            Some(ks) if ks.pairs.iter().all(|p| p.2) => {
+                let numax = ks.pairs.iter().map(|p| p.0.norm()).fold(0.0, f64::max);
+                let nc = ks.pairs.iter().filter(|p| p.2).count();
+                found = Some((ks.pairs, nc, numax, ks.restarts));
+            }
+            _ => method = KrylovMethod::Faer,
+        }
+    }
+    if found.is_none() {
+        // faer's Krylov-Schur: a few power iterations for |nu_max| (its tolerance is absolute)
+        let mut nu_est = 0.0;
+        for _ in 0..8 {
+            let nrm = (0..n).map(|i| to_c64(w[(i, 0)]).norm_sqr()).sum::<f64>().sqrt();
+            if nrm == 0.0 { break; }
+            for i in 0..n { v[(i, 0)] = w[(i, 0)] * to_t::<T>(1.0 / nrm); }
+            op.apply(w.as_mut(), v.as_ref(), par, MemStack::new(&mut mem));
+            nu_est = (0..n).map(|i| to_c64(w[(i, 0)]).norm_sqr()).sum::<f64>().sqrt();
+        }
+        if nu_est == 0.0 {
+            return Err(VelumError::solver("eigen", "M annihilates the start vector (M = 0?)"));
+        }
+        let nrm = (0..n).map(|i| to_c64(w[(i, 0)]).norm_sqr()).sum::<f64>().sqrt();
+        for i in 0..n { v[(i, 0)] = w[(i, 0)] * to_t::<T>(1.0 / nrm); }
+        let params = PartialEigenParams { max_dim: if st.max_dim == 0 { (2 * nev + 16).max(48) } else { st.max_dim }, max_restarts: st.max_restarts, ..Default::default() };
+        let mut vecs = Mat::<c64>::zeros(n, nev);
+        let mut vals_out = vec![c64::new(0.0, 0.0); nev];
+        let req = partial_eigen_scratch::<T>(&op, nev, par, params);
+        let mut emem = MemBuffer::new(req);
+        let info = partial_eigen::<T>(vecs.as_mut(), &mut vals_out, &op, v.col(0), st.tol * nu_est, par, MemStack::new(&mut emem), params);
+        let pairs = (0..nev).map(|idx| (vals_out[idx], (0..n).map(|i| vecs[(i, idx)]).collect(), idx < info.n_converged_eigen)).collect();
+        found = Some((pairs, info.n_converged_eigen, nu_est, 0));
+    }
+    let (found, n_conv, nu_est, restarts) = found.unwrap();
     let arnoldi_seconds = t1.elapsed().as_secs_f64();
     let jn = norm1(&sym.pattern, k);
     let mn = norm1(&sym.pattern, c);
     let mut pairs = Vec::new();
-    for idx in 0..nev {
-        let nu = vals_out[idx];
+    for (nu, x, kconv) in found {
         // infinite eigenvalues: nu = 0 up to round-off of the operator norm
         if !(nu.norm() > 1e-10 * nu_est) || !(nu.norm() > 1e-6 * t_norm) || !nu.re.is_finite() {
             continue;
         }
         let lambda = s + c64::new(1.0, 0.0) / nu;
-        let x: Vec<c64> = (0..n).map(|i| vecs[(i, idx)]).collect();
         let res = pair_residual(&sym.pattern, k, c, lambda, &x);
         let rel = res / (jn + lambda.norm() * mn).max(1e-300);
         pairs.push(EigenPair {
@@ -304,12 +469,145 @@ fn run<T: LuScalar>(sym: &SymbolicFactor, k: &[f64], c: &[f64], s: c64, vals: Ve
             im: lambda.im,
             residual: res,
             residual_rel: rel,
-            converged: idx < info.n_converged_eigen && rel < st.accept_tol,
+            converged: kconv && rel < st.accept_tol,
             shift: [s.re, s.im],
             vector: x,
         });
     }
-    Ok(ShiftResult { shift: [s.re, s.im], pairs, n_converged_krylov: info.n_converged_eigen, nu_max_estimate: nu_est, operator_norm_estimate: t_norm, lu_seconds, arnoldi_seconds, lu_residual })
+    Ok(ShiftResult {
+        shift: [s.re, s.im], pairs, n_converged_krylov: n_conv, nu_max_estimate: nu_est, operator_norm_estimate: t_norm, lu_seconds, arnoldi_seconds, lu_residual,
+        operator_applications: op.applies.load(std::sync::atomic::Ordering::Relaxed), restarts, method,
+    })
+}
+
+/// Restarts of velum's Krylov-Schur before it hands over to faer's.
+pub const VELUM_MAX_RESTARTS: usize = 60;
+
+/// Result of [`krylov_schur`]: (Ritz value nu, Ritz vector, converged) of the
+/// wanted pairs in order of decreasing |nu|, and the number of restarts.
+struct KsResult {
+    pairs: Vec<(c64, Vec<c64>, bool)>,
+    restarts: usize,
+}
+
+/// Krylov-Schur (Stewart 2002) for the `nev` eigenvalues of largest modulus of
+/// a complex linear operator, in complex arithmetic with a subspace of `m`
+/// vectors. The Krylov decomposition A V_m = V_m S + v_m b^H (V orthonormal,
+/// classical Gram-Schmidt with one full reorthogonalisation) is expanded to m
+/// vectors; the Ritz pairs (theta_i, y_i) of S give residuals
+/// ||A V y - theta V y|| = |b^H y| (||y|| = 1), converged when below
+/// tol |theta_i|. Restart: the p = (nev + m)/2 Ritz vectors of largest
+/// |theta| span an invariant subspace of S; with Y_p = Q R (thin QR) the
+/// decomposition A (V Q) = (V Q)(Q^H S Q) + v_m (b^H Q) is again of
+/// Krylov-Schur form and the expansion continues from column p. Returns None
+/// when S Q = Q (Q^H S Q) fails to hold (nearly defective Ritz vectors): the
+/// caller then uses faer's implementation.
+#[allow(clippy::too_many_arguments)]
+fn krylov_schur(n: usize, apply: &mut dyn FnMut(&[c64], &mut [c64]), v0: &[c64], nev: usize, m: usize, tol: f64, max_restarts: usize, seed: u64) -> Option<KsResult> {
+    use faer::linalg::matmul::matmul;
+    use faer::Accum;
+    let zero = c64::new(0.0, 0.0);
+    let one = c64::new(1.0, 0.0);
+    if nev == 0 || m <= nev || m + 1 > n { return None; }
+    let mut v = Mat::<c64>::zeros(n, m + 1);
+    let mut h = Mat::<c64>::zeros(m + 1, m);
+    let nrm = v0.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
+    if !(nrm > 0.0) { return None; }
+    for i in 0..n { v[(i, 0)] = v0[i] * (1.0 / nrm); }
+    let mut w = vec![zero; n];
+    let mut x = vec![zero; n];
+    let mut coef = Mat::<c64>::zeros(m + 1, 1);
+    let mut k = 0usize;
+    let mut restarts = 0usize;
+    loop {
+        // expand columns k..m
+        for j in k..m {
+            for i in 0..n { x[i] = v[(i, j)]; }
+            apply(&x, &mut w);
+            let mut hsum = vec![zero; j + 1];
+            for _pass in 0..2 {
+                let vj = v.as_ref().subcols(0, j + 1);
+                let wm = MatRef::from_column_major_slice(&w, n, 1);
+                let mut cj = coef.as_mut().subrows_mut(0, j + 1);
+                matmul(cj.as_mut(), Accum::Replace, vj.adjoint(), wm, one, Par::Seq);
+                let mut wmm = MatMut::from_column_major_slice_mut(&mut w, n, 1);
+                matmul(wmm.as_mut(), Accum::Add, vj, cj.as_ref(), -one, Par::Seq);
+                for i in 0..=j { hsum[i] += coef[(i, 0)]; }
+            }
+            for i in 0..=j { h[(i, j)] += hsum[i]; }
+            let beta = w.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
+            let hn = hsum.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
+            if !(beta > 1e-12 * hn.max(1e-300)) {
+                // invariant subspace: continue with a random vector orthogonal to V
+                let r = random_vec(n, seed.wrapping_add(7 + j as u64));
+                for i in 0..n { w[i] = c64::new(r[i], 0.0); }
+                for _pass in 0..2 {
+                    let vj = v.as_ref().subcols(0, j + 1);
+                    let wm = MatRef::from_column_major_slice(&w, n, 1);
+                    let mut cj = coef.as_mut().subrows_mut(0, j + 1);
+                    matmul(cj.as_mut(), Accum::Replace, vj.adjoint(), wm, one, Par::Seq);
+                    let mut wmm = MatMut::from_column_major_slice_mut(&mut w, n, 1);
+                    matmul(wmm.as_mut(), Accum::Add, vj, cj.as_ref(), -one, Par::Seq);
+                }
+                let b2 = w.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
+                if !(b2 > 0.0) { return None; }
+                for i in 0..n { v[(i, j + 1)] = w[i] * (1.0 / b2); }
+                h[(j + 1, j)] = zero;
+            } else {
+                for i in 0..n { v[(i, j + 1)] = w[i] * (1.0 / beta); }
+                h[(j + 1, j)] = c64::new(beta, 0.0);
+            }
+        }
+        // Ritz pairs of S = H[0..m, 0..m]
+        let sm = h.as_ref().subrows(0, m).to_owned();
+        let eig = sm.eigen().ok()?;
+        let theta: Vec<c64> = (0..m).map(|i| eig.S()[i]).collect();
+        let mut order: Vec<usize> = (0..m).collect();
+        order.sort_by(|&a, &b| theta[b].norm().partial_cmp(&theta[a].norm()).unwrap_or(std::cmp::Ordering::Equal));
+        let mut y = Mat::<c64>::zeros(m, m);
+        for (c, &i) in order.iter().enumerate() {
+            let col = eig.U().col(i);
+            let nn = (0..m).map(|r| col[r].norm_sqr()).sum::<f64>().sqrt().max(1e-300);
+            for r in 0..m { y[(r, c)] = col[r] * (1.0 / nn); }
+        }
+        let conv: Vec<bool> = (0..nev)
+            .map(|c| {
+                let res: c64 = (0..m).map(|r| h[(m, r)] * y[(r, c)]).sum();
+                res.norm() <= tol * theta[order[c]].norm()
+            })
+            .collect();
+        if conv.iter().all(|&b| b) || restarts >= max_restarts {
+            let mut xv = Mat::<c64>::zeros(n, nev);
+            matmul(xv.as_mut(), Accum::Replace, v.as_ref().subcols(0, m), y.as_ref().subcols(0, nev), one, Par::Seq);
+            let pairs = (0..nev).map(|c| (theta[order[c]], (0..n).map(|i| xv[(i, c)]).collect(), conv[c])).collect();
+            return Some(KsResult { pairs, restarts });
+        }
+        // thick restart on the p wanted Ritz vectors
+        let p = ((nev + m) / 2).clamp(nev + 1, m - 1);
+        let qr = y.as_ref().subcols(0, p).qr();
+        let q = qr.compute_thin_Q();
+        let mut sq = Mat::<c64>::zeros(m, p);
+        matmul(sq.as_mut(), Accum::Replace, sm.as_ref(), q.as_ref(), one, Par::Seq);
+        let mut snew = Mat::<c64>::zeros(p, p);
+        matmul(snew.as_mut(), Accum::Replace, q.as_ref().adjoint(), sq.as_ref(), one, Par::Seq);
+        // invariance check: || S Q - Q S_p || small against ||S||
+        let mut e = sq.clone();
+        matmul(e.as_mut(), Accum::Add, q.as_ref(), snew.as_ref(), -one, Par::Seq);
+        let snorm = sm.norm_l2().max(1e-300);
+        if !(e.norm_l2() <= 1e-8 * snorm) { return None; }
+        let mut vq = Mat::<c64>::zeros(n, p);
+        matmul(vq.as_mut(), Accum::Replace, v.as_ref().subcols(0, m), q.as_ref(), one, Par::Seq);
+        let bnew: Vec<c64> = (0..p).map(|c| (0..m).map(|r| h[(m, r)] * q[(r, c)]).sum()).collect();
+        for c in 0..p { for i in 0..n { v[(i, c)] = vq[(i, c)]; } }
+        for i in 0..n { v[(i, p)] = v[(i, m)]; }
+        h.fill(zero);
+        for c in 0..p {
+            for r in 0..p { h[(r, c)] = snew[(r, c)]; }
+            h[(p, c)] = bnew[c];
+        }
+        k = p;
+        restarts += 1;
+    }
 }
 
 /// Merge the pairs of several shifts, dropping duplicates (|dl| < tol (1 + |l|))

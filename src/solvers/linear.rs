@@ -33,6 +33,8 @@ pub trait LuScalar:
     fn from_f64(x: f64) -> Self;
     fn to_c64(self) -> c64;
     fn conj_val(self) -> Self;
+    /// f64: the real part of z; c64: z.
+    fn from_c64(z: c64) -> Self;
 }
 impl LuScalar for f64 {
     fn abs_val(self) -> f64 { self.abs() }
@@ -40,6 +42,7 @@ impl LuScalar for f64 {
     fn from_f64(x: f64) -> Self { x }
     fn to_c64(self) -> c64 { c64::new(self, 0.0) }
     fn conj_val(self) -> Self { self }
+    fn from_c64(z: c64) -> Self { z.re }
 }
 impl LuScalar for c64 {
     fn abs_val(self) -> f64 { self.norm() }
@@ -47,6 +50,7 @@ impl LuScalar for c64 {
     fn from_f64(x: f64) -> Self { c64::new(x, 0.0) }
     fn to_c64(self) -> c64 { self }
     fn conj_val(self) -> Self { self.conj() }
+    fn from_c64(z: c64) -> Self { z }
 }
 
 /// Symbolic LU of one pattern (shareable across scalar types).
