@@ -94,5 +94,21 @@ pub enum Command {
         out: PathBuf,
         #[arg(long)]
         quiet: bool,
+        /// Instead of the stage timings: the speed-accuracy study (wall time against
+        /// the error of the onset and of the flutter eigenvalue; resumable)
+        #[arg(long)]
+        speed_accuracy: bool,
+        /// Speed-accuracy: mesh levels of the eigen onset and eigenvalue (0 = coarse channel)
+        #[arg(long, value_delimiter = ',', default_value = "0,1,2,3")]
+        levels: Vec<u32>,
+        /// Speed-accuracy: mesh levels of the transient runs
+        #[arg(long, value_delimiter = ',', default_value = "1,2")]
+        transient_levels: Vec<u32>,
+        /// Speed-accuracy: models (beam1d, solid2d)
+        #[arg(long, value_delimiter = ',', default_value = "beam1d,solid2d")]
+        models: Vec<String>,
+        /// Speed-accuracy: parts (eigen, lambda, transient, transient25)
+        #[arg(long, value_delimiter = ',', default_value = "eigen,lambda,transient,transient25")]
+        parts: Vec<String>,
     },
 }

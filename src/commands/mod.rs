@@ -12,6 +12,7 @@ pub mod fsi;
 pub mod figures_solid;
 pub mod invacuo;
 pub mod plot;
+pub mod speed_accuracy;
 pub mod validate;
 
 use crate::case::{Case, ProblemKind};
@@ -68,7 +69,13 @@ pub fn dispatch(cli: Cli) -> Result<()> {
         }
         Command::Plot { figure, out, quiet } => plot::cmd_plot(&figure, &out, quiet),
         Command::Validate { study, args, levels, re_values, periods } => validate::cmd_validate(&study, &args, &levels, &re_values, periods),
-        Command::Bench { quick, out, quiet } => bench::cmd_bench(quick, &out, quiet),
+        Command::Bench { quick, out, quiet, speed_accuracy, levels, transient_levels, models, parts } => {
+            if speed_accuracy {
+                speed_accuracy::cmd_speed_accuracy(&speed_accuracy::Plan { models, levels, transient_levels, parts }, &out, quiet)
+            } else {
+                bench::cmd_bench(quick, &out, quiet)
+            }
+        }
     }
 }
 

@@ -5,7 +5,9 @@
 //! * `onset-convergence`: Re_c and omega_c by eigenvalue tracking at mesh
 //!   levels `track.levels` (default 1, 2, 3); observed order
 //!   p = log2(|R1 - R2| / |R2 - R3|) and the Richardson extrapolation
-//!   R_inf = R3 + (R3 - R2)/(2^p - 1).
+//!   R_inf = R3 + (R3 - R2)/(2^p - 1). The mesh is flagged as unconverged
+//!   when the relative level-to-level change |R_L - R_{L-1}| / R_L of the
+//!   finest pair exceeds `ONSET_CHANGE_TOL` (1 %) ([`level_change_flags`]).
 //! * `cross-validation`: at each Re of `track.cross_re` (default: 4 values
 //!   around the onset and the reference Re), the eigenvalue of the monolithic
 //!   J, M against the growth rate and frequency fitted to a transient started
@@ -52,7 +54,53 @@ pub struct OnsetConvergence {
     pub omega_c_extrapolated: Option<f64>,
     /// |R_finest - R_extrapolated| / R_extrapolated.
     pub finest_relative_error: Option<f64>,
+    /// |R_L - R_{L-1}| / R_L for each level (None for the first).
+    pub level_changes: Vec<Option<f64>>,
+    /// The finest level-to-level change is below `ONSET_CHANGE_TOL`.
+    pub mesh_converged: bool,
+    /// Why the onset counts as unconverged in the mesh (None if converged).
+    pub unconverged_reason: Option<String>,
 }
+
+// ---- mesh-convergence flag of the onset (level-to-level change) ----
+
+/// Largest relative level-to-level change of Re_c for a mesh-converged onset.
+pub const ONSET_CHANGE_TOL: f64 = 0.01;
+
+/// Relative changes |R_L - R_{L-1}| / R_L along the levels, whether the
+/// finest change is below `tol`, and the reason if not (fewer than two
+/// levels: unconverged, nothing to compare).
+pub fn level_change_flags(levels: &[OnsetLevel], tol: f64) -> (Vec<Option<f64>>, bool, Option<String>) {
+    let mut ch = vec![None];
+    for w in levels.windows(2) {
+        ch.push(Some((w[1].re_c - w[0].re_c).abs() / w[1].re_c.abs().max(1e-300)));
+    }
+    ch.truncate(levels.len());
+    let n = levels.len();
+    if n < 2 {
+        return (ch, false, Some("one mesh level only: convergence of the onset cannot be judged".into()));
+    }
+    let last = ch[n - 1].unwrap_or(f64::INFINITY);
+    if last <= tol {
+        (ch, true, None)
+    } else {
+        let reason = format!("Re_c changes by {:.2} % from level {} ({} unknowns) to level {} ({} unknowns), more than {:.2} %: refine the mesh",
+            100.0 * last, levels[n - 2].level, levels[n - 2].unknowns, levels[n - 1].level, levels[n - 1].unknowns, 100.0 * tol);
+        (ch, false, Some(reason))
+    }
+}
+
+/// Onset at one level with explicit channel-mesh options (None: the case's defaults).
+pub fn onset_at_level_opts(case_path: &Path, sets: &[String], level: u32, opts: Option<crate::mesh::channel::ChannelMeshOpts>) -> Result<OnsetLevel> {
+    let t0 = Instant::now();
+    let c = with_sets(case_path, sets, &[format!("mesh.level={level}")])?;
+    let mut m = crate::models::fsi::Fsi::from_case_opts(&c, opts)?;
+    let r = track_fsi(&mut m, &c, &Progress::new(true, 0, ""))?;
+    let o = r.track.onset.ok_or_else(|| VelumError::solver("onset-convergence", format!("no onset found at level {level}")))?;
+    Ok(OnsetLevel { level, unknowns: m.n_dofs(), re_c: o.p_c, omega_c: o.omega_c, converged: o.converged, eigen_solves: r.track.eigen_solves, seconds: t0.elapsed().as_secs_f64() })
+}
+
+// ---- end of the mesh-convergence flag ----
 
 fn with_sets(case_path: &Path, sets: &[String], extra: &[String]) -> Result<Case> {
     let mut all = sets.to_vec();
@@ -100,7 +148,8 @@ pub fn onset_convergence(case_path: &Path, sets: &[String], levels: &[u32], quie
             let _ = a;
         }
     }
-    Ok(OnsetConvergence { levels: out, observed_order: p, re_c_extrapolated: rex, omega_c_extrapolated: wex, finest_relative_error: err })
+    let (level_changes, mesh_converged, unconverged_reason) = level_change_flags(&out, ONSET_CHANGE_TOL);
+    Ok(OnsetConvergence { levels: out, observed_order: p, re_c_extrapolated: rex, omega_c_extrapolated: wex, finest_relative_error: err, level_changes, mesh_converged, unconverged_reason })
 }
 
 /// One row of the transient-eigenvalue cross-validation.
@@ -237,6 +286,7 @@ pub fn cmd_validate(study: &str, args: &CaseArgs, levels: &[u32], re_values: &[f
                 println!("{:>6} {:>9} {:>16} {:>14} {:>8}", "level", "unknowns", "Re_c", "omega_c", "seconds");
                 for l in &r.levels { println!("{:>6} {:>9} {:>16.8} {:>14.8} {:>8.1}", l.level, l.unknowns, l.re_c, l.omega_c, l.seconds); }
                 println!("observed order {:?}, extrapolated Re_c {:?}, finest level error {:?}", r.observed_order, r.re_c_extrapolated, r.finest_relative_error);
+                match &r.unconverged_reason { Some(w) => println!("UNCONVERGED: {w}"), None => println!("mesh-converged: finest level-to-level change below {:.0} %", 100.0 * ONSET_CHANGE_TOL) }
             }
             serde_json::to_value(&r).unwrap_or_default()
         }

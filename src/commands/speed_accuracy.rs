@@ -1,0 +1,456 @@
+//! `velum bench --speed-accuracy`: wall time against accuracy of the flutter
+//! onset and of the flutter eigenvalue, for every model and method.
+//!
+//! Quantities (Re = rho_f U H/mu along the flow-speed ray of the case):
+//!
+//! * eigen onset Re_c(L): `velum track` with track.modes = [2] at mesh level
+//!   L (0 = a deliberately coarse channel); time = the whole search (base
+//!   state, multi-shift scan, sweep, Illinois refinement to 1e-6);
+//! * flutter eigenvalue lambda(L) = sigma + i omega at Re = 25.2: base state by
+//!   continuation plus one shift-invert solve (nev 6, shift i omega_2 of the
+//!   in-vacuo mode 2, known before any flow computation);
+//! * transient onset (the paper's method): growth rates sigma(Re) fitted to
+//!   the tip trace of transients (start: base state plus a mode-2 deflection of
+//!   1e-4 H, no eigen solve) at two Re values bracketing the onset, and the
+//!   zero of their linear interpolation
+//!     Re_c = Re_a - sigma_a (Re_b - Re_a) / (sigma_b - sigma_a);
+//!   scheme implicit midpoint or BDF2, dt = T_2/N with T_2 = 2 pi/omega_2
+//!   (in vacuo, at that Re), 6 periods, the fit skipping the first 2;
+//!   time = both runs (base states included); brackets [16, 22] (wide) and
+//!   [18, 20] (narrow);
+//! * transient eigenvalue at Re = 25.2: sigma + i omega of the fit.
+//!
+//! Reference per model: Richardson extrapolation of the eigen values over the
+//! three finest mesh levels L-2, L-1, L (h halving), order
+//! p = log2(|R_{L-1} - R_{L-2}| / |R_L - R_{L-1}|) and
+//! R_inf = R_L + (R_L - R_{L-1})/(2^p - 1) (`validate::richardson`), applied
+//! to Re_c and to Re and Im of lambda separately; if the differences are not
+//! monotone the finest level is the reference (flagged). Error = |x - x_ref| /
+//! |x_ref| (complex modulus for lambda).
+//!
+//! Every computed point is appended to `speed_accuracy_points.jsonl` in the
+//! output directory and reused by later runs (a key per point), so the heavy
+//! study can be run in parts (`--parts`, `--models`, `--levels`); the chart
+//! `speed_accuracy.png` and table `speed_accuracy.csv` are rebuilt from all
+//! stored points. Wall times come from this (possibly shared) machine; the
+//! load average at each point is stored with it.
+
+use crate::analysis::fit::fit_damped_sinusoid;
+use crate::case::{Case, FsiStart, TimeScheme};
+use crate::commands::bench::{build_fsi, load_average, MeshChoice};
+use crate::commands::fsi::{fsi_eigen, steady_base, track_fsi};
+use crate::commands::validate::{interpolated_zero, richardson};
+use crate::error::{Result, VelumError};
+use crate::output::{OutDir, Progress, VERSION};
+use crate::solvers::eigen::EigenSettings;
+use crate::solvers::newton::NewtonSettings;
+use crate::solvers::System;
+use faer::c64;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::time::Instant;
+
+/// Re at which the flutter eigenvalue is compared (the paper's reference).
+pub const RE_REF: f64 = 25.2;
+/// Periods per transient run and periods skipped before the fit.
+pub const PERIODS: f64 = 6.0;
+pub const SKIP_PERIODS: f64 = 2.0;
+/// Brackets of the transient onset (wide and narrow).
+pub const BRACKETS: [[f64; 2]; 2] = [[16.0, 22.0], [18.0, 20.0]];
+
+/// One stored point.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Point {
+    pub key: String,
+    /// `beam1d` or `solid2d`.
+    pub model: String,
+    /// eigen_onset | eigen_lambda | transient_sigma
+    pub kind: String,
+    pub level: u32,
+    pub unknowns: usize,
+    /// Re of the computation (transients and eigenvalue); onset: the result.
+    pub re: f64,
+    pub scheme: String,
+    /// Steps per period (transients).
+    pub per_period: f64,
+    pub dt: f64,
+    pub re_c: Option<f64>,
+    pub omega_c: Option<f64>,
+    pub sigma: Option<f64>,
+    pub omega: Option<f64>,
+    pub trustworthy: bool,
+    pub note: String,
+    pub seconds: f64,
+    pub load_average: f64,
+}
+
+fn case_file(model: &str) -> Result<&'static str> {
+    match model {
+        "beam1d" => Ok("cases/fsi_beam1d.toml"),
+        "solid2d" => Ok("cases/fsi_solid2d.toml"),
+        m => Err(VelumError::case("models", format!("unknown model `{m}` (beam1d, solid2d)"))),
+    }
+}
+
+fn mesh_of(level: u32) -> MeshChoice { if level == 0 { MeshChoice::Tiny } else { MeshChoice::Level(level) } }
+
+fn load(model: &str, level: u32, extra: &[String]) -> Result<Case> {
+    let mut sets = vec![format!("mesh.level={}", level.max(1))];
+    sets.extend_from_slice(extra);
+    Case::load(Path::new(case_file(model)?), &sets)
+}
+
+fn blank(key: String, model: &str, kind: &str, level: u32) -> Point {
+    Point { key, model: model.into(), kind: kind.into(), level, unknowns: 0, re: 0.0, scheme: String::new(), per_period: 0.0, dt: 0.0, re_c: None, omega_c: None,
+        sigma: None, omega: None, trustworthy: true, note: String::new(), seconds: 0.0, load_average: load_average() }
+}
+
+/// Eigen onset at one level.
+pub fn eigen_onset(model: &str, level: u32) -> Result<Point> {
+    let mut p = blank(format!("eigen_onset/{model}/L{level}"), model, "eigen_onset", level);
+    let mut c = load(model, level, &["track.modes=[2]".into()])?;
+    if let Some(t) = c.track.as_mut() { t.modes = vec![2]; }
+    let t0 = Instant::now();
+    let mut m = build_fsi(&c, mesh_of(level))?;
+    let r = track_fsi(&mut m, &c, &Progress::new(true, 0, ""))?;
+    p.seconds = t0.elapsed().as_secs_f64();
+    p.unknowns = m.n_dofs();
+    let o = r.track.onset.ok_or_else(|| VelumError::solver("speed-accuracy", format!("{model} level {level}: no onset in the sweep")))?;
+    p.re = o.p_c;
+    p.re_c = Some(o.p_c);
+    p.omega_c = Some(o.omega_c);
+    p.trustworthy = o.converged;
+    p.note = format!("{} eigen solves", r.track.eigen_solves);
+    Ok(p)
+}
+
+/// Flutter eigenvalue at Re = 25.2 at one level (one shift at i omega_2).
+pub fn eigen_lambda(model: &str, level: u32) -> Result<Point> {
+    let mut p = blank(format!("eigen_lambda/{model}/L{level}"), model, "eigen_lambda", level);
+    let c = load(model, level, &[format!("flow.re={RE_REF}")])?;
+    let t0 = Instant::now();
+    let mut m = build_fsi(&c, mesh_of(level))?;
+    let (q, _) = steady_base(&mut m, RE_REF, &NewtonSettings::from(&c.newton), &Progress::new(true, 0, ""))?;
+    let es = EigenSettings { nev: 6, tol: 1e-10, ..Default::default() };
+    let e = fsi_eigen(&m, &q, &[c64::new(0.0, m.invacuo_omega(2))], &es)?;
+    p.seconds = t0.elapsed().as_secs_f64();
+    p.unknowns = m.n_dofs();
+    p.re = RE_REF;
+    let f = e.flutter.ok_or_else(|| VelumError::solver("speed-accuracy", format!("{model} level {level}: no structural eigenvalue near i omega_2")))?;
+    p.sigma = Some(f.re);
+    p.omega = Some(f.im);
+    p.note = f.label.clone();
+    Ok(p)
+}
+
+/// Growth rate and frequency fitted to one transient.
+pub fn transient_sigma(model: &str, level: u32, re: f64, scheme: TimeScheme, per_period: f64) -> Result<Point> {
+    let sch = match scheme { TimeScheme::Bdf2 => "bdf2", TimeScheme::Theta => "theta", TimeScheme::Midpoint => "midpoint" };
+    let mut p = blank(format!("transient/{model}/L{level}/Re{re}/{sch}/N{per_period}"), model, "transient_sigma", level);
+    let mut c = load(model, level, &[format!("flow.re={re}"), format!("time.scheme=\"{sch}\""), "time.ramp_steps=0".into(), "fsi.start=\"base_mode2\"".into(), "fsi.perturbation=1e-4".into()])?;
+    let t0 = Instant::now();
+    let mut m = build_fsi(&c, mesh_of(level))?;
+    let period = 2.0 * std::f64::consts::PI / m.invacuo_omega(2);
+    c.time.dt = period / per_period;
+    c.time.steps = (PERIODS * per_period).ceil() as usize;
+    c.time.output_every = 1;
+    debug_assert_eq!(c.fsi.as_ref().map(|f| f.start), Some(FsiStart::BaseMode2));
+    let r = crate::commands::fsi::run_fsi(&mut m, &c, &Progress::new(true, 0, ""), 0)?;
+    p.seconds = t0.elapsed().as_secs_f64();
+    p.unknowns = m.n_dofs();
+    p.re = re;
+    p.scheme = sch.into();
+    p.per_period = per_period;
+    p.dt = c.time.dt;
+    let sel: Vec<&Vec<f64>> = r.trace.iter().filter(|row| row[0] >= SKIP_PERIODS * period - 1e-12).collect();
+    let tt: Vec<f64> = sel.iter().map(|row| row[0]).collect();
+    let ty: Vec<f64> = sel.iter().map(|row| row[2]).collect();
+    match fit_damped_sinusoid(&tt, &ty) {
+        Some(f) => {
+            p.sigma = Some(f.growth_rate);
+            p.omega = Some(f.omega);
+            p.trustworthy = f.trustworthy;
+            p.note = if f.trustworthy { format!("R^2 = {:.6}", f.quality) } else { f.reasons.join("; ").replace(',', ";") };
+        }
+        None => {
+            p.trustworthy = false;
+            p.note = "no oscillation in the trace".into();
+        }
+    }
+    Ok(p)
+}
+
+/// What to compute.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    pub models: Vec<String>,
+    /// Mesh levels of the eigen onset and eigenvalue (0 = coarse channel).
+    pub levels: Vec<u32>,
+    /// Mesh levels of the transients.
+    pub transient_levels: Vec<u32>,
+    /// eigen, lambda, transient, transient25 (any subset).
+    pub parts: Vec<String>,
+}
+
+/// The transient runs of a level: (scheme, steps per period).
+pub fn transient_configs(level: u32) -> Vec<(TimeScheme, f64)> {
+    if level <= 1 {
+        vec![(TimeScheme::Midpoint, 12.0), (TimeScheme::Midpoint, 25.0), (TimeScheme::Midpoint, 50.0), (TimeScheme::Bdf2, 12.0), (TimeScheme::Bdf2, 25.0), (TimeScheme::Bdf2, 50.0)]
+    } else {
+        vec![(TimeScheme::Midpoint, 25.0), (TimeScheme::Midpoint, 50.0), (TimeScheme::Bdf2, 25.0)]
+    }
+}
+
+fn read_points(path: &Path) -> Vec<Point> {
+    std::fs::read_to_string(path).map(|s| s.lines().filter_map(|l| serde_json::from_str::<Point>(l).ok()).collect()).unwrap_or_default()
+}
+
+fn append_point(path: &Path, p: &Point) -> Result<()> {
+    use std::io::Write;
+    let mut f = std::fs::OpenOptions::new().create(true).append(true).open(path).map_err(|e| VelumError::Io { path: path.into(), source: e })?;
+    let line = serde_json::to_string(p).map_err(|e| VelumError::solver("speed-accuracy", e.to_string()))?;
+    writeln!(f, "{line}").map_err(|e| VelumError::Io { path: path.into(), source: e })
+}
+
+/// Reference values of one model from the eigen points.
+#[derive(Debug, Clone, Serialize)]
+pub struct Reference {
+    pub model: String,
+    pub re_c: Option<f64>,
+    pub re_c_order: Option<f64>,
+    pub re_c_levels: Vec<u32>,
+    pub lambda: Option<[f64; 2]>,
+    pub lambda_order: Option<[f64; 2]>,
+    pub lambda_levels: Vec<u32>,
+    pub note: String,
+}
+
+/// Richardson over the three finest levels >= 1 (or the finest value).
+fn extrapolate(vals: &[(u32, f64)]) -> (Option<f64>, Option<f64>, Vec<u32>, bool) {
+    let mut v: Vec<(u32, f64)> = vals.iter().copied().filter(|x| x.0 >= 1).collect();
+    v.sort_by_key(|x| x.0);
+    v.dedup_by_key(|x| x.0);
+    let n = v.len();
+    if n >= 3 && v[n - 1].0 == v[n - 2].0 + 1 && v[n - 2].0 == v[n - 3].0 + 1 {
+        if let Some((p, r)) = richardson(v[n - 3].1, v[n - 2].1, v[n - 1].1) {
+            return (Some(r), Some(p), vec![v[n - 3].0, v[n - 2].0, v[n - 1].0], true);
+        }
+    }
+    (v.last().map(|x| x.1), None, v.last().map(|x| vec![x.0]).unwrap_or_default(), false)
+}
+
+pub fn references(points: &[Point], model: &str) -> Reference {
+    let on: Vec<(u32, f64)> = points.iter().filter(|p| p.model == model && p.kind == "eigen_onset").filter_map(|p| p.re_c.map(|r| (p.level, r))).collect();
+    let ls: Vec<(u32, f64)> = points.iter().filter(|p| p.model == model && p.kind == "eigen_lambda").filter_map(|p| p.sigma.map(|s| (p.level, s))).collect();
+    let lw: Vec<(u32, f64)> = points.iter().filter(|p| p.model == model && p.kind == "eigen_lambda").filter_map(|p| p.omega.map(|s| (p.level, s))).collect();
+    let (rc, rp, rl, rok) = extrapolate(&on);
+    let (s, sp, sl, sok) = extrapolate(&ls);
+    let (w, wp, _, wok) = extrapolate(&lw);
+    let mut note = Vec::new();
+    if !rok { note.push("Re_c: finest level used (differences not monotone or fewer than 3 levels)"); }
+    if !(sok && wok) { note.push("lambda: finest level used for a part that does not converge monotonically"); }
+    Reference {
+        model: model.into(),
+        re_c: rc,
+        re_c_order: rp,
+        re_c_levels: rl,
+        lambda: s.zip(w).map(|(a, b)| [a, b]),
+        lambda_order: sp.zip(wp).map(|(a, b)| [a, b]),
+        lambda_levels: sl,
+        note: note.join("; "),
+    }
+}
+
+/// One row of the chart: (series, label, wall time, relative error).
+#[derive(Debug, Clone, Serialize)]
+pub struct ChartRow {
+    pub panel: String,
+    pub model: String,
+    pub method: String,
+    pub level: u32,
+    pub unknowns: usize,
+    pub scheme: String,
+    pub per_period: f64,
+    pub bracket: String,
+    pub value: f64,
+    pub value_im: f64,
+    pub reference: f64,
+    pub reference_im: f64,
+    pub relative_error: f64,
+    pub seconds: f64,
+    pub trustworthy: bool,
+}
+
+/// Rows of both panels from the stored points.
+pub fn chart_rows(points: &[Point], refs: &[Reference]) -> Vec<ChartRow> {
+    let mut rows = Vec::new();
+    for r in refs {
+        let model = r.model.as_str();
+        if let Some(rc) = r.re_c {
+            for p in points.iter().filter(|p| p.model == model && p.kind == "eigen_onset") {
+                let Some(v) = p.re_c else { continue };
+                rows.push(ChartRow { panel: "onset".into(), model: model.into(), method: "eigen".into(), level: p.level, unknowns: p.unknowns, scheme: String::new(), per_period: 0.0, bracket: String::new(),
+                    value: v, value_im: 0.0, reference: rc, reference_im: 0.0, relative_error: (v - rc).abs() / rc.abs(), seconds: p.seconds, trustworthy: p.trustworthy });
+            }
+            // transient onsets: pairs of runs at the bracket ends
+            let mut configs: Vec<(u32, String, f64)> = points.iter().filter(|p| p.model == model && p.kind == "transient_sigma").map(|p| (p.level, p.scheme.clone(), p.per_period)).collect();
+            configs.sort_by(|a, b| (a.0, &a.1, a.2).partial_cmp(&(b.0, &b.1, b.2)).unwrap_or(std::cmp::Ordering::Equal));
+            configs.dedup();
+            for (level, scheme, n) in configs {
+                for br in BRACKETS {
+                    let get = |re: f64| points.iter().find(|p| p.model == model && p.kind == "transient_sigma" && p.level == level && p.scheme == scheme && p.per_period == n && (p.re - re).abs() < 1e-9);
+                    let (Some(a), Some(b)) = (get(br[0]), get(br[1])) else { continue };
+                    let (Some(sa), Some(sb)) = (a.sigma, b.sigma) else { continue };
+                    let Some(z) = interpolated_zero(&[(a.re, sa), (b.re, sb)]) else { continue };
+                    rows.push(ChartRow { panel: "onset".into(), model: model.into(), method: "transient".into(), level, unknowns: a.unknowns, scheme: scheme.clone(), per_period: n,
+                        bracket: format!("{}-{}", br[0], br[1]), value: z, value_im: 0.0, reference: rc, reference_im: 0.0, relative_error: (z - rc).abs() / rc.abs(),
+                        seconds: a.seconds + b.seconds, trustworthy: a.trustworthy && b.trustworthy });
+                }
+            }
+        }
+        if let Some([ls, lw]) = r.lambda {
+            let lref = c64::new(ls, lw);
+            for p in points.iter().filter(|p| p.model == model && (p.kind == "eigen_lambda" || (p.kind == "transient_sigma" && (p.re - RE_REF).abs() < 1e-9))) {
+                let (Some(s), Some(w)) = (p.sigma, p.omega) else { continue };
+                let l = c64::new(s, w.abs());
+                let method = if p.kind == "eigen_lambda" { "eigen" } else { "transient" };
+                rows.push(ChartRow { panel: "lambda".into(), model: model.into(), method: method.into(), level: p.level, unknowns: p.unknowns, scheme: p.scheme.clone(), per_period: p.per_period, bracket: String::new(),
+                    value: l.re, value_im: l.im, reference: ls, reference_im: lw, relative_error: (l - lref).norm() / lref.norm(), seconds: p.seconds, trustworthy: p.trustworthy });
+            }
+        }
+    }
+    rows
+}
+
+/// The fastest row of a panel with error below `tol`.
+pub fn fastest_below(rows: &[ChartRow], panel: &str, tol: f64) -> Option<ChartRow> {
+    rows.iter().filter(|r| r.panel == panel && r.relative_error < tol).min_by(|a, b| a.seconds.total_cmp(&b.seconds)).cloned()
+}
+
+/// `velum bench --speed-accuracy`
+pub fn cmd_speed_accuracy(plan: &Plan, out: &Path, quiet: bool) -> Result<()> {
+    let dir = OutDir::create(out)?;
+    let store = dir.file("speed_accuracy_points.jsonl");
+    let mut points = read_points(&store);
+    let run = |key: String, f: &dyn Fn() -> Result<Point>, points: &mut Vec<Point>| -> Result<()> {
+        if points.iter().any(|p| p.key == key) { return Ok(()); }
+        let t = Instant::now();
+        match f() {
+            Ok(p) => {
+                if !quiet { eprintln!("{key}: Re_c {:?} sigma {:?} omega {:?} ({} unknowns, {:.1} s, load {:.1})", p.re_c, p.sigma, p.omega, p.unknowns, p.seconds, p.load_average); }
+                append_point(&store, &p)?;
+                points.push(p);
+            }
+            Err(e) => { if !quiet { eprintln!("{key}: failed after {:.1} s: {e}", t.elapsed().as_secs_f64()); } }
+        }
+        Ok(())
+    };
+    let has = |s: &str| plan.parts.iter().any(|p| p == s);
+    for model in &plan.models {
+        case_file(model)?;
+        for &l in &plan.levels {
+            if has("eigen") { run(format!("eigen_onset/{model}/L{l}"), &|| eigen_onset(model, l), &mut points)?; }
+            if has("lambda") { run(format!("eigen_lambda/{model}/L{l}"), &|| eigen_lambda(model, l), &mut points)?; }
+        }
+        for &l in &plan.transient_levels {
+            for (scheme, n) in transient_configs(l) {
+                let sch = match scheme { TimeScheme::Bdf2 => "bdf2", TimeScheme::Theta => "theta", TimeScheme::Midpoint => "midpoint" };
+                if has("transient") {
+                    let mut res: Vec<f64> = BRACKETS.iter().flatten().copied().collect();
+                    res.sort_by(|a, b| a.total_cmp(b));
+                    for re in res {
+                        run(format!("transient/{model}/L{l}/Re{re}/{sch}/N{n}"), &|| transient_sigma(model, l, re, scheme, n), &mut points)?;
+                    }
+                }
+                if has("transient25") {
+                    run(format!("transient/{model}/L{l}/Re{RE_REF}/{sch}/N{n}"), &|| transient_sigma(model, l, RE_REF, scheme, n), &mut points)?;
+                }
+            }
+        }
+    }
+    write_outputs(&points, &dir, quiet)
+}
+
+/// Chart, CSV and summary from the stored points.
+pub fn write_outputs(points: &[Point], dir: &OutDir, quiet: bool) -> Result<()> {
+    let mut models: Vec<String> = points.iter().map(|p| p.model.clone()).collect();
+    models.sort();
+    models.dedup();
+    let refs: Vec<Reference> = models.iter().map(|m| references(points, m)).collect();
+    let rows = chart_rows(points, &refs);
+    dir.write_csv_str(
+        "speed_accuracy.csv",
+        &["panel", "model", "method", "level", "unknowns", "scheme", "steps_per_period", "bracket", "value", "value_im", "reference", "reference_im", "relative_error", "seconds", "trustworthy"],
+        &rows.iter().map(|r| vec![r.panel.clone(), r.model.clone(), r.method.clone(), r.level.to_string(), r.unknowns.to_string(), r.scheme.clone(), format!("{}", r.per_period), r.bracket.clone(),
+            format!("{:.10e}", r.value), format!("{:.10e}", r.value_im), format!("{:.10e}", r.reference), format!("{:.10e}", r.reference_im), format!("{:.4e}", r.relative_error), format!("{:.3}", r.seconds), r.trustworthy.to_string()]).collect::<Vec<_>>(),
+    )?;
+    let best_onset = fastest_below(&rows, "onset", 0.01);
+    let best_lambda = fastest_below(&rows, "lambda", 0.01);
+    let describe = |r: &Option<ChartRow>| r.as_ref().map(|r| format!("{} {} level {} ({} unknowns{}): error {:.2e} in {:.1} s", r.model, r.method, r.level, r.unknowns,
+        if r.method == "transient" { format!(", {} dt = T/{}{}", r.scheme, r.per_period, if r.bracket.is_empty() { String::new() } else { format!(", bracket {}", r.bracket) }) } else { String::new() }, r.relative_error, r.seconds)).unwrap_or_else(|| "none below 1 %".into());
+    let conclusion = format!("fastest onset within 1 %: {}; fastest flutter eigenvalue at Re = 25.2 within 1 %: {}", describe(&best_onset), describe(&best_lambda));
+    dir.write_json("speed_accuracy.json", &serde_json::json!({"velum_version": VERSION, "references": refs, "conclusion": conclusion, "rows": rows,
+        "note": "wall times on a machine possibly shared with other work (load_average per point in speed_accuracy_points.jsonl)"}))?;
+    chart(&rows, &dir.file("speed_accuracy.png"))?;
+    if !quiet {
+        for r in &refs { println!("reference {}: Re_c {:?} (order {:?}, levels {:?}), lambda {:?} (order {:?}, levels {:?}) {}", r.model, r.re_c, r.re_c_order, r.re_c_levels, r.lambda, r.lambda_order, r.lambda_levels, r.note); }
+        println!("{conclusion}");
+    }
+    Ok(())
+}
+
+/// Log-log chart: two panels (onset, eigenvalue), one series per model/method/level.
+fn chart(rows: &[ChartRow], path: &Path) -> Result<()> {
+    use plotters::prelude::*;
+    crate::plots::init_fonts();
+    let what = path.display().to_string();
+    let err = |e: &dyn std::fmt::Display| VelumError::Plot { what: what.clone(), detail: e.to_string() };
+    let root = BitMapBackend::new(path, (1500, 650)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let areas = root.split_evenly((1, 2));
+    for (area, (panel, title)) in areas.iter().zip([("onset", "error of the onset Re_c"), ("lambda", "error of the flutter eigenvalue at Re = 25.2")]) {
+        let rs: Vec<&ChartRow> = rows.iter().filter(|r| r.panel == panel && r.relative_error > 0.0 && r.seconds > 0.0).collect();
+        let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, 0.0f64, f64::INFINITY, 0.0f64);
+        for r in &rs { x0 = x0.min(r.seconds); x1 = x1.max(r.seconds); y0 = y0.min(r.relative_error); y1 = y1.max(r.relative_error); }
+        if rs.is_empty() { (x0, x1, y0, y1) = (0.1, 100.0, 1e-6, 1.0); }
+        let (x0, x1) = (x0 / 1.6, x1 * 1.6);
+        let (y0, y1) = ((y0 / 3.0).min(1e-3), (y1 * 3.0).max(0.05));
+        let mut ch = ChartBuilder::on(area)
+            .caption(title, ("sans-serif", 20))
+            .margin(14)
+            .x_label_area_size(44)
+            .y_label_area_size(72)
+            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+            .map_err(|e| err(&e))?;
+        ch.configure_mesh().x_desc("wall time (s), shared 2-core machine").y_desc("relative error").label_style(("sans-serif", 14)).light_line_style(RGBColor(235, 235, 235)).draw().map_err(|e| err(&e))?;
+        ch.draw_series(DashedLineSeries::new(vec![(x0, 0.01), (x1, 0.01)], 6, 4, BLACK.stroke_width(1))).map_err(|e| err(&e))?
+            .label("1 %").legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(1)));
+        // series: eigen per model (line through levels), transient per model/scheme/level/bracket
+        let mut keys: Vec<(String, String, String, u32, String)> = rs.iter().map(|r| (r.model.clone(), r.method.clone(), r.scheme.clone(), if r.method == "eigen" { 0 } else { r.level }, r.bracket.clone())).collect();
+        keys.sort();
+        keys.dedup();
+        for (i, (model, method, scheme, level, bracket)) in keys.iter().enumerate() {
+            let mut pts: Vec<&ChartRow> = rs.iter().copied().filter(|r| &r.model == model && &r.method == method && &r.scheme == scheme && (method == "eigen" || r.level == *level) && &r.bracket == bracket).collect();
+            pts.sort_by(|a, b| a.seconds.total_cmp(&b.seconds));
+            let col = crate::plots::palette(1 + i);
+            let xy: Vec<(f64, f64)> = pts.iter().map(|r| (r.seconds, r.relative_error)).collect();
+            let name = if method == "eigen" { format!("{model} eigen (levels {})", pts.iter().map(|r| r.level.to_string()).collect::<Vec<_>>().join(",")) }
+                else { format!("{model} transient {scheme} L{level}{}", if bracket.is_empty() { String::new() } else { format!(" Re {bracket}") }) };
+            let solid = model == "beam1d";
+            ch.draw_series(LineSeries::new(xy.clone(), col.stroke_width(if method == "eigen" { 3 } else { 1 }))).map_err(|e| err(&e))?
+                .label(name).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2)));
+            if solid {
+                ch.draw_series(xy.iter().map(|&p| Circle::new(p, 4, col.filled()))).map_err(|e| err(&e))?;
+            } else {
+                ch.draw_series(xy.iter().map(|&p| TriangleMarker::new(p, 5, col.filled()))).map_err(|e| err(&e))?;
+            }
+            for r in &pts {
+                let lab = if method == "eigen" { format!("L{}", r.level) } else { format!("T/{}", r.per_period) };
+                ch.draw_series(std::iter::once(Text::new(lab, (r.seconds * 1.06, r.relative_error * 1.12), ("sans-serif", 11).into_font().color(&col)))).map_err(|e| err(&e))?;
+            }
+        }
+        ch.configure_series_labels().background_style(WHITE.mix(0.85)).border_style(BLACK).label_font(("sans-serif", 11)).position(SeriesLabelPosition::LowerLeft).draw().map_err(|e| err(&e))?;
+    }
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}
