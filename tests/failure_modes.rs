@@ -166,7 +166,7 @@ fn c_bdf2_at_coarse_dt_damps_growth_and_shifts_transient_onset() {
     c.track.as_mut().unwrap().modes = vec![2];
     let eig_onset = track_fsi(&mut m, &c, &quiet()).unwrap().track.onset.unwrap().p_c;
     let n = 12.0; // dt = T/12
-    let mut sig = |re: f64, scheme: TimeScheme| {
+    let sig = |re: f64, scheme: TimeScheme| {
         let (c, mut m) = tiny(re);
         let (t, y, period, ok) = transient(&mut m, &c, re, scheme, n, 6.0, 1e-4);
         assert!(ok);
