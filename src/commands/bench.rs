@@ -4,7 +4,9 @@
 //! and the end is recorded with the results.
 //!
 //! For each problem: unknowns n, nonzeros nnz of the Jacobian pattern, and the
-//! wall time (median of `repeats`) and peak-RSS growth of each stage:
+//! wall time (median of `repeats`), the process CPU time of that repeat
+//! (all threads; CPU < wall means the process waited for a core) and the
+//! peak-RSS growth of each stage:
 //!
 //! * `base_state`: the steady base state r(q, 0; Re) = 0 at Re = 25.2 by
 //!   natural continuation from Re = 1 (FSI; in vacuo: one Newton solve);
@@ -38,13 +40,12 @@ use crate::mesh::channel::ChannelMeshOpts;
 use crate::models::fsi::Fsi;
 use crate::output::{OutDir, Progress, VERSION};
 use crate::physics::loads::{cantilever_mode, cantilever_mode_slope};
-use crate::solvers::eigen::{shift_invert, EigenSettings, KrylovMethod, ShiftResult};
+use crate::solvers::eigen::{shift_invert, shift_invert_many, EigenSettings, KrylovMethod, ShiftResult};
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::{self, NewtonSettings};
 use crate::solvers::time::{SteadyProblem, Stepper};
 use crate::solvers::System;
 use faer::c64;
-use rayon::prelude::*;
 use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
@@ -55,6 +56,9 @@ pub struct Stage {
     pub stage: String,
     pub threads: usize,
     pub seconds: f64,
+    /// Process CPU time of the same (median) repeat: all threads; below the
+    /// wall time when the machine is shared and this process waited for a core.
+    pub cpu_seconds: f64,
     pub repeats: usize,
     /// Growth of the peak resident set during the stage (MB; 0 if unavailable).
     pub peak_rss_mb: f64,
@@ -89,20 +93,30 @@ pub fn load_average() -> f64 {
     std::fs::read_to_string("/proc/loadavg").ok().and_then(|s| s.split_whitespace().next().and_then(|v| v.parse().ok())).unwrap_or(0.0)
 }
 
-/// Time `f` (median of `reps` runs) and the peak-RSS growth over the runs.
+/// CPU time of this process (all threads), seconds.
+pub fn process_cpu_seconds() -> f64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime writes into the timespec we own
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+    if rc == 0 { ts.tv_sec as f64 + 1e-9 * ts.tv_nsec as f64 } else { 0.0 }
+}
+
+/// Time `f` (median of `reps` runs, wall and CPU) and the peak-RSS growth over the runs.
 pub fn time_stage<T>(stage: &str, threads: usize, reps: usize, mut f: impl FnMut() -> Result<T>) -> Result<(Stage, T)> {
     let base = rss_reset();
     let mut ts = Vec::new();
     let mut last = None;
     for _ in 0..reps.max(1) {
+        let c0 = process_cpu_seconds();
         let t0 = Instant::now();
         last = Some(f()?);
-        ts.push(t0.elapsed().as_secs_f64());
+        ts.push((t0.elapsed().as_secs_f64(), process_cpu_seconds() - c0));
     }
-    ts.sort_by(|a, b| a.total_cmp(b));
+    ts.sort_by(|a, b| a.0.total_cmp(&b.0));
     let peak = rss_field("VmHWM:");
     let Some(last) = last else { return Err(VelumError::solver("bench", "stage ran no repeat")) };
-    Ok((Stage { stage: stage.into(), threads, seconds: ts[ts.len() / 2], repeats: ts.len(), peak_rss_mb: (peak - base).max(0.0), note: String::new() }, last))
+    let (wall, cpu) = ts[ts.len() / 2];
+    Ok((Stage { stage: stage.into(), threads, seconds: wall, cpu_seconds: cpu, repeats: ts.len(), peak_rss_mb: (peak - base).max(0.0), note: String::new() }, last))
 }
 
 /// Stages common to every System: assembly, LU, Newton, time step, eigen.
@@ -192,7 +206,7 @@ fn eigen_stages(sym: &SymbolicFactor, a: &Assembled, threads: usize, reps: usize
     }
     if shifts.len() >= 2 {
         let (mut st, rs) = time_stage("eigen_2_shifts", threads, 1, || {
-            shifts[..2].par_iter().map(|&s| shift_invert(sym, &a.k, &a.c, s, &es)).collect::<Result<Vec<_>>>()
+            shift_invert_many(sym, &a.k, &a.c, &shifts[..2], &es)
         })?;
         st.note = format!("shifts {}i and {}i in parallel (rayon); {} + {} converged", shifts[0].im, shifts[1].im,
             rs[0].pairs.iter().filter(|p| p.converged).count(), rs[1].pairs.iter().filter(|p| p.converged).count());
@@ -396,28 +410,28 @@ pub fn cmd_bench(quick: bool, out: &Path, quiet: bool) -> Result<()> {
     let mut rows = Vec::new();
     for p in &all {
         for s in &p.stages {
-            rows.push(vec![p.name.clone(), p.unknowns.to_string(), p.nonzeros.to_string(), s.stage.clone(), s.threads.to_string(), format!("{:.6e}", s.seconds), format!("{:.1}", s.peak_rss_mb), s.note.replace(',', ";")]);
+            rows.push(vec![p.name.clone(), p.unknowns.to_string(), p.nonzeros.to_string(), s.stage.clone(), s.threads.to_string(), format!("{:.6e}", s.seconds), format!("{:.6e}", s.cpu_seconds), format!("{:.1}", s.peak_rss_mb), s.note.replace(',', ";")]);
         }
     }
-    dir.write_csv_str("bench.csv", &["problem", "unknowns", "nonzeros", "stage", "threads", "seconds", "peak_rss_mb", "note"], &rows)?;
+    dir.write_csv_str("bench.csv", &["problem", "unknowns", "nonzeros", "stage", "threads", "seconds", "cpu_seconds", "peak_rss_mb", "note"], &rows)?;
     let machine = serde_json::json!({"cpus": cpus, "load_average_start": load_start, "load_average_end": load_end,
         "note": "timings are wall clock on this machine, possibly shared with other work (load average above); compare ratios within one run"});
     dir.write_json("bench.json", &serde_json::json!({"velum_version": VERSION, "quick": quick, "machine": machine, "total_seconds": t_all.elapsed().as_secs_f64(), "problems": all}))?;
     // wide table: 1 and 2 threads side by side
     let mut md = String::new();
     md.push_str(&format!("velum bench{} — {cpus} CPUs, load average {load_start:.1} at start, {load_end:.1} at end (shared machine: compare ratios)\n\n", if quick { " --quick" } else { "" }));
-    md.push_str("| problem | unknowns | nonzeros | stage | 1 thread (s) | 2 threads (s) | peak MB (1 thr) | note (1 thread) |\n|---|---:|---:|---|---:|---:|---:|---|\n");
-    let mut text = format!("{:<22} {:>8} {:>9} {:<20} {:>11} {:>11} {:>8}  note\n", "problem", "unknowns", "nonzeros", "stage", "1 thr (s)", "2 thr (s)", "peak MB");
+    md.push_str("| problem | unknowns | nonzeros | stage | 1 thread: wall (cpu) s | 2 threads: wall (cpu) s | peak MB (1 thr) | note (1 thread) |\n|---|---:|---:|---|---:|---:|---:|---|\n");
+    let mut text = format!("{:<22} {:>8} {:>9} {:<20} {:>17} {:>17} {:>8}  note\n", "problem", "unknowns", "nonzeros", "stage", "1 thr wall (cpu)", "2 thr wall (cpu)", "peak MB");
     for p in &all {
         let mut names: Vec<&str> = Vec::new();
         for s in &p.stages { if !names.contains(&s.stage.as_str()) { names.push(&s.stage); } }
         for name in names {
             let get = |t: usize| p.stages.iter().find(|s| s.stage == name && s.threads == t);
             let (s1, s2) = (get(1), get(2));
-            let f = |s: Option<&Stage>| s.map(|s| format!("{:.4}", s.seconds)).unwrap_or_default();
+            let f = |s: Option<&Stage>| s.map(|s| format!("{:.4} ({:.4})", s.seconds, s.cpu_seconds)).unwrap_or_default();
             let mb = s1.map(|s| format!("{:.0}", s.peak_rss_mb)).unwrap_or_default();
             let note = s1.map(|s| s.note.clone()).unwrap_or_default();
-            text.push_str(&format!("{:<22} {:>8} {:>9} {:<20} {:>11} {:>11} {:>8}  {}\n", p.name, p.unknowns, p.nonzeros, name, f(s1), f(s2), mb, note));
+            text.push_str(&format!("{:<22} {:>8} {:>9} {:<20} {:>17} {:>17} {:>8}  {}\n", p.name, p.unknowns, p.nonzeros, name, f(s1), f(s2), mb, note));
             md.push_str(&format!("| {} | {} | {} | {} | {} | {} | {} | {} |\n", p.name, p.unknowns, p.nonzeros, name, f(s1), f(s2), mb, note.replace('|', "/")));
         }
     }

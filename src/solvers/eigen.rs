@@ -353,6 +353,14 @@ pub fn shift_invert(sym: &SymbolicFactor, k: &[f64], c: &[f64], s: c64, st: &Eig
     }
 }
 
+/// [`shift_invert`] for several shifts, in a rayon `par_iter` (one complex LU
+/// per shift; with two threads the second core takes the second shift, memory
+/// for one factorisation per thread). Results in the order of `shifts`.
+pub fn shift_invert_many(sym: &SymbolicFactor, k: &[f64], c: &[f64], shifts: &[c64], st: &EigenSettings) -> Result<Vec<ShiftResult>> {
+    use rayon::prelude::*;
+    shifts.par_iter().map(|&s| shift_invert(sym, k, c, s, st)).collect()
+}
+
 fn to_t<T: LuScalar>(x: f64) -> T { T::from_f64(x) }
 
 fn to_c64<T: LuScalar>(x: T) -> c64 { x.to_c64() }
