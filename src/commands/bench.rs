@@ -201,7 +201,7 @@ fn eigen_stages(sym: &SymbolicFactor, a: &Assembled, threads: usize, reps: usize
         let esf = EigenSettings { method: KrylovMethod::Faer, ..es };
         let (mut st, rf) = time_stage("eigen_nev6_faer", threads, reps, || shift_invert(sym, &a.k, &a.c, shifts[0], &esf))?;
         let d = leading_difference(&r, &rf);
-        st.note = format!("{}; leading eigenvalue differs from velum's by {d:.1e} relative", eigen_note(&rf));
+        st.note = format!("{}; eigenvalue nearest the shift differs from velum's by {d:.1e} relative", eigen_note(&rf));
         out.push(st);
     }
     if shifts.len() >= 2 {
@@ -215,10 +215,12 @@ fn eigen_stages(sym: &SymbolicFactor, a: &Assembled, threads: usize, reps: usize
     Ok(out)
 }
 
-/// |lambda_a - lambda_b| / |lambda_a| of the rightmost converged pairs.
+/// |lambda_a - lambda_b| / |lambda_a| of the converged pairs nearest the shift
+/// (both solves return the eigenvalues nearest it).
 fn leading_difference(a: &ShiftResult, b: &ShiftResult) -> f64 {
-    let lead = |r: &ShiftResult| r.pairs.iter().filter(|p| p.converged).max_by(|x, y| x.re.total_cmp(&y.re)).map(|p| p.lambda());
-    match (lead(a), lead(b)) {
+    let s = c64::new(a.shift[0], a.shift[1]);
+    let near = |r: &ShiftResult| r.pairs.iter().filter(|p| p.converged).min_by(|x, y| (x.lambda() - s).norm().total_cmp(&(y.lambda() - s).norm())).map(|p| p.lambda());
+    match (near(a), near(b)) {
         (Some(x), Some(y)) => (x - y).norm() / x.norm().max(1e-300),
         _ => f64::NAN,
     }

@@ -116,6 +116,9 @@ impl<T: LuScalar> SparseLu<T> {
 
     pub fn n(&self) -> usize { self.sym.pattern.nrows() }
 
+    /// Built on this very symbolic factorisation (same `Arc`)?
+    pub fn same_symbolic(&self, sym: &SymbolicFactor) -> bool { Arc::ptr_eq(&self.sym.lu, &sym.lu) }
+
     /// Numeric factorisation of the matrix with values `vals` on the pattern.
     pub fn factor(&mut self, vals: &[T]) -> Result<()> {
         if vals.len() != self.sym.pattern.row_idx().len() {
