@@ -221,7 +221,8 @@ fn leading_difference(a: &ShiftResult, b: &ShiftResult) -> f64 {
     let s = c64::new(a.shift[0], a.shift[1]);
     let near = |r: &ShiftResult| r.pairs.iter().filter(|p| p.converged).min_by(|x, y| (x.lambda() - s).norm().total_cmp(&(y.lambda() - s).norm())).map(|p| p.lambda());
     match (near(a), near(b)) {
-        (Some(x), Some(y)) => (x - y).norm() / x.norm().max(1e-300),
+        // a real shift leaves conjugate pairs equidistant: either member may come first
+        (Some(x), Some(y)) => (x - y).norm().min((x - y.conj()).norm()) / x.norm().max(1e-300),
         _ => f64::NAN,
     }
 }
