@@ -225,23 +225,6 @@ fn edge_flux(a: &([f64; 2], [f64; 2]), m: &([f64; 2], [f64; 2]), b: &([f64; 2], 
     f
 }
 
-/// Sub-triangles of the nine-node elements (each element cut into 4 quads, 8 triangles).
-fn sub_triangles(mesh: &FluidMesh) -> Vec<[usize; 3]> {
-    let mut t = Vec::with_capacity(8 * mesh.n_elems());
-    for el in &mesh.elems {
-        for qj in 0..2 {
-            for qi in 0..2 {
-                let a = el[3 * qj + qi];
-                let b = el[3 * qj + qi + 1];
-                let c = el[3 * (qj + 1) + qi + 1];
-                let d = el[3 * (qj + 1) + qi];
-                t.push([a, b, c]);
-                t.push([a, c, d]);
-            }
-        }
-    }
-    t
-}
 
 fn draw_field(area: &Area, title: &str, pos: &[[f64; 2]], tris: &[[usize; 3]], f: &[f64], range: (f64, f64), contours: Option<(&[f64], &[f64])>, solid: &[Vec<(f64, f64)>], xr: (f64, f64)) -> std::result::Result<(), String> {
     let (main, bar) = area.split_vertically(area.dim_in_pixel().1 - 70);
@@ -324,7 +307,7 @@ pub fn flow_figure(path: &Path, ch: &ChannelFlow, q: &[f64]) -> Result<()> {
     let psi = stream_function(ch, &raw);
     let qtot = psi.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
     let levels: Vec<f64> = (0..20).map(|k| qtot * (k as f64 + 0.5) / 20.0).collect();
-    let tris = sub_triangles(mesh);
+    let tris = mesh.sub_triangles();
     let smax = speed.iter().cloned().fold(0.0, f64::max);
     let (pmin, pmax) = pres.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |m, &p| (m.0.min(p), m.1.max(p)));
     let p0 = ch.mesh.reference_controls();

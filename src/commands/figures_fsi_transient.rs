@@ -201,23 +201,6 @@ fn last_cycle(run: &FsiRun, t_min: f64) -> Option<(f64, f64)> {
 
 type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
 
-/// Sub-triangles of the nine-node elements (4 quads, 8 triangles each).
-fn sub_triangles(elems: &[[usize; 9]]) -> Vec<[usize; 3]> {
-    let mut t = Vec::with_capacity(8 * elems.len());
-    for el in elems {
-        for qj in 0..2 {
-            for qi in 0..2 {
-                let a = el[3 * qj + qi];
-                let b = el[3 * qj + qi + 1];
-                let c = el[3 * (qj + 1) + qi + 1];
-                let d = el[3 * (qj + 1) + qi];
-                t.push([a, b, c]);
-                t.push([a, c, d]);
-            }
-        }
-    }
-    t
-}
 
 /// Outline of a Q9 element through its 8 boundary nodes.
 fn q9_outline(el: &[usize; 9], pos: &[[f64; 2]]) -> Vec<(f64, f64)> {
@@ -364,7 +347,7 @@ fn fig_fields(dir: &OutDir, quiet: bool, s: &FigSettings, beam: bool) -> Result<
     let vr = range_of(vals.iter().flatten());
     let last = samples.last().unwrap();
     let pr = range_of(last.pressure.iter());
-    let tris = sub_triangles(&m.mesh.fluid.elems);
+    let tris = m.mesh.fluid.sub_triangles();
     let f0 = m.sample_fields(0.0, &run.snapshots[0].1);
     let g = m.mesh.geom;
     let xr = (0.0, g.length);
@@ -532,7 +515,7 @@ fn fig10(dir: &OutDir, quiet: bool, s: &FigSettings) -> Result<()> {
             let (t, q) = (&run.snapshots[k].0, &run.snapshots[k].1);
             let f = m.sample_fields(*t, q);
             let speed: Vec<f64> = f.vel.iter().map(|v| v[0].hypot(v[1])).collect();
-            let tris = sub_triangles(&m.mesh.fluid.elems);
+            let tris = m.mesh.fluid.sub_triangles();
             let (_, h) = m.plate_dims();
             let tip = m.tip(q);
             // true aspect ratio in the 900 x 650 panel (plot area about 840 x 540 px)

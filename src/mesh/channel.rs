@@ -69,6 +69,25 @@ pub struct FluidMesh {
 }
 
 impl FluidMesh {
+    /// Sub-triangles of the nine-node elements (each element cut into 4 quads,
+    /// 8 triangles), for drawing fields.
+    pub fn sub_triangles(&self) -> Vec<[usize; 3]> {
+        let mut t = Vec::with_capacity(8 * self.elems.len());
+        for el in &self.elems {
+            for qj in 0..2 {
+                for qi in 0..2 {
+                    let a = el[3 * qj + qi];
+                    let b = el[3 * qj + qi + 1];
+                    let c = el[3 * (qj + 1) + qi + 1];
+                    let d = el[3 * (qj + 1) + qi];
+                    t.push([a, b, c]);
+                    t.push([a, c, d]);
+                }
+            }
+        }
+        t
+    }
+
     /// Mesh from nodes and elements; the pressure numbering follows the nodes.
     pub fn new(nodes: Vec<[f64; 2]>, elems: Vec<[usize; 9]>) -> Result<Self> {
         let nn = nodes.len();

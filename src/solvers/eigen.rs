@@ -545,6 +545,20 @@ struct KsResult {
 /// Krylov-Schur form and the expansion continues from column p. Returns None
 /// when S Q = Q (Q^H S Q) fails to hold (nearly defective Ritz vectors): the
 /// caller then uses faer's implementation.
+/// One classical Gram-Schmidt pass of w against the first `k` columns of V:
+/// c = V_k^H w, w <- w - V_k c (c left in `coef[0..k]`; called twice for
+/// re-orthogonalisation).
+fn orthogonalise(v: &Mat<c64>, k: usize, w: &mut [c64], coef: &mut Mat<c64>) {
+    use faer::linalg::matmul::matmul;
+    use faer::Accum;
+    let n = w.len();
+    let one = c64::new(1.0, 0.0);
+    let vk = v.as_ref().subcols(0, k);
+    let mut ck = coef.as_mut().subrows_mut(0, k);
+    matmul(ck.as_mut(), Accum::Replace, vk.adjoint(), MatRef::from_column_major_slice(w, n, 1), one, Par::Seq);
+    matmul(MatMut::from_column_major_slice_mut(w, n, 1), Accum::Add, vk, ck.as_ref(), -one, Par::Seq);
+}
+
 #[allow(clippy::too_many_arguments)]
 fn krylov_schur(n: usize, apply: &mut dyn FnMut(&[c64], &mut [c64]), v0: &[c64], nev: usize, m: usize, tol: f64, max_restarts: usize, seed: u64) -> Option<KsResult> {
     use faer::linalg::matmul::matmul;
@@ -569,12 +583,7 @@ fn krylov_schur(n: usize, apply: &mut dyn FnMut(&[c64], &mut [c64]), v0: &[c64],
             apply(&x, &mut w);
             let mut hsum = vec![zero; j + 1];
             for _pass in 0..2 {
-                let vj = v.as_ref().subcols(0, j + 1);
-                let wm = MatRef::from_column_major_slice(&w, n, 1);
-                let mut cj = coef.as_mut().subrows_mut(0, j + 1);
-                matmul(cj.as_mut(), Accum::Replace, vj.adjoint(), wm, one, Par::Seq);
-                let mut wmm = MatMut::from_column_major_slice_mut(&mut w, n, 1);
-                matmul(wmm.as_mut(), Accum::Add, vj, cj.as_ref(), -one, Par::Seq);
+                orthogonalise(&v, j + 1, &mut w, &mut coef);
                 for i in 0..=j { hsum[i] += coef[(i, 0)]; }
             }
             for i in 0..=j { h[(i, j)] += hsum[i]; }
@@ -584,14 +593,7 @@ fn krylov_schur(n: usize, apply: &mut dyn FnMut(&[c64], &mut [c64]), v0: &[c64],
                 // invariant subspace: continue with a random vector orthogonal to V
                 let r = random_vec(n, seed.wrapping_add(7 + j as u64));
                 for i in 0..n { w[i] = c64::new(r[i], 0.0); }
-                for _pass in 0..2 {
-                    let vj = v.as_ref().subcols(0, j + 1);
-                    let wm = MatRef::from_column_major_slice(&w, n, 1);
-                    let mut cj = coef.as_mut().subrows_mut(0, j + 1);
-                    matmul(cj.as_mut(), Accum::Replace, vj.adjoint(), wm, one, Par::Seq);
-                    let mut wmm = MatMut::from_column_major_slice_mut(&mut w, n, 1);
-                    matmul(wmm.as_mut(), Accum::Add, vj, cj.as_ref(), -one, Par::Seq);
-                }
+                for _pass in 0..2 { orthogonalise(&v, j + 1, &mut w, &mut coef); }
                 let b2 = w.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
                 if !(b2 > 0.0) { return None; }
                 for i in 0..n { v[(i, j + 1)] = w[i] * (1.0 / b2); }
