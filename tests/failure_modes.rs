@@ -292,3 +292,25 @@ fn f_large_amplitude_linear_prediction_against_nonlinear_transient() {
     assert!(amps[last] > 20.0 * 0.016, "the run should reach the paper's 20 eta0 ({})", amps[last]);
     assert!(amps[last] < 0.9 * lin_last, "nonlinear amplitude {} against linear {}", amps[last], lin_last);
 }
+
+// ---------------------------------------------------------------- (g)
+
+/// Frequency labels under strong fluid loading: at 10U (Re = 252 on the ray)
+/// the flutter pair sits between the in-vacuo frequencies of modes 2 and 3 and
+/// its frequency label (mode 3) disagrees with its shape (mode 2); the summary
+/// warns. Control: at the reference Re the two agree (tests/fsi.rs).
+#[test]
+fn g_frequency_label_disagrees_with_shape_at_10u_and_is_flagged() {
+    let c = Case::load(std::path::Path::new("cases/fig9_10U.toml"), &["mesh.level=1".to_string()]).unwrap();
+    let mut m = Fsi::from_case(&c).unwrap();
+    let re = c.flow.as_ref().unwrap().re;
+    let (q, _) = steady_base(&mut m, re, &NewtonSettings::from(&c.newton), &quiet()).unwrap();
+    let res = fsi_eigen(&m, &q, &velum::commands::fsi::fsi_shifts(&m, &c), &velum::commands::fsi::eigen_settings(&c)).unwrap();
+    let f = res.flutter.unwrap();
+    println!("10U: flutter {:.4} {:+.4}i, label {} (omega/omega_vac {:?}), shape mode {:?} overlap {:?}", f.re, f.im, f.label, f.omega_over_invacuo, f.shape_mode, f.shape_overlap);
+    assert!(f.re > 0.0);
+    assert_eq!(f.shape_mode, Some(2));
+    assert_ne!(f.invacuo_mode, f.shape_mode);
+    let w = velum::commands::fsi::label_warning(&f).expect("a warning");
+    assert!(w.contains("unreliable"), "{w}");
+}

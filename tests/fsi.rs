@@ -103,6 +103,9 @@ fn without_traction_the_structure_has_its_invacuo_eigenvalues() {
         let p = res.eigenvalues.iter().filter(|p| p.im > 0.0).min_by(|x, y| (x.im - wb).abs().partial_cmp(&(y.im - wb).abs()).unwrap()).unwrap();
         assert!((p.im - wb).abs() < 1e-9 * wb && p.re.abs() < 1e-9 * wb, "mode {k}: FSI {} {:+}i vs beam {wb}", p.re, p.im);
         assert!(p.invacuo_mode == Some(k), "mode {k} labelled {:?}", p.label);
+        // in vacuo the eigenvector is the Euler-Bernoulli shape
+        let o = p.shape_overlap.unwrap();
+        assert!(p.shape_mode == Some(k) && o > 0.999, "mode {k}: shape {:?}, overlap {o}", p.shape_mode);
     }
     // and every other eigenvalue decays (fluid modes)
     assert!(res.eigenvalues.iter().all(|p| p.re < 1e-9), "a non-structural mode grows");
@@ -119,6 +122,8 @@ fn reference_case_flutters_below_the_invacuo_mode_2_frequency() {
         let r = f.omega_over_invacuo.unwrap();
         assert!(f.re > 0.0, "{file}: Re = 25.2 must be unstable: {f:?}");
         assert_eq!(f.invacuo_mode, Some(2), "{file}");
+        assert_eq!(f.shape_mode, Some(2), "{file}: flutter shape");
+        assert!(velum::commands::fsi::label_warning(&f).is_none(), "{file}");
         assert!(r > 0.9 && r < 1.0, "{file}: omega/omega_vac = {r}");
         // U/10 on the ray is stable
         let (q, _) = steady_base(&mut m, 2.52, &NewtonSettings::default(), &quiet()).unwrap();

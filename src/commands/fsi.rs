@@ -78,6 +78,10 @@ pub struct FsiPair {
     pub invacuo_mode: Option<usize>,
     /// omega / omega_n (in vacuo, linear) of that mode.
     pub omega_over_invacuo: Option<f64>,
+    /// In-vacuo mode whose shape the structural part of the eigenvector is
+    /// closest to ([`Fsi::shape_mode`]) and its overlap in [0, 1].
+    pub shape_mode: Option<usize>,
+    pub shape_overlap: Option<f64>,
     pub label: String,
     #[serde(skip)]
     pub vector: Vec<c64>,
@@ -93,19 +97,34 @@ pub fn fsi_shifts(m: &Fsi, case: &Case) -> Vec<c64> {
     s
 }
 
-/// Label an eigenpair by its structural share and nearest in-vacuo frequency.
+/// A warning when the frequency label of a structural pair and the shape of
+/// its eigenvector disagree (strong fluid loading moves the frequencies far
+/// from the in-vacuo ones): the label is then not a mode identification.
+pub fn label_warning(p: &FsiPair) -> Option<String> {
+    match (p.invacuo_mode, p.shape_mode, p.shape_overlap) {
+        (Some(k), Some(ks), Some(o)) if k != ks => Some(format!(
+            "flutter pair {:.5}{:+.5}i is labelled mode {k} by its frequency (omega/omega_vac,{k} = {:.3}) but its shape is closest to in-vacuo mode {ks} (overlap {o:.2}): frequency labels are unreliable here",
+            p.re, p.im, p.omega_over_invacuo.unwrap_or(f64::NAN))),
+        _ => None,
+    }
+}
+
+/// Label an eigenpair by its structural share and nearest in-vacuo frequency
+/// (the shape of its eigenvector is recorded beside, see [`label_warning`]).
 pub fn label_pair(m: &Fsi, q: &[f64], p: &EigenPair) -> FsiPair {
     let share = m.structure_share(q, &p.vector);
     let (mut mode, mut ratio) = (None, None);
+    let (mut shape_mode, mut shape_overlap) = (None, None);
     let mut label = "fluid".to_string();
     if share >= STRUCTURAL_SHARE {
+        if let Some((k, o)) = m.shape_mode(q, &p.vector) { (shape_mode, shape_overlap) = (Some(k), Some(o)); }
         let w = p.im.abs();
         let (k, wk) = (1..=6).map(|k| (k, m.invacuo_omega(k))).min_by(|a, b| (a.1 - w).abs().partial_cmp(&(b.1 - w).abs()).unwrap()).unwrap();
         mode = Some(k);
         ratio = Some(w / wk);
         label = if p.im.abs() < 1e-9 * wk { format!("structure (static, near mode {k})") } else { format!("structure mode {k}") };
     }
-    FsiPair { re: p.re, im: p.im, residual: p.residual, residual_rel: p.residual_rel, converged: p.converged, shift: p.shift, structure_share: share, invacuo_mode: mode, omega_over_invacuo: ratio, label, vector: p.vector.clone() }
+    FsiPair { re: p.re, im: p.im, residual: p.residual, residual_rel: p.residual_rel, converged: p.converged, shift: p.shift, structure_share: share, invacuo_mode: mode, omega_over_invacuo: ratio, shape_mode, shape_overlap, label, vector: p.vector.clone() }
 }
 
 /// Result of an FSI eigen solve.
@@ -183,7 +202,7 @@ fn solver_json(case: &Case) -> serde_json::Value {
     serde_json::json!({
         "newton": {"tol": case.newton.tol, "step_tol": case.newton.step_tol, "max_iter": case.newton.max_iter},
         "linear": "faer sparse LU (COLAMD, supernodal), symbolic factorisation reused",
-        "eigen": {"method": "shift-invert Krylov-Schur (faer partial_eigen) on faer sparse LU, complex shifts", "nev": case.eigen.nev, "tol": case.eigen.tol,
+        "eigen": {"method": "shift-invert Krylov-Schur (velum's, thick restart; faer partial_eigen as fallback) on faer sparse LU, complex shifts", "nev": case.eigen.nev, "tol": case.eigen.tol,
                   "convention": "J x = lambda M x, J = dR/dq, M = -dR/d(dq/dt), R = -(weak residual); growth exp(lambda t), lambda in units U/H"},
         "continuation": "natural parameter in Re from Re = 1, secant predictor, step halving on Newton failure",
     })
@@ -268,6 +287,7 @@ pub fn cmd_eigen(case: &Case, args: &CaseArgs, out: &OutDir, export: Option<&std
     write_eigen_outputs(&m, &q, &res, out, args.vtk)?;
     let mut warnings: Vec<String> = res.eigenvalues.iter().filter(|p| !p.converged).map(|p| format!("eigenvalue {:.6e}{:+.6e}i not converged (residual_rel {:.1e})", p.re, p.im, p.residual_rel)).collect();
     if res.flutter.is_none() { warnings.push("no converged structural eigenvalue found; add shifts or raise eigen.nev".into()); }
+    if let Some(w) = res.flutter.as_ref().and_then(label_warning) { warnings.push(w); }
     let timings = serde_json::json!({"base_state_seconds": rep.seconds, "assembly_seconds": res.assembly_seconds, "eigen_seconds": res.eigen_seconds, "total_seconds": total});
     let s = summary("eigen", case, args, &m, solver_json(case), timings, warnings, serde_json::json!({"eigen": &res, "base_state": {"continuation": rep, "tip": m.tip(&q)}}));
     out.write_json("summary.json", &s)?;
@@ -275,8 +295,9 @@ pub fn cmd_eigen(case: &Case, args: &CaseArgs, out: &OutDir, export: Option<&std
         println!("Re = {re}, {} unknowns; {} shifts", m.n_dofs(), shifts.len());
         println!("{:>22} {:>22} {:>9} {:>7} {:>26}", "sigma", "omega", "resid", "struct", "label");
         for p in &res.eigenvalues {
-            println!("{:>22.14e} {:>22.14e} {:>9.1e} {:>7.3} {:>26}{}", p.re, p.im, p.residual_rel, p.structure_share, p.label,
-                p.omega_over_invacuo.map(|r| format!("  omega/omega_vac = {r:.5}")).unwrap_or_default());
+            println!("{:>22.14e} {:>22.14e} {:>9.1e} {:>7.3} {:>26}{}{}", p.re, p.im, p.residual_rel, p.structure_share, p.label,
+                p.omega_over_invacuo.map(|r| format!("  omega/omega_vac = {r:.5}")).unwrap_or_default(),
+                p.shape_mode.zip(p.shape_overlap).map(|(k, o)| format!("  shape: mode {k} ({o:.2})")).unwrap_or_default());
         }
         if let Some(f) = &res.flutter {
             println!("flutter candidate: lambda = {:.10} {:+.10}i ({}, {})", f.re, f.im, f.label, if f.re > 0.0 { "UNSTABLE" } else { "stable" });
@@ -290,10 +311,11 @@ pub fn cmd_eigen(case: &Case, args: &CaseArgs, out: &OutDir, export: Option<&std
 pub fn write_eigen_outputs(m: &Fsi, q: &[f64], res: &FsiEigen, out: &OutDir, vtk: bool) -> Result<()> {
     out.write_csv_str(
         "eigenvalues.csv",
-        &["sigma", "omega", "residual", "residual_rel", "converged", "structure_share", "invacuo_mode", "omega_over_invacuo", "label"],
+        &["sigma", "omega", "residual", "residual_rel", "converged", "structure_share", "invacuo_mode", "omega_over_invacuo", "shape_mode", "shape_overlap", "label"],
         &res.eigenvalues.iter().map(|p| vec![
             format!("{:.15e}", p.re), format!("{:.15e}", p.im), format!("{:.3e}", p.residual), format!("{:.3e}", p.residual_rel), p.converged.to_string(),
-            format!("{:.6}", p.structure_share), p.invacuo_mode.map(|k| k.to_string()).unwrap_or_default(), p.omega_over_invacuo.map(|r| format!("{r:.8}")).unwrap_or_default(), p.label.clone(),
+            format!("{:.6}", p.structure_share), p.invacuo_mode.map(|k| k.to_string()).unwrap_or_default(), p.omega_over_invacuo.map(|r| format!("{r:.8}")).unwrap_or_default(),
+            p.shape_mode.map(|k| k.to_string()).unwrap_or_default(), p.shape_overlap.map(|o| format!("{o:.4}")).unwrap_or_default(), p.label.clone(),
         ]).collect::<Vec<_>>(),
     )?;
     let base = m.centreline(q);

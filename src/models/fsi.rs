@@ -613,6 +613,35 @@ impl Fsi {
         es / (es + ef).max(1e-300)
     }
 
+    /// Which in-vacuo cantilever mode the structural part of the eigenvector
+    /// x looks like: the transverse centreline perturbation w(xi) (complex,
+    /// w = y(q + Re x) - y(q) + i (y(q + Im x) - y(q))) projected on the
+    /// Euler-Bernoulli shapes phi_k (k = 1..6, orthogonal in L2(0, l)):
+    /// overlap_k = |<w, phi_k>|^2 / (||w||^2 ||phi_k||^2) (trapezoidal rule on
+    /// the centreline samples). Returns the k of largest overlap and that
+    /// overlap (1 = exactly that shape); None for a structure at rest.
+    pub fn shape_mode(&self, q: &[f64], x: &[c64]) -> Option<(usize, f64)> {
+        let (l, _) = self.plate_dims();
+        let c0 = self.centreline(q);
+        let part = |im: bool| {
+            let qp: Vec<f64> = q.iter().zip(x).map(|(a, z)| a + if im { z.im } else { z.re }).collect();
+            self.centreline(&qp).iter().zip(&c0).map(|(a, b)| a[2] - b[2]).collect::<Vec<f64>>()
+        };
+        let (wr, wi) = (part(false), part(true));
+        let xs: Vec<f64> = c0.iter().map(|c| c[0]).collect();
+        let trap = |f: &dyn Fn(usize) -> f64| (1..xs.len()).map(|i| 0.5 * (f(i) + f(i - 1)) * (xs[i] - xs[i - 1])).sum::<f64>();
+        let ww = trap(&|i| wr[i] * wr[i] + wi[i] * wi[i]);
+        if !(ww > 0.0) { return None; }
+        (1..=6)
+            .map(|k| {
+                let phi: Vec<f64> = xs.iter().map(|&s| cantilever_mode(k, s, l)).collect();
+                let pp = trap(&|i| phi[i] * phi[i]);
+                let (cr, ci) = (trap(&|i| wr[i] * phi[i]), trap(&|i| wi[i] * phi[i]));
+                (k, (cr * cr + ci * ci) / (ww * pp))
+            })
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
     /// Free-vector weights selecting the structure's unknowns (eigenvector overlap).
     pub fn structure_weights(&self) -> Vec<f64> {
         (0..self.asm.n()).map(|j| if self.asm.map.raw_index(j) >= self.base { 1.0 } else { 0.0 }).collect()
