@@ -6,7 +6,7 @@
 use faer::c64;
 use velum::assembly::{Assembled, Want};
 use velum::case::Case;
-use velum::commands::check::wiggle;
+use velum::solvers::jacobian_check::wiggle;
 use velum::commands::fsi::{fsi_eigen, fsi_shifts, steady_base};
 use velum::mesh::channel::ChannelMeshOpts;
 use velum::models::fsi::Fsi;

@@ -23,8 +23,8 @@ use crate::assembly::{Assembled, Want};
 use crate::case::{Case, ChannelSection, ProblemKind};
 use crate::cli::CaseArgs;
 use crate::error::{Result, VelumError};
-use crate::mesh::channel::{Boundary, CantileverShape, ChannelMesh, ChannelMeshOpts};
-use crate::models::channel::{ChannelFlow, ChannelFlowParams, PeriodicChannel, PlateMotion};
+use crate::mesh::channel::{Boundary, CantileverShape, ChannelMesh};
+use crate::models::channel::{mesh_opts, ChannelFlow, ChannelFlowParams, PeriodicChannel, PlateMotion};
 use crate::models::ModelInfo;
 use crate::output::{OutDir, Progress, Summary, VERSION};
 use crate::solvers::eigen::{merge_shifts, shift_invert, EigenPair, EigenSettings};
@@ -42,16 +42,6 @@ pub const ORSZAG_C: [f64; 2] = [0.23752649, 0.00373967];
 /// Orszag (1971): critical Reynolds number and wavenumber.
 pub const ORSZAG_RE_C: f64 = 5772.22;
 pub const ORSZAG_ALPHA_C: f64 = 1.02056;
-
-/// Mesh options of a channel case (`mesh.grading` sets both grading ratios).
-pub fn mesh_opts(case: &Case) -> ChannelMeshOpts {
-    let mut o = ChannelMeshOpts::default();
-    if let Some(g) = case.mesh.grading {
-        o.grading_x = g;
-        o.grading_y = g;
-    }
-    o
-}
 
 /// The channel mesh of a case.
 pub fn channel_mesh(case: &Case) -> Result<ChannelMesh> {
@@ -549,7 +539,7 @@ pub fn cmd_eigen(case: &Case, args: &CaseArgs, out: &OutDir, export: Option<&std
 }
 
 /// Deterministic perturbation in [-1, 1].
-fn wiggle(i: usize, seed: u64) -> f64 { crate::commands::check::wiggle(i, seed) }
+use crate::solvers::jacobian_check::wiggle;
 
 /// Check of the channel model with free control points at a deflected,
 /// moving plate (tip deflection 0.1, rotation 0.2); velocities, pressures and

@@ -5,17 +5,8 @@ use crate::case::{Case, ProblemKind};
 use crate::cli::CaseArgs;
 use crate::error::Result;
 use crate::output::{OutDir, Summary, VERSION};
-use crate::solvers::jacobian_check::{check, JacobianCheck};
+use crate::solvers::jacobian_check::{check, wiggle, JacobianCheck};
 use crate::solvers::System;
-
-/// Deterministic perturbation in [-1, 1].
-pub fn wiggle(i: usize, seed: u64) -> f64 {
-    let mut s = (i as u64).wrapping_mul(0x9E3779B97F4A7C15) ^ seed.wrapping_mul(0xBF58476D1CE4E5B9);
-    s ^= s >> 31;
-    s = s.wrapping_mul(0x94D049BB133111EB);
-    s ^= s >> 29;
-    (s >> 11) as f64 / (1u64 << 52) as f64 - 1.0
-}
 
 /// Check an in-vacuo model at its initial state perturbed by `perturb`.
 pub fn check_invacuo(case: &Case, eps: f64, perturb: f64) -> Result<(JacobianCheck, serde_json::Value)> {

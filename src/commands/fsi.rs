@@ -998,7 +998,7 @@ pub fn cmd_check_jacobian(case: &Case, args: &CaseArgs, out: &OutDir, eps: f64, 
     let mut m = build(case)?;
     m.set_load_factor(0.5);
     let q0 = m.initial_state();
-    let w = crate::commands::check::wiggle;
+    let w = crate::solvers::jacobian_check::wiggle;
     let q: Vec<f64> = q0.iter().enumerate().map(|(i, v)| v + perturb * w(i, 1)).collect();
     let qd: Vec<f64> = (0..q.len()).map(|i| perturb * w(i, 2)).collect();
     let res = crate::solvers::jacobian_check::check(&m as &dyn System, 0.0, &q, &qd, eps, 1500)?;

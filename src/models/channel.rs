@@ -46,6 +46,18 @@ use crate::physics::hermite::gauss_legendre;
 use crate::physics::{ElemOut, Kernel};
 use crate::solvers::System;
 use faer::sparse::SymbolicSparseColMat;
+use crate::case::Case;
+use crate::mesh::channel::ChannelMeshOpts;
+
+/// Mesh options of a channel case (`mesh.grading` sets both grading ratios).
+pub fn mesh_opts(case: &Case) -> ChannelMeshOpts {
+    let mut o = ChannelMeshOpts::default();
+    if let Some(g) = case.mesh.grading {
+        o.grading_x = g;
+        o.grading_y = g;
+    }
+    o
+}
 
 /// Raw-dof layout of one fluid mesh (see the module doc).
 #[derive(Debug, Clone, Copy)]

@@ -37,11 +37,10 @@
 
 use crate::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
 use crate::case::{Case, ChannelSection, LoadKind, RePath, StructureModel};
-use crate::commands::channel::mesh_opts;
 use crate::error::{Result, VelumError};
 use crate::mesh::channel::{ChannelMesh, ChannelVariant, PlateFace};
 use crate::mesh::plate::{Face, PlateMesh};
-use crate::models::channel::{apply_channel_bcs, connectivity, constrain_plate_velocity_to_controls, constrain_positions_to_controls, set_pressure_algebraic, FluidLayout};
+use crate::models::channel::{apply_channel_bcs, mesh_opts, connectivity, constrain_plate_velocity_to_controls, constrain_positions_to_controls, set_pressure_algebraic, FluidLayout};
 use crate::models::solid2d::{clamp_upstream_face, edge_block, face_edge_specs, plate_block, plate_kernel, Solid2dParams};
 use crate::models::ModelInfo;
 use crate::physics::beam::{BeamElem, BeamKernel};

@@ -117,3 +117,12 @@ pub fn check(sys: &dyn System, t: f64, q: &[f64], qdot: &[f64], eps: f64, max_co
     }
     Ok(JacobianCheck { columns_checked: cols.len(), n, blocks, worst_jacobian: wk, worst_mass: wc })
 }
+
+/// Deterministic perturbation in [-1, 1].
+pub fn wiggle(i: usize, seed: u64) -> f64 {
+    let mut s = (i as u64).wrapping_mul(0x9E3779B97F4A7C15) ^ seed.wrapping_mul(0xBF58476D1CE4E5B9);
+    s ^= s >> 31;
+    s = s.wrapping_mul(0x94D049BB133111EB);
+    s ^= s >> 29;
+    (s >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+}
