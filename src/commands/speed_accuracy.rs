@@ -422,7 +422,8 @@ fn chart(rows: &[ChartRow], path: &Path) -> Result<()> {
             .y_label_area_size(72)
             .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
             .map_err(|e| err(&e))?;
-        ch.configure_mesh().x_desc("wall time (s), shared 2-core machine").y_desc("relative error").label_style(("sans-serif", 14)).light_line_style(RGBColor(235, 235, 235)).draw().map_err(|e| err(&e))?;
+        ch.configure_mesh().x_desc("wall time (s), shared 2-core machine").y_desc("relative error").label_style(("sans-serif", 14))
+            .x_label_formatter(&|v| if *v >= 1.0 { format!("{v:.0}") } else { format!("{v}") }).y_label_formatter(&|v| format!("{v:.0e}")).light_line_style(RGBColor(235, 235, 235)).draw().map_err(|e| err(&e))?;
         ch.draw_series(DashedLineSeries::new(vec![(x0, 0.01), (x1, 0.01)], 6, 4, BLACK.stroke_width(1))).map_err(|e| err(&e))?
             .label("1 %").legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(1)));
         // series: eigen per model (line through levels), transient per model/scheme/level/bracket
