@@ -324,7 +324,7 @@ pub fn chart_rows(points: &[Point], refs: &[Reference]) -> Vec<ChartRow> {
 
 /// The fastest row of a panel with error below `tol`.
 pub fn fastest_below(rows: &[ChartRow], panel: &str, tol: f64) -> Option<ChartRow> {
-    rows.iter().filter(|r| r.panel == panel && r.relative_error < tol).min_by(|a, b| a.seconds.total_cmp(&b.seconds)).cloned()
+    rows.iter().filter(|r| r.panel == panel && r.trustworthy && r.relative_error < tol).min_by(|a, b| a.seconds.total_cmp(&b.seconds)).cloned()
 }
 
 /// `velum bench --speed-accuracy`
@@ -388,7 +388,14 @@ pub fn write_outputs(points: &[Point], dir: &OutDir, quiet: bool) -> Result<()> 
     let best_lambda = fastest_below(&rows, "lambda", 0.01);
     let describe = |r: &Option<ChartRow>| r.as_ref().map(|r| format!("{} {} level {} ({} unknowns{}): error {:.2e} in {:.1} s", r.model, r.method, r.level, r.unknowns,
         if r.method == "transient" { format!(", {} dt = T/{}{}", r.scheme, r.per_period, if r.bracket.is_empty() { String::new() } else { format!(", bracket {}", r.bracket) }) } else { String::new() }, r.relative_error, r.seconds)).unwrap_or_else(|| "none below 1 %".into());
-    let conclusion = format!("fastest onset within 1 %: {}; fastest flutter eigenvalue at Re = 25.2 within 1 %: {}", describe(&best_onset), describe(&best_lambda));
+    let mut conclusion = format!("fastest onset within 1 %: {}; fastest flutter eigenvalue at Re = 25.2 within 1 %: {}", describe(&best_onset), describe(&best_lambda));
+    // per model and method (each model against its own mesh limit)
+    for model in &models {
+        for method in ["eigen", "transient"] {
+            let sub: Vec<ChartRow> = rows.iter().filter(|r| &r.model == model && r.method == method).cloned().collect();
+            conclusion.push_str(&format!("; {model} {method}: onset {}, eigenvalue {}", describe(&fastest_below(&sub, "onset", 0.01)), describe(&fastest_below(&sub, "lambda", 0.01))));
+        }
+    }
     dir.write_json("speed_accuracy.json", &serde_json::json!({"velum_version": VERSION, "references": refs, "conclusion": conclusion, "rows": rows,
         "note": "wall times on a machine possibly shared with other work (load_average per point in speed_accuracy_points.jsonl)"}))?;
     chart(&rows, &dir.file("speed_accuracy.png"))?;
@@ -397,6 +404,24 @@ pub fn write_outputs(points: &[Point], dir: &OutDir, quiet: bool) -> Result<()> 
         println!("{conclusion}");
     }
     Ok(())
+}
+
+/// Fixed colours of the chart's series families.
+fn series_colour(model: &str, method: &str, scheme: &str, bracket: &str) -> plotters::style::RGBColor {
+    use plotters::style::RGBColor;
+    let narrow = bracket != "16-22";
+    match (model, method, scheme, narrow) {
+        ("beam1d", "eigen", _, _) => RGBColor(31, 88, 180),
+        ("solid2d", "eigen", _, _) => RGBColor(20, 20, 20),
+        ("beam1d", _, "midpoint", true) => RGBColor(40, 160, 60),
+        ("beam1d", _, "midpoint", false) => RGBColor(150, 210, 150),
+        ("beam1d", _, _, true) => RGBColor(214, 39, 40),
+        ("beam1d", _, _, false) => RGBColor(240, 150, 150),
+        ("solid2d", _, "midpoint", true) => RGBColor(148, 80, 190),
+        ("solid2d", _, "midpoint", false) => RGBColor(200, 170, 225),
+        ("solid2d", _, _, true) => RGBColor(230, 130, 10),
+        _ => RGBColor(245, 195, 130),
+    }
 }
 
 /// Log-log chart: two panels (onset, eigenvalue), one series per model/method/level.
@@ -416,7 +441,7 @@ fn chart(rows: &[ChartRow], path: &Path) -> Result<()> {
         let (x0, x1) = (x0 / 1.6, x1 * 1.6);
         let (y0, y1) = ((y0 / 3.0).min(1e-3), (y1 * 3.0).max(0.05));
         let mut ch = ChartBuilder::on(area)
-            .caption(title, ("sans-serif", 20))
+            .caption(format!("{title} (open marker: a fit flagged untrustworthy)"), ("sans-serif", 18))
             .margin(14)
             .x_label_area_size(44)
             .y_label_area_size(72)
@@ -430,23 +455,27 @@ fn chart(rows: &[ChartRow], path: &Path) -> Result<()> {
         let mut keys: Vec<(String, String, String, u32, String)> = rs.iter().map(|r| (r.model.clone(), r.method.clone(), r.scheme.clone(), if r.method == "eigen" { 0 } else { r.level }, r.bracket.clone())).collect();
         keys.sort();
         keys.dedup();
-        for (i, (model, method, scheme, level, bracket)) in keys.iter().enumerate() {
+        for (model, method, scheme, level, bracket) in keys.iter() {
             let mut pts: Vec<&ChartRow> = rs.iter().copied().filter(|r| &r.model == model && &r.method == method && &r.scheme == scheme && (method == "eigen" || r.level == *level) && &r.bracket == bracket).collect();
             pts.sort_by(|a, b| a.seconds.total_cmp(&b.seconds));
-            let col = crate::plots::palette(1 + i);
+            // one colour per model/method/scheme/bracket; the mesh level of a
+            // transient series is in its point labels (L1 T/25 ...)
+            let col = series_colour(model, method, scheme, bracket);
             let xy: Vec<(f64, f64)> = pts.iter().map(|r| (r.seconds, r.relative_error)).collect();
             let name = if method == "eigen" { format!("{model} eigen (levels {})", pts.iter().map(|r| r.level.to_string()).collect::<Vec<_>>().join(",")) }
                 else { format!("{model} transient {scheme} L{level}{}", if bracket.is_empty() { String::new() } else { format!(" Re {bracket}") }) };
             let solid = model == "beam1d";
-            ch.draw_series(LineSeries::new(xy.clone(), col.stroke_width(if method == "eigen" { 3 } else { 1 }))).map_err(|e| err(&e))?
+            ch.draw_series(LineSeries::new(xy.clone(), col.stroke_width(if method == "eigen" { 3 } else if *level >= 2 { 2 } else { 1 }))).map_err(|e| err(&e))?
                 .label(name).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2)));
+            // filled: trustworthy; open: a fit behind the point was flagged
+            let style = |r: &ChartRow| if r.trustworthy { col.filled() } else { col.stroke_width(2) };
             if solid {
-                ch.draw_series(xy.iter().map(|&p| Circle::new(p, 4, col.filled()))).map_err(|e| err(&e))?;
+                ch.draw_series(pts.iter().map(|r| Circle::new((r.seconds, r.relative_error), 4, style(r)))).map_err(|e| err(&e))?;
             } else {
-                ch.draw_series(xy.iter().map(|&p| TriangleMarker::new(p, 5, col.filled()))).map_err(|e| err(&e))?;
+                ch.draw_series(pts.iter().map(|r| TriangleMarker::new((r.seconds, r.relative_error), 5, style(r)))).map_err(|e| err(&e))?;
             }
             for r in &pts {
-                let lab = if method == "eigen" { format!("L{}", r.level) } else { format!("T/{}", r.per_period) };
+                let lab = if method == "eigen" { format!("L{}", r.level) } else { format!("L{} T/{}", r.level, r.per_period) };
                 ch.draw_series(std::iter::once(Text::new(lab, (r.seconds * 1.06, r.relative_error * 1.12), ("sans-serif", 11).into_font().color(&col)))).map_err(|e| err(&e))?;
             }
         }
