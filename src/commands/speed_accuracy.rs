@@ -484,3 +484,37 @@ fn chart(rows: &[ChartRow], path: &Path) -> Result<()> {
     root.present().map_err(|e| err(&e))?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn extrapolation_recovers_a_known_limit_and_falls_back_when_not_monotone() {
+        // R_L = 2 + 0.3 h^1.5 with h = 2^-L: Richardson over the three finest levels is exact
+        let f = |l: u32| 2.0 + 0.3 * 2f64.powi(-(l as i32)).powf(1.5);
+        let vals: Vec<(u32, f64)> = (0..=4).map(|l| (l, f(l))).collect();
+        let (r, p, levels, ok) = extrapolate(&vals);
+        assert!(ok && levels == vec![2, 3, 4]);
+        assert!((r.unwrap() - 2.0).abs() < 1e-12 && (p.unwrap() - 1.5).abs() < 1e-12, "{r:?} {p:?}");
+        // a non-monotone last difference: the finest level is the reference, flagged
+        let bad = [(1, 18.6997), (2, 18.72962), (3, 18.72979), (4, 18.72917)];
+        let (r, p, levels, ok) = extrapolate(&bad);
+        assert!(!ok && p.is_none() && levels == vec![4] && r == Some(18.72917));
+        // a gap in the levels is not extrapolated either
+        let (_, _, _, ok) = extrapolate(&[(1, f(1)), (2, f(2)), (4, f(4))]);
+        assert!(!ok);
+    }
+
+    #[test]
+    fn fastest_below_ignores_untrustworthy_points() {
+        let row = |secs: f64, err: f64, trusted: bool| ChartRow {
+            panel: "onset".into(), model: "beam1d".into(), method: "transient".into(), level: 1, unknowns: 1, scheme: "midpoint".into(), per_period: 25.0,
+            bracket: "18-20".into(), value: 0.0, value_im: 0.0, reference: 0.0, reference_im: 0.0, relative_error: err, seconds: secs, trustworthy: trusted,
+        };
+        let rows = vec![row(1.0, 1e-3, false), row(5.0, 2e-3, true), row(3.0, 0.02, true)];
+        let best = fastest_below(&rows, "onset", 0.01).unwrap();
+        assert_eq!(best.seconds, 5.0);
+        assert!(fastest_below(&rows, "lambda", 0.01).is_none());
+    }
+}

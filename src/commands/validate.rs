@@ -384,3 +384,20 @@ pub fn cross_validation_figure(r: &CrossValidation, path: &Path, name: &str) -> 
         (Axes::new("frequency", "Re", "omega (U/H)"), s2),
     ])
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn richardson_and_interpolated_zero_on_known_data() {
+        // R(h) = 19.5 - 0.8 h^2, h = 1, 1/2, 1/4
+        let (p, r) = richardson(19.5 - 0.8, 19.5 - 0.2, 19.5 - 0.05).unwrap();
+        assert!((p - 2.0).abs() < 1e-12 && (r - 19.5).abs() < 1e-12);
+        assert!(richardson(1.0, 2.0, 1.5).is_none(), "oscillating differences are not extrapolated");
+        // sigma(Re) = 0.02 (Re - 19.3): the zero of the interpolation through any bracket
+        let pts: Vec<(f64, f64)> = [22.0, 16.0, 18.0, 20.0].iter().map(|&re| (re, 0.02 * (re - 19.3))).collect();
+        assert!((interpolated_zero(&pts).unwrap() - 19.3).abs() < 1e-12);
+        assert!(interpolated_zero(&[(1.0, -1.0), (2.0, -0.5)]).is_none(), "no sign change, no onset");
+    }
+}
