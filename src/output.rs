@@ -74,6 +74,16 @@ pub struct Summary<R: Serialize> {
     pub results: R,
 }
 
+impl<R: Serialize> Summary<R> {
+    /// The head every `summary.json` shares: version, command, case file and
+    /// the resolved case, then the model, solver settings, timings, warnings
+    /// and the command's results.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(command: &str, case: &crate::case::Case, case_file: &Path, model: serde_json::Value, solver: serde_json::Value, timings: serde_json::Value, warnings: Vec<String>, results: R) -> Self {
+        Summary { velum_version: VERSION, command: command.into(), case_file: case_file.display().to_string(), case: case.to_json(), model, solver, timings, warnings, results }
+    }
+}
+
 /// Progress reporting on stderr (indicatif), silent with `--quiet`.
 pub struct Progress {
     bar: Option<indicatif::ProgressBar>,

@@ -26,7 +26,7 @@ use crate::error::{Result, VelumError};
 use crate::mesh::channel::{Boundary, CantileverShape, ChannelMesh};
 use crate::models::channel::{mesh_opts, ChannelFlow, ChannelFlowParams, PeriodicChannel, PlateMotion};
 use crate::models::ModelInfo;
-use crate::output::{OutDir, Progress, Summary, VERSION};
+use crate::output::{OutDir, Progress, Summary};
 use crate::solvers::eigen::{merge_shifts, shift_invert, EigenPair, EigenSettings};
 use crate::solvers::jacobian_check::{check, JacobianCheck};
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
@@ -167,17 +167,7 @@ pub fn steady_channel(ch: &mut ChannelFlow, ns: &NewtonSettings, progress: &Prog
 }
 
 fn summary<R: Serialize>(cmd: &str, case: &Case, args: &CaseArgs, info: ModelInfo, solver: serde_json::Value, timings: serde_json::Value, warnings: Vec<String>, results: R) -> Summary<R> {
-    Summary {
-        velum_version: VERSION,
-        command: cmd.into(),
-        case_file: args.case.display().to_string(),
-        case: case.to_json(),
-        model: serde_json::to_value(info).unwrap_or_default(),
-        solver,
-        timings,
-        warnings,
-        results,
-    }
+    Summary::new(cmd, case, &args.case, serde_json::to_value(info).unwrap_or_default(), solver, timings, warnings, results)
 }
 
 fn newton_json(ns: &NewtonSettings) -> serde_json::Value {

@@ -4,7 +4,7 @@
 use crate::case::{Case, ProblemKind};
 use crate::cli::CaseArgs;
 use crate::error::Result;
-use crate::output::{OutDir, Summary, VERSION};
+use crate::output::{OutDir, Summary};
 use crate::solvers::jacobian_check::{check, wiggle, JacobianCheck};
 use crate::solvers::System;
 
@@ -33,17 +33,8 @@ pub fn cmd_check_jacobian(case: &Case, args: &CaseArgs, out: &OutDir, eps: f64, 
         }
         println!("worst: K {:.3e}, C {:.3e} ({} of {} columns)", res.worst_jacobian, res.worst_mass, res.columns_checked, res.n);
     }
-    let s = Summary {
-        velum_version: VERSION,
-        command: "check-jacobian".into(),
-        case_file: args.case.display().to_string(),
-        case: case.to_json(),
-        model: info,
-        solver: serde_json::json!({"eps": eps, "perturbation": perturb, "method": "central differences of the assembled residual"}),
-        timings: serde_json::json!({}),
-        warnings: vec![],
-        results: &res,
-    };
+    let solver = serde_json::json!({"eps": eps, "perturbation": perturb, "method": "central differences of the assembled residual"});
+    let s = Summary::new("check-jacobian", case, &args.case, info, solver, serde_json::json!({}), vec![], &res);
     out.write_json("summary.json", &s)?;
     Ok(())
 }

@@ -10,7 +10,7 @@ use crate::case::{Case, FsiStart, TimeScheme};
 use crate::cli::CaseArgs;
 use crate::error::{Result, VelumError};
 use crate::models::fsi::Fsi;
-use crate::output::{note, OutDir, Progress, Summary, VERSION};
+use crate::output::{note, OutDir, Progress, Summary};
 use crate::physics::loads::{cantilever_mode, cantilever_mode_slope};
 use crate::solvers::continuation::{continue_to, ContinuationReport, ContinuationSettings, ContinuationStep, Parametric};
 use crate::solvers::eigen::{merge_shifts, shift_invert, EigenPair, EigenSettings, ShiftResult};
@@ -185,17 +185,7 @@ pub fn fsi_eigen(m: &Fsi, q: &[f64], shifts: &[c64], es: &EigenSettings) -> Resu
 }
 
 fn summary<R: Serialize>(cmd: &str, case: &Case, args: &CaseArgs, m: &Fsi, solver: serde_json::Value, timings: serde_json::Value, warnings: Vec<String>, results: R) -> Summary<R> {
-    Summary {
-        velum_version: VERSION,
-        command: cmd.into(),
-        case_file: args.case.display().to_string(),
-        case: case.to_json(),
-        model: serde_json::to_value(m.info()).unwrap_or_default(),
-        solver,
-        timings,
-        warnings,
-        results,
-    }
+    Summary::new(cmd, case, &args.case, serde_json::to_value(m.info()).unwrap_or_default(), solver, timings, warnings, results)
 }
 
 fn solver_json(case: &Case) -> serde_json::Value {

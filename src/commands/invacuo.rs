@@ -11,7 +11,7 @@ use crate::cli::CaseArgs;
 use crate::error::{Result, VelumError};
 use crate::models::beam1d::Beam1d;
 use crate::models::InVacuoModel;
-use crate::output::{OutDir, Progress, Summary, VERSION};
+use crate::output::{OutDir, Progress, Summary};
 use crate::plots::{line_chart, Axes, Series};
 use crate::solvers::eigen::{merge_shifts, shift_invert, EigenSettings};
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
@@ -79,17 +79,7 @@ pub fn steady(model: &mut dyn InVacuoModel, case: &Case, progress: &Progress) ->
 }
 
 fn summary<R: Serialize>(cmd: &str, case: &Case, args: &CaseArgs, model: &dyn InVacuoModel, solver: serde_json::Value, timings: serde_json::Value, warnings: Vec<String>, results: R) -> Summary<R> {
-    Summary {
-        velum_version: VERSION,
-        command: cmd.into(),
-        case_file: args.case.display().to_string(),
-        case: case.to_json(),
-        model: serde_json::to_value(model.info()).unwrap_or_default(),
-        solver,
-        timings,
-        warnings,
-        results,
-    }
+    Summary::new(cmd, case, &args.case, serde_json::to_value(model.info()).unwrap_or_default(), solver, timings, warnings, results)
 }
 
 fn newton_json(case: &Case) -> serde_json::Value {
