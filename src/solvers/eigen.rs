@@ -365,42 +365,19 @@ fn to_t<T: LuScalar>(x: f64) -> T { T::from_f64(x) }
 
 fn to_c64<T: LuScalar>(x: T) -> c64 { x.to_c64() }
 
-thread_local! {
-    /// Numeric LU storage of the last shift-invert solve on this thread, per
-    /// scalar type (at most one per type: a new pattern replaces it).
-    static LU_CACHE: std::cell::RefCell<Vec<Box<dyn std::any::Any>>> = const { std::cell::RefCell::new(Vec::new()) };
-}
-
-/// A numeric LU on `sym`, reusing the storage of this thread's previous
-/// shift-invert solve on the same symbolic factorisation (a refactorisation
-/// is 1.2-1.7x faster than a first factorisation into new storage). The
+/// The numeric LU of a shift-invert solve: in the storage of the previous
+/// solve on the same symbolic factorisation ([`SparseLu::reusing`]); the
 /// environment variable VELUM_LU_CACHE = 0 switches the reuse off.
-fn cached_lu<T: LuScalar>(sym: &SymbolicFactor) -> SparseLu<T> {
-    if std::env::var("VELUM_LU_CACHE").as_deref() == Ok("0") { return SparseLu::new(sym); }
-    LU_CACHE.with(|c| {
-        let mut c = c.borrow_mut();
-        if let Some(i) = c.iter().position(|b| b.downcast_ref::<SparseLu<T>>().is_some_and(|l| l.same_symbolic(sym))) {
-            if let Ok(lu) = c.swap_remove(i).downcast::<SparseLu<T>>() { return *lu; }
-        }
-        c.retain(|b| !b.is::<SparseLu<T>>());
-        SparseLu::new(sym)
-    })
+fn lu_for<T: LuScalar>(sym: &SymbolicFactor) -> SparseLu<T> {
+    if reuse_lu() { SparseLu::reusing(sym) } else { SparseLu::new(sym) }
 }
 
-fn keep_lu<T: LuScalar>(lu: SparseLu<T>) {
-    if std::env::var("VELUM_LU_CACHE").as_deref() == Ok("0") { return; }
-    LU_CACHE.with(|c| c.borrow_mut().push(Box::new(lu)));
-}
-
-/// Free the numeric LU storage kept by shift-invert solves on this thread.
-pub fn release_cached_factorisations() {
-    LU_CACHE.with(|c| c.borrow_mut().clear());
-}
+fn reuse_lu() -> bool { std::env::var("VELUM_LU_CACHE").as_deref() != Ok("0") }
 
 fn run<T: LuScalar>(sym: &SymbolicFactor, k: &[f64], c: &[f64], s: c64, vals: Vec<T>, st: &EigenSettings) -> Result<ShiftResult> {
     let n = sym.pattern.nrows();
     let t0 = std::time::Instant::now();
-    let mut lu = cached_lu::<T>(sym);
+    let mut lu = lu_for::<T>(sym);
     lu.factor(&vals)?;
     drop(vals);
     let lu_seconds = t0.elapsed().as_secs_f64();
@@ -516,7 +493,7 @@ fn run<T: LuScalar>(sym: &SymbolicFactor, k: &[f64], c: &[f64], s: c64, vals: Ve
     }
     let operator_applications = op.applies.load(std::sync::atomic::Ordering::Relaxed);
     drop(op);
-    keep_lu(lu);
+    if reuse_lu() { lu.recycle(); }
     Ok(ShiftResult {
         shift: [s.re, s.im], pairs, n_converged_krylov: n_conv, nu_max_estimate: nu_est, operator_norm_estimate: t_norm, lu_seconds, arnoldi_seconds, lu_residual,
         operator_applications, restarts, method,

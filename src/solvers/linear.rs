@@ -35,6 +35,8 @@ pub trait LuScalar:
     fn conj_val(self) -> Self;
     /// f64: the real part of z; c64: z.
     fn from_c64(z: c64) -> Self;
+    /// This scalar type's slot in a [`Spares`] pool.
+    fn spare_slot(s: &mut Spares) -> &mut Option<Parts<Self>>;
 }
 impl LuScalar for f64 {
     fn abs_val(self) -> f64 { self.abs() }
@@ -43,6 +45,7 @@ impl LuScalar for f64 {
     fn to_c64(self) -> c64 { c64::new(self, 0.0) }
     fn conj_val(self) -> Self { self }
     fn from_c64(z: c64) -> Self { z.re }
+    fn spare_slot(s: &mut Spares) -> &mut Option<Parts<Self>> { &mut s.real }
 }
 impl LuScalar for c64 {
     fn abs_val(self) -> f64 { self.norm() }
@@ -51,6 +54,26 @@ impl LuScalar for c64 {
     fn to_c64(self) -> c64 { self }
     fn conj_val(self) -> Self { self.conj() }
     fn from_c64(z: c64) -> Self { z }
+    fn spare_slot(s: &mut Spares) -> &mut Option<Parts<Self>> { &mut s.complex }
+}
+
+/// Numeric storage of a finished factorisation: factors, factorisation and
+/// solve workspaces.
+pub type Parts<T> = (NumericLu<usize, T>, MemBuffer, MemBuffer);
+
+/// Numeric storage handed back by finished factorisations for the next one on
+/// the same symbolic factorisation (one real and one complex at most). It is
+/// owned by the [`SymbolicFactor`], so it is freed with the last clone of it.
+#[derive(Default)]
+pub struct Spares {
+    real: Option<Parts<f64>>,
+    complex: Option<Parts<c64>>,
+}
+
+impl std::fmt::Debug for Spares {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Spares(real: {}, complex: {})", self.real.is_some(), self.complex.is_some())
+    }
 }
 
 /// Symbolic LU of one pattern (shareable across scalar types).
@@ -58,6 +81,7 @@ impl LuScalar for c64 {
 pub struct SymbolicFactor {
     pub pattern: SymbolicSparseColMat<usize>,
     pub lu: Arc<SymbolicLu<usize>>,
+    spares: Arc<std::sync::Mutex<Spares>>,
 }
 
 impl SymbolicFactor {
@@ -76,7 +100,7 @@ impl SymbolicFactor {
         let params = LuSymbolicParams { supernodal_flop_ratio_threshold: thr, ..Default::default() };
         let lu = factorize_symbolic_lu(pattern.as_ref(), params)
             .map_err(|e| VelumError::solver("symbolic LU", format!("{e:?}")))?;
-        Ok(SymbolicFactor { pattern: pattern.clone(), lu: Arc::new(lu) })
+        Ok(SymbolicFactor { pattern: pattern.clone(), lu: Arc::new(lu), spares: Arc::default() })
     }
 }
 
@@ -114,10 +138,26 @@ impl<T: LuScalar> SparseLu<T> {
         }
     }
 
-    pub fn n(&self) -> usize { self.sym.pattern.nrows() }
+    /// A factorisation on `sym` in the storage a previous one handed back with
+    /// [`SparseLu::recycle`] if there is one (a refactorisation into existing
+    /// storage is 1.2-1.7x faster than a first factorisation), else new.
+    pub fn reusing(sym: &SymbolicFactor) -> Self {
+        let parts = sym.spares.lock().ok().and_then(|mut s| T::spare_slot(&mut s).take());
+        match parts {
+            Some((numeric, mem, solve_mem)) => SparseLu { sym: sym.clone(), numeric, mem, solve_mem, factored: false, vals: Vec::new(), par: Par::Seq },
+            None => Self::new(sym),
+        }
+    }
 
-    /// Built on this very symbolic factorisation (same `Arc`)?
-    pub fn same_symbolic(&self, sym: &SymbolicFactor) -> bool { Arc::ptr_eq(&self.sym.lu, &sym.lu) }
+    /// Hand the numeric storage back to the symbolic factorisation for the
+    /// next [`SparseLu::reusing`].
+    pub fn recycle(self) {
+        if let Ok(mut s) = self.sym.spares.lock() {
+            *T::spare_slot(&mut s) = Some((self.numeric, self.mem, self.solve_mem));
+        }
+    }
+
+    pub fn n(&self) -> usize { self.sym.pattern.nrows() }
 
     /// Numeric factorisation of the matrix with values `vals` on the pattern.
     pub fn factor(&mut self, vals: &[T]) -> Result<()> {
