@@ -122,8 +122,6 @@ pub fn time_stage<T>(stage: &str, threads: usize, reps: usize, mut f: impl FnMut
 /// Stages common to every System: assembly, LU, Newton, time step, eigen.
 pub fn bench_system(sys: &dyn System, q_guess: &[f64], threads: usize, quick: bool, shift: c64) -> Result<Vec<Stage>> {
     let reps = if quick { 1 } else { 5 };
-    let n = sys.n_dofs();
-    let z = vec![0.0; n];
     let mut out = Vec::new();
     // base state
     let ns = NewtonSettings::default();
@@ -139,11 +137,7 @@ pub fn bench_system(sys: &dyn System, q_guess: &[f64], threads: usize, quick: bo
     let mut st = st;
     st.note = format!("one Newton solve, {its} iterations");
     out.push(st);
-    let (st, a) = time_stage("assembly_r_K_C", threads, reps, || {
-        let mut a = Assembled::default();
-        sys.assemble(0.0, &q, &z, Want::ALL, &mut a)?;
-        Ok(a)
-    })?;
+    let (st, a) = assembly_stage(sys, &q, threads, reps)?;
     out.push(st);
     out.extend(lu_stages(sys, &a, threads, reps)?);
     let dt = 0.01;
@@ -160,6 +154,16 @@ pub fn bench_system(sys: &dyn System, q_guess: &[f64], threads: usize, quick: bo
 }
 
 /// Symbolic, first numeric, refactor and solve of the LU of K.
+/// `assembly_r_K_C`: r, K and C at the state q (zero rate).
+fn assembly_stage(sys: &dyn System, q: &[f64], threads: usize, reps: usize) -> Result<(Stage, Assembled)> {
+    let z = vec![0.0; q.len()];
+    time_stage("assembly_r_K_C", threads, reps, || {
+        let mut a = Assembled::default();
+        sys.assemble(0.0, q, &z, Want::ALL, &mut a)?;
+        Ok(a)
+    })
+}
+
 fn lu_stages(sys: &dyn System, a: &Assembled, threads: usize, reps: usize) -> Result<Vec<Stage>> {
     let mut out = Vec::new();
     let (st, sym) = time_stage("lu_symbolic", threads, reps, || SymbolicFactor::new(sys.pattern()))?;
@@ -306,11 +310,7 @@ fn bench_fsi(case: &Case, mesh: MeshChoice, onset: bool, threads: usize, quick: 
     st.note = format!("Re = {re} by continuation from Re = 1: {} steps, {} Newton iterations, {} halvings", rep.steps.len(), rep.newton_iterations, rep.halvings);
     out.push(st);
     let z = vec![0.0; n];
-    let (st, a) = time_stage("assembly_r_K_C", threads, reps, || {
-        let mut a = Assembled::default();
-        m.assemble(0.0, &q, &z, Want::ALL, &mut a)?;
-        Ok(a)
-    })?;
+    let (st, a) = assembly_stage(&m, &q, threads, reps)?;
     out.push(st);
     let (st, _) = time_stage("assembly_r_K", threads, reps, || {
         let mut a = Assembled::default();
