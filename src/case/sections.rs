@@ -266,6 +266,13 @@ pub enum TimeScheme {
     Bdf2,
 }
 
+impl TimeScheme {
+    /// The case-file spelling (`time.scheme`).
+    pub fn name(self) -> &'static str {
+        match self { TimeScheme::Midpoint => "midpoint", TimeScheme::Theta => "theta", TimeScheme::Bdf2 => "bdf2" }
+    }
+}
+
 fn d_theta() -> f64 { 0.5 }
 fn d_dt() -> f64 { 0.01 }
 fn d_steps() -> usize { 100 }

@@ -292,7 +292,7 @@ pub fn cmd_run(case: &Case, args: &CaseArgs, out: &OutDir) -> Result<()> {
     let last = trace.last().cloned().unwrap_or_default();
     let results = serde_json::json!({"final": {"t": last[0], "pressure_drop": last[1], "drag": last[2], "lift": last[3]},
         "steps": tc.steps, "newton_iterations_mean": st.total_newton_iterations as f64 / tc.steps as f64, "ramp_time": ramp});
-    let solver = serde_json::json!({"time": {"scheme": format!("{:?}", tc.scheme).to_lowercase(), "dt": tc.dt, "steps": tc.steps, "theta": tc.theta}, "newton": newton_json(&ns)});
+    let solver = serde_json::json!({"time": {"scheme": tc.scheme.name(), "dt": tc.dt, "steps": tc.steps, "theta": tc.theta}, "newton": newton_json(&ns)});
     let mut warnings = Vec::new();
     vtk_warning(args, &mut warnings);
     let s = summary("run", case, args, channel_info(&ch), solver, serde_json::json!({"total_seconds": total, "seconds_per_step": total / tc.steps as f64}), warnings, results);

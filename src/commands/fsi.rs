@@ -810,7 +810,7 @@ pub fn run_fsi_with(m: &mut Fsi, case: &Case, progress: &Progress, plan: Snapsho
     let work_linear = per_cycle.zip(fit.as_ref()).map(|(p, f)| (e_fin - e_base) * (1.0 - (-2.0 * f.growth_rate * p).exp()));
     Ok(FsiRun {
         start: format!("{:?}", case.fsi.as_ref().map(|f| f.start).unwrap_or_default()),
-        scheme: format!("{:?}", tc.scheme).to_lowercase(),
+        scheme: tc.scheme.name().into(),
         dt,
         steps: tc.steps,
         steps_done,

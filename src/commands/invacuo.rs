@@ -178,7 +178,7 @@ pub fn run(model: &mut dyn InVacuoModel, case: &Case, progress: &Progress, n_sna
     Ok(RunResult {
         steps: tc.steps,
         dt: tc.dt,
-        scheme: format!("{:?}", tc.scheme).to_lowercase(),
+        scheme: tc.scheme.name().into(),
         fit,
         energy_drift: drift,
         initial_energy: e0,

@@ -145,7 +145,7 @@ pub fn eigen_lambda(model: &str, level: u32) -> Result<Point> {
 
 /// Growth rate and frequency fitted to one transient.
 pub fn transient_sigma(model: &str, level: u32, re: f64, scheme: TimeScheme, per_period: f64) -> Result<Point> {
-    let sch = match scheme { TimeScheme::Bdf2 => "bdf2", TimeScheme::Theta => "theta", TimeScheme::Midpoint => "midpoint" };
+    let sch = scheme.name();
     let mut p = blank(format!("transient/{model}/L{level}/Re{re}/{sch}/N{per_period}"), model, "transient_sigma", level);
     let mut c = load(model, level, &[format!("flow.re={re}"), format!("time.scheme=\"{sch}\""), "time.ramp_steps=0".into(), "fsi.start=\"base_mode2\"".into(), "fsi.perturbation=1e-4".into()])?;
     let t0 = Instant::now();
@@ -354,7 +354,7 @@ pub fn cmd_speed_accuracy(plan: &Plan, out: &Path, quiet: bool) -> Result<()> {
         }
         for &l in &plan.transient_levels {
             for (scheme, n) in transient_configs(l) {
-                let sch = match scheme { TimeScheme::Bdf2 => "bdf2", TimeScheme::Theta => "theta", TimeScheme::Midpoint => "midpoint" };
+                let sch = scheme.name();
                 if has("transient") {
                     let mut res: Vec<f64> = BRACKETS.iter().flatten().copied().collect();
                     res.sort_by(|a, b| a.total_cmp(b));

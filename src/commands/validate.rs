@@ -207,7 +207,7 @@ pub fn cross_validation(case_path: &Path, sets: &[String], res: &[f64], periods:
             let t0 = Instant::now();
             let dt = period / per_period;
             let steps = (periods * per_period).ceil() as usize;
-            let sch = match scheme { TimeScheme::Midpoint => "midpoint", _ => "bdf2" };
+            let sch = scheme.name();
             let c2 = with_sets(case_path, sets, &[
                 format!("flow.re={re}"), format!("time.scheme={sch}"), format!("time.dt={dt}"), format!("time.steps={steps}"),
                 "time.ramp_steps=0".into(), "fsi.start=\"base_eigenvector\"".into(), "fsi.perturbation=1e-4".into(),
