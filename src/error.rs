@@ -47,6 +47,11 @@ pub enum VelumError {
     /// Figure output failed.
     #[error("plot error in {what}: {detail}")]
     Plot { what: String, detail: String },
+
+    /// A signal (`SIGTERM`, `SIGINT`) asked the computation to stop; what was
+    /// finished has been kept. Exit code 128 + the signal number.
+    #[error("interrupted by {signal} ({detail})")]
+    Interrupted { signal: &'static str, detail: String },
 }
 
 impl VelumError {
@@ -76,6 +81,8 @@ impl VelumError {
         match self {
             VelumError::Case { .. } | VelumError::CaseFile { .. } | VelumError::Unsupported { .. } => 2,
             VelumError::NoOnset { .. } => 3,
+            VelumError::Interrupted { signal: "SIGINT", .. } => 130,
+            VelumError::Interrupted { signal: "SIGTERM", .. } => 143,
             _ => 1,
         }
     }

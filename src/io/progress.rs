@@ -4,6 +4,11 @@
 //! unknown), increments, and free-text messages ("Re 19.61", "level 3").
 //! [`Silent`] discards everything; the CLI implements the trait with a
 //! terminal bar and, when stderr is not a terminal, plain log lines.
+//!
+//! A sink also carries the request to stop: [`Progress::interrupted`] names
+//! the signal (`"SIGTERM"`, `"SIGINT"`) once one has arrived, and long
+//! studies poll it between steps, write what they have and return
+//! [`crate::VelumError::Interrupted`].
 
 /// Where progress goes.
 pub trait Progress: Sync {
@@ -15,6 +20,10 @@ pub trait Progress: Sync {
     fn message(&self, _msg: &str) {}
     /// The current stage is over.
     fn finish(&self) {}
+    /// The signal that asked the computation to stop, if one has arrived.
+    fn interrupted(&self) -> Option<&'static str> {
+        None
+    }
 }
 
 /// Progress that goes nowhere.
