@@ -4,5 +4,6 @@
 
 pub mod extrapolation;
 pub mod fit;
+pub mod periodic;
 pub mod reference;
 pub mod window;

@@ -373,14 +373,80 @@ pub struct TimeSection {
     /// With `--vtk`: write the fields every n-th step (default: `output_every`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub vtk_every: Option<usize>,
+    /// Newton iteration of a step: `simplified` (the LU of the Newton matrix is
+    /// kept across iterations and steps, refactorised when the contraction
+    /// rate exceeds `refactor_rate`) or `full` (a fresh LU every iteration).
+    #[serde(default)]
+    pub newton: StepNewton,
+    /// Residual contraction rate per simplified-Newton iteration above which
+    /// the Newton matrix is refactorised at the current iterate.
+    #[serde(default = "d_refactor_rate")]
+    pub refactor_rate: f64,
+    /// A step whose Newton iteration fails is retried as 2, 4, ... substeps
+    /// covering the same interval, at most 2^max_splits of them, before the run
+    /// is declared stopped.
+    #[serde(default = "d_max_splits")]
+    pub max_splits: usize,
+    /// Error-controlled steps: the local error estimate per field relative to
+    /// the field's scale is kept below this (midpoint / theta; none: fixed steps
+    /// of `dt`). `dt` is then the first step and `steps * dt` the end time.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tol: Option<f64>,
+    /// Smallest and largest step of error control (default dt/1e6 and 64 dt).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt_min: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dt_max: Option<f64>,
+    /// `velum run` writes a checkpoint every n steps (0: not by steps) ...
+    #[serde(default)]
+    pub checkpoint_every: usize,
+    /// ... and every this many seconds of wall time (0: not by time).
+    #[serde(default = "d_checkpoint_seconds")]
+    pub checkpoint_seconds: f64,
+}
+fn d_checkpoint_seconds() -> f64 {
+    300.0
 }
 fn d_one_usize() -> usize {
     1
 }
+fn d_refactor_rate() -> f64 {
+    0.1
+}
+fn d_max_splits() -> usize {
+    4
+}
+
+/// The Newton iteration of a time step (`time.newton`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum StepNewton {
+    /// Keep the factorised Newton matrix across iterations and steps.
+    #[default]
+    Simplified,
+    /// Assemble and factorise the Newton matrix at every iteration.
+    Full,
+}
 
 impl Default for TimeSection {
     fn default() -> Self {
-        TimeSection { scheme: TimeScheme::Midpoint, theta: 0.5, dt: 0.01, steps: 100, ramp_steps: 0, output_every: 1, vtk_every: None }
+        TimeSection {
+            scheme: TimeScheme::Midpoint,
+            theta: 0.5,
+            dt: 0.01,
+            steps: 100,
+            ramp_steps: 0,
+            output_every: 1,
+            vtk_every: None,
+            newton: StepNewton::default(),
+            refactor_rate: d_refactor_rate(),
+            max_splits: d_max_splits(),
+            tol: None,
+            dt_min: None,
+            dt_max: None,
+            checkpoint_every: 0,
+            checkpoint_seconds: d_checkpoint_seconds(),
+        }
     }
 }
 
@@ -388,6 +454,25 @@ impl TimeSection {
     pub fn validate(&self) -> Result<()> {
         positive("time.dt", self.dt)?;
         at_least("time.steps", self.steps, 1)?;
+        if !(self.refactor_rate > 0.0 && self.refactor_rate < 1.0) {
+            return Err(VelumError::case("time.refactor_rate", format!("must lie in (0, 1) (got {})", self.refactor_rate)));
+        }
+        crate::case::non_negative("time.checkpoint_seconds", self.checkpoint_seconds)?;
+        if let Some(t) = self.tol {
+            positive("time.tol", t)?;
+            if self.scheme == TimeScheme::Bdf2 {
+                return Err(VelumError::case("time.tol", "error control needs time.scheme = \"midpoint\" or \"theta\" (not bdf2)"));
+            }
+        }
+        if let Some(v) = self.dt_min {
+            positive("time.dt_min", v)?;
+        }
+        if let Some(v) = self.dt_max {
+            positive("time.dt_max", v)?;
+        }
+        if self.max_splits > 20 {
+            return Err(VelumError::case("time.max_splits", format!("at most 20 (2^20 substeps; got {})", self.max_splits)));
+        }
         at_least("time.output_every", self.output_every, 1)?;
         if let Some(v) = self.vtk_every {
             at_least("time.vtk_every", v, 1)?;

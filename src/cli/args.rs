@@ -42,7 +42,14 @@ pub enum Command {
     /// Steady state (incremental load / continuation) with Newton
     Steady(CaseArgs),
     /// Transient run from the case's initial state
-    Run(CaseArgs),
+    Run {
+        #[command(flatten)]
+        args: CaseArgs,
+        /// Continue from the checkpoint in the output directory (checkpoint.json:
+        /// written every time.checkpoint_every steps / time.checkpoint_seconds and at the end)
+        #[arg(long)]
+        resume: bool,
+    },
     /// Eigenvalues about the steady state (shift-invert Krylov-Schur)
     Eigen {
         #[command(flatten)]

@@ -76,7 +76,7 @@ impl Job {
 /// The output directory a command names on its command line (`--out`), if any.
 fn named_out(c: &Command) -> Option<PathBuf> {
     match c {
-        Command::Steady(a) | Command::Run(a) => a.out.clone(),
+        Command::Steady(a) | Command::Run { args: a, .. } => a.out.clone(),
         Command::Eigen { args, .. } | Command::Track { args, .. } | Command::CheckJacobian { args, .. } => args.out.clone(),
         Command::Validate { args, .. } => args.out.clone(),
         Command::Boundary(a) => a.out.clone(),
@@ -107,7 +107,7 @@ pub fn dispatch(cli: Cli) -> Result<i32> {
 fn dispatch_inner(cli: Cli) -> Result<i32> {
     match cli.command {
         Command::Steady(a) => steady::run(&Job::new(&a, "steady")?).map(|_| 0),
-        Command::Run(a) => run::run(&Job::new(&a, "run")?),
+        Command::Run { args, resume } => run::run(&Job::new(&args, "run")?, resume),
         Command::Eigen { args, export_matrices } => eigen::run(&Job::new(&args, "eigen")?, export_matrices.as_deref()).map(|_| 0),
         Command::Track { args, accuracy, one_level } => {
             let mut a = args.clone();

@@ -8,8 +8,9 @@ use crate::io::vtk::write_pvd;
 use crate::io::Progress;
 use crate::models::fsi::FsiParams;
 use crate::studies::channel;
-use crate::studies::fsi::{run_fsi_with, FsiRun, SnapshotPlan, Trace};
+use crate::studies::fsi::{run_fsi_controlled, FsiRun, SnapshotPlan, Trace};
 use crate::studies::invacuo::{self, RunResult, RUN_TRACE_HEADER};
+use crate::studies::run_control::RunControl;
 use serde::Serialize;
 
 #[derive(Serialize)]
@@ -41,8 +42,40 @@ struct FsiRunResults<'a> {
     conventions: &'static str,
 }
 
+/// The checkpoint file of a run in its output directory.
+pub const CHECKPOINT: &str = "checkpoint.json";
+
+/// Checkpoints of `velum run` go to `<out>/checkpoint.json`, atomically.
+pub(super) fn checkpoint_sink(out: &std::path::Path) -> impl Fn(&[u8]) -> Result<()> + Sync + '_ {
+    move |bytes: &[u8]| {
+        std::fs::create_dir_all(out).map_err(|e| crate::VelumError::io(out, e))?;
+        crate::io::write_atomic(&out.join(CHECKPOINT), bytes)
+    }
+}
+
+/// The checkpoint to resume from (`--resume`): exit 2 when there is none.
+pub(super) fn resume_bytes(out: &std::path::Path, resume: bool) -> Result<Option<Vec<u8>>> {
+    if !resume {
+        return Ok(None);
+    }
+    let p = out.join(CHECKPOINT);
+    std::fs::read(&p)
+        .map(Some)
+        .map_err(|e| crate::VelumError::case("--resume", format!("no checkpoint to resume from at {}: {e}", p.display())))
+}
+
+/// Exit code of a finished run: 1 when a step failed, 130 / 143 when a signal stopped it.
+pub(super) fn run_exit(stopped: bool, interrupted: Option<&'static str>) -> i32 {
+    match interrupted {
+        Some("SIGINT") => 130,
+        Some(_) => 143,
+        None if stopped => 1,
+        None => 0,
+    }
+}
+
 /// Exit code 1 when a step failed (the trace so far and the summary are written).
-pub fn run(job: &Job) -> Result<i32> {
+pub fn run(job: &Job, resume: bool) -> Result<i32> {
     let (case, args) = (&job.case, &job.args);
     match case.problem.kind {
         ProblemKind::InvacuoBeam1d | ProblemKind::InvacuoSolid2d => {
@@ -139,12 +172,19 @@ pub fn run(job: &Job) -> Result<i32> {
             );
             Ok(0)
         }
-        ProblemKind::TurekHron => super::turek_hron::run(job),
+        ProblemKind::TurekHron => super::turek_hron::run(job, resume),
         ProblemKind::Fsi => {
             let mut m = crate::models::fsi::Fsi::from_case(case)?;
             job.progress.start("run", case.time.steps as u64);
             let every = if job.vtk() { case.time.vtk_every.unwrap_or(case.time.output_every) } else { 0 };
-            let res = run_fsi_with(&mut m, case, &job.progress, SnapshotPlan { every, from_time: 0.0 })?;
+            let sink = checkpoint_sink(&job.out);
+            let control = RunControl {
+                every_steps: case.time.checkpoint_every,
+                every_seconds: case.time.checkpoint_seconds,
+                sink: Some(&sink),
+                resume: resume_bytes(&job.out, resume)?,
+            };
+            let res = run_fsi_controlled(&mut m, case, &job.progress, SnapshotPlan { every, from_time: 0.0 }, &control)?;
             job.progress.finish();
             let out = job.dir()?;
             out.write_csv("trace.csv", &Trace::HEADER, &res.trace.to_rows())?;
@@ -191,7 +231,7 @@ pub fn run(job: &Job) -> Result<i32> {
             out.write_json("summary.json", &job.summary("run", m.info(), timings, warnings, results))?;
             if let Some(s) = &res.stopped_early {
                 println!("stopped early after {} of {} steps: {s}", res.steps_done, res.steps);
-                return Ok(1);
+                return Ok(run_exit(true, res.interrupted));
             }
             match &res.fit {
                 Some(f) => println!(

@@ -345,9 +345,16 @@ struct RunTimings {
     base_state_seconds: f64,
 }
 
-/// `velum run`.
-pub fn run(job: &Job) -> Result<i32> {
-    let (m, st) = th::run(&job.case, &job.progress)?;
+/// `velum run` (`--resume`: from the checkpoint in the output directory).
+pub fn run(job: &Job, resume: bool) -> Result<i32> {
+    let sink = super::run::checkpoint_sink(&job.out);
+    let control = crate::studies::run_control::RunControl {
+        every_steps: job.case.time.checkpoint_every,
+        every_seconds: job.case.time.checkpoint_seconds,
+        sink: Some(&sink),
+        resume: super::run::resume_bytes(&job.out, resume)?,
+    };
+    let (m, st) = th::run_controlled(&job.case, &job.progress, &control)?;
     let out = job.dir()?;
     out.write_records("trace.csv", &st.trace)?;
     out.write_records("periodic.csv", &st.periodic)?;
@@ -372,6 +379,9 @@ pub fn run(job: &Job) -> Result<i32> {
     if st.periodic.is_empty() {
         warnings.push("fewer than three mean crossings in the last periods: no periodic statistics".into());
     }
+    if !st.periodicity.periodic {
+        warnings.push(format!("uy(A) {}: no comparison with the published limit cycle", st.periodicity.verdict));
+    }
     if job.args.vtk {
         warnings.push("--vtk: the turek_hron kind has no VTK output yet".into());
     }
@@ -390,6 +400,7 @@ pub fn run(job: &Job) -> Result<i32> {
                 p.amplitude,
                 p.frequency_hz,
                 p.published_amplitude
+                    .filter(|_| st.periodicity.periodic)
                     .map(|a| format!(
                         " (published +- {a:.4e} [{}], {})",
                         p.published_frequency_hz.unwrap_or(f64::NAN),
@@ -414,7 +425,7 @@ pub fn run(job: &Job) -> Result<i32> {
         })
         .unwrap_or_default();
     println!(
-        "{} level {}, start {}, {} steps of {} s to t = {:.3} s{}: {}{}; {:.3} s/step",
+        "{} level {}, start {}, {} steps of {} s to t = {:.3} s{}: {}{}{}; {:.3} s/step",
         test_name(&job.case),
         st.level,
         st.start.name(),
@@ -423,10 +434,11 @@ pub fn run(job: &Job) -> Result<i32> {
         st.t_end_s,
         if st.stopped_early.is_some() { " (STOPPED EARLY)" } else { "" },
         if per.is_empty() { "no periodic statistics".to_string() } else { per },
+        if st.periodicity.periodic { String::new() } else { format!(" ({})", st.periodicity.verdict) },
         growth,
         st.seconds_per_step
     );
-    Ok(if st.stopped_early.is_some() { 1 } else { 0 })
+    Ok(super::run::run_exit(st.stopped_early.is_some(), st.interrupted))
 }
 
 /// `velum validate turek-hron-convergence`.

@@ -22,6 +22,22 @@
 //! One sparse LU per iteration; the symbolic factorisation is the caller's and
 //! is reused. Every linear solve is checked by its residual because faer does
 //! not flag singular matrices.
+//!
+//! Simplified Newton ([`solve_kept`], the time stepper's default): the LU of
+//! the Newton matrix J_F(q*) at some earlier iterate q* (of this solve or of an
+//! earlier one, e.g. the previous time step) is kept in a [`KeptMatrix`], and
+//!
+//!   J_F(q*) dq = -F(q_k),   q_{k+1} = q_k + dq
+//!
+//! costs one residual assembly and one pair of triangular solves. The
+//! iteration contracts linearly with rate rho_k = ||F(q_{k+1})|| / ||F(q_k)||
+//! (about ||I - J_F(q*)^-1 J_F(q_k)||); when rho_k exceeds `refactor_rate`, or
+//! a step raises the residual by more than `max_growth`, or a linear solve
+//! fails its check, J_F is assembled and factorised afresh at the current
+//! iterate and the solve continues as full Newton from there (with step
+//! halving on growth). The convergence tests are those of [`solve`], with the
+//! round-off floor from the kept matrix's ||J||_inf. Every assembly,
+//! factorisation and solve is counted ([`SolveCounts`]).
 
 use super::linear::{SparseLu, SymbolicFactor};
 use super::max_norm;
@@ -102,6 +118,46 @@ pub struct NewtonReport {
     pub residual_floor: f64,
     pub assembly_seconds: f64,
     pub lu_seconds: f64,
+    /// Residual and Jacobian assemblies, factorisations and solves of this solve.
+    pub counts: SolveCounts,
+}
+
+/// How often the expensive parts ran.
+#[derive(Debug, Clone, Copy, Serialize, serde::Deserialize, Default, PartialEq, Eq)]
+pub struct SolveCounts {
+    /// Residual assemblies (an assembly of residual and Jacobian counts in both).
+    pub residual_assemblies: usize,
+    pub jacobian_assemblies: usize,
+    /// Numeric LU factorisations.
+    pub factorisations: usize,
+    /// Solves with a factorisation (pairs of triangular solves).
+    pub solves: usize,
+}
+
+impl SolveCounts {
+    /// Add another solve's counts.
+    pub fn add(&mut self, o: &SolveCounts) {
+        self.residual_assemblies += o.residual_assemblies;
+        self.jacobian_assemblies += o.jacobian_assemblies;
+        self.factorisations += o.factorisations;
+        self.solves += o.solves;
+    }
+}
+
+/// ||J||_inf (largest row sum of |J|) of values on the factor's pattern.
+fn row_norm(sym: &SymbolicFactor, jac: &[f64]) -> f64 {
+    let pat = &sym.pattern;
+    let cp = pat.col_ptr();
+    let ri = pat.row_idx();
+    let mut rows = vec![0.0f64; pat.nrows()];
+    if jac.len() == ri.len() {
+        for j in 0..pat.ncols() {
+            for k in cp[j]..cp[j + 1] {
+                rows[ri[k]] += jac[k].abs();
+            }
+        }
+    }
+    rows.iter().cloned().fold(0.0, f64::max)
 }
 
 /// Solve F(q) = 0 from the initial guess in `q` (overwritten).
@@ -117,6 +173,8 @@ pub fn solve(f: &dyn Nonlinear, q: &mut [f64], sym: &SymbolicFactor, lu: &mut Sp
     loop {
         let t0 = std::time::Instant::now();
         f.residual_and_jacobian(q, &mut r, &mut jac)?;
+        rep.counts.residual_assemblies += 1;
+        rep.counts.jacobian_assemblies += 1;
         rep.assembly_seconds += t0.elapsed().as_secs_f64();
         rnorm = max_norm(&r);
         if first {
@@ -127,20 +185,7 @@ pub fn solve(f: &dyn Nonlinear, q: &mut [f64], sym: &SymbolicFactor, lu: &mut Sp
         if !rnorm.is_finite() {
             return Err(VelumError::not_converged("Newton", format!("residual not finite after {} iterations", rep.iterations)));
         }
-        let floor = {
-            let pat = &sym.pattern;
-            let cp = pat.col_ptr();
-            let ri = pat.row_idx();
-            let mut rows = vec![0.0f64; n];
-            if jac.len() == ri.len() {
-                for j in 0..pat.ncols() {
-                    for k in cp[j]..cp[j + 1] {
-                        rows[ri[k]] += jac[k].abs();
-                    }
-                }
-            }
-            100.0 * f64::EPSILON * rows.iter().cloned().fold(0.0, f64::max) * max_norm(q).max(1.0)
-        };
+        let floor = 100.0 * f64::EPSILON * row_norm(sym, &jac) * max_norm(q).max(1.0);
         rep.residual_floor = floor;
         // The floor counts only for a residual not above the initial one: a
         // diverging iterate has a huge ||J|| ||q|| and so a huge floor (an
@@ -163,6 +208,8 @@ pub fn solve(f: &dyn Nonlinear, q: &mut [f64], sym: &SymbolicFactor, lu: &mut Sp
         lu.factor(&jac)?;
         let mut dq: Vec<f64> = r.iter().map(|x| -x).collect();
         let lres = lu.checked_solve(&mut dq)?;
+        rep.counts.factorisations += 1;
+        rep.counts.solves += 1;
         rep.lu_seconds += t1.elapsed().as_secs_f64();
         rep.linear_residual_max = rep.linear_residual_max.max(lres);
         if !(lres <= s.linear_check) {
@@ -179,6 +226,7 @@ pub fn solve(f: &dyn Nonlinear, q: &mut [f64], sym: &SymbolicFactor, lu: &mut Sp
                 qtrial[i] = q[i] + alpha * dq[i];
             }
             f.residual(&qtrial, &mut rtrial)?;
+            rep.counts.residual_assemblies += 1;
             let rt = max_norm(&rtrial);
             if rt.is_finite() && (rt < s.max_growth * rnorm || h == s.max_halvings || rnorm <= 10.0 * s.tol * rep.initial_residual) {
                 accepted = rt.is_finite();
@@ -203,6 +251,183 @@ pub fn solve(f: &dyn Nonlinear, q: &mut [f64], sym: &SymbolicFactor, lu: &mut Sp
             rep.converged = true;
             rep.converged_by = "step".into();
             return Ok(rep);
+        }
+    }
+}
+
+/// The factorised Newton matrix a simplified Newton iteration keeps.
+pub struct KeptMatrix {
+    pub lu: SparseLu<f64>,
+    /// Whether `lu` holds a factorisation usable for the current problem.
+    pub valid: bool,
+    /// ||J||_inf of the factorised matrix (for the round-off floor).
+    pub row_norm: f64,
+    /// The iterate at which the factorised matrix was assembled (a restart
+    /// rebuilds the identical matrix from it).
+    pub origin: Vec<f64>,
+}
+
+impl KeptMatrix {
+    /// Storage for the factor's pattern, holding no factorisation yet.
+    pub fn new(sym: &SymbolicFactor) -> Self {
+        KeptMatrix { lu: SparseLu::new(sym), valid: false, row_norm: 0.0, origin: Vec::new() }
+    }
+}
+
+/// Assemble F and J_F at q and factorise J_F into `km` (F goes into `r`).
+pub fn refresh(
+    f: &dyn Nonlinear,
+    q: &[f64],
+    sym: &SymbolicFactor,
+    km: &mut KeptMatrix,
+    r: &mut Vec<f64>,
+    rep: &mut NewtonReport,
+) -> Result<()> {
+    let mut jac = Vec::new();
+    let t0 = std::time::Instant::now();
+    f.residual_and_jacobian(q, r, &mut jac)?;
+    rep.assembly_seconds += t0.elapsed().as_secs_f64();
+    rep.counts.residual_assemblies += 1;
+    rep.counts.jacobian_assemblies += 1;
+    let t1 = std::time::Instant::now();
+    km.valid = false;
+    km.lu.factor(&jac)?;
+    rep.lu_seconds += t1.elapsed().as_secs_f64();
+    rep.counts.factorisations += 1;
+    km.row_norm = row_norm(sym, &jac);
+    km.origin.clear();
+    km.origin.extend_from_slice(q);
+    km.valid = true;
+    Ok(())
+}
+
+/// Solve F(q) = 0 from the initial guess in `q` (overwritten) by simplified
+/// Newton with the matrix kept in `km` (see the module doc): refactorised only
+/// when the contraction rate exceeds `refactor_rate`, a step raises the
+/// residual, or a linear solve fails its check. On return `km` holds the
+/// matrix last used (valid for the next solve on the same problem family).
+pub fn solve_kept(
+    f: &dyn Nonlinear,
+    q: &mut [f64],
+    sym: &SymbolicFactor,
+    km: &mut KeptMatrix,
+    s: &NewtonSettings,
+    refactor_rate: f64,
+) -> Result<NewtonReport> {
+    let n = f.n();
+    let mut rep = NewtonReport::default();
+    let mut r = Vec::with_capacity(n);
+    let t0 = std::time::Instant::now();
+    f.residual(q, &mut r)?;
+    rep.assembly_seconds += t0.elapsed().as_secs_f64();
+    rep.counts.residual_assemblies += 1;
+    let mut rnorm = max_norm(&r);
+    rep.initial_residual = rnorm;
+    rep.residual_history.push(rnorm);
+    let mut qtrial = vec![0.0; n];
+    let mut rtrial = Vec::with_capacity(n);
+    // the matrix was factorised at an iterate of this solve
+    let mut fresh = false;
+    loop {
+        if !rnorm.is_finite() {
+            return Err(VelumError::not_converged("Newton", format!("residual not finite after {} iterations", rep.iterations)));
+        }
+        if km.valid {
+            let floor = 100.0 * f64::EPSILON * km.row_norm * max_norm(q).max(1.0);
+            rep.residual_floor = floor;
+            let by_residual = rnorm <= s.tol * rep.initial_residual || rnorm <= s.atol;
+            if by_residual || (rnorm <= floor && rnorm <= rep.initial_residual) {
+                rep.converged = true;
+                rep.converged_by = if by_residual { "residual".into() } else { "round-off floor".into() };
+                return Ok(rep);
+            }
+        } else if rnorm <= s.tol * rep.initial_residual || rnorm <= s.atol {
+            rep.converged = true;
+            rep.converged_by = "residual".into();
+            return Ok(rep);
+        }
+        if rep.iterations >= s.max_iter {
+            return Err(VelumError::not_converged(
+                "Newton (simplified)",
+                format!("{} iterations, residual history {:?}", rep.iterations, rep.residual_history),
+            ));
+        }
+        if !km.valid {
+            refresh(f, q, sym, km, &mut r, &mut rep)?;
+            rnorm = max_norm(&r);
+            fresh = true;
+        }
+        let t1 = std::time::Instant::now();
+        let mut dq: Vec<f64> = r.iter().map(|x| -x).collect();
+        let lres = km.lu.checked_solve(&mut dq)?;
+        rep.lu_seconds += t1.elapsed().as_secs_f64();
+        rep.counts.solves += 1;
+        rep.linear_residual_max = rep.linear_residual_max.max(lres);
+        if !(lres <= s.linear_check) {
+            if !fresh {
+                km.valid = false;
+                continue;
+            }
+            return Err(VelumError::Singular {
+                what: "Newton linear solve".into(),
+                detail: format!("relative residual {lres:.3e} (Jacobian numerically singular?)"),
+            });
+        }
+        let mut alpha = 1.0;
+        let mut accepted = false;
+        let mut retry_fresh = false;
+        for h in 0..=s.max_halvings {
+            for i in 0..n {
+                qtrial[i] = q[i] + alpha * dq[i];
+            }
+            let t2 = std::time::Instant::now();
+            f.residual(&qtrial, &mut rtrial)?;
+            rep.assembly_seconds += t2.elapsed().as_secs_f64();
+            rep.counts.residual_assemblies += 1;
+            let rt = max_norm(&rtrial);
+            let ok = rt.is_finite() && rt < s.max_growth * rnorm;
+            if ok || rnorm <= 10.0 * s.tol * rep.initial_residual {
+                accepted = rt.is_finite();
+                break;
+            }
+            if !fresh {
+                // a kept matrix that sends the iterate astray: refactorise here
+                retry_fresh = true;
+                break;
+            }
+            if h == s.max_halvings {
+                accepted = rt.is_finite();
+                break;
+            }
+            alpha *= 0.5;
+            rep.halvings += 1;
+        }
+        if retry_fresh {
+            km.valid = false;
+            continue;
+        }
+        if !accepted {
+            return Err(VelumError::not_converged("Newton (simplified)", "step halving failed (residual not finite)"));
+        }
+        q.copy_from_slice(&qtrial);
+        std::mem::swap(&mut r, &mut rtrial);
+        rep.iterations += 1;
+        let rold = rnorm;
+        rnorm = max_norm(&r);
+        let dqn = alpha * max_norm(&dq);
+        rep.step_history.push(dqn);
+        rep.residual_history.push(rnorm);
+        if dqn <= s.step_tol * max_norm(q).max(1.0)
+            && rnorm <= rold
+            && rnorm <= (s.tol.sqrt() * rep.initial_residual).max(rep.residual_floor)
+        {
+            rep.converged = true;
+            rep.converged_by = "step".into();
+            return Ok(rep);
+        }
+        // contraction too slow for the kept matrix: a fresh one at the next iterate
+        if rnorm > refactor_rate * rold && !(rnorm <= s.tol * rep.initial_residual) {
+            km.valid = false;
         }
     }
 }

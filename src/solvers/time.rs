@@ -13,14 +13,142 @@
 //! * BDF2: r(q_{n+1}, (3 q_{n+1} - 4 q_n + q_{n-1}) / (2h); t_{n+1}) = 0;
 //!   Newton matrix K + 3/(2h) C. The first step is a midpoint step
 //!   (second order), so the start is consistent to second order.
+//!
+//! Each step's nonlinear system is solved by simplified Newton by default
+//! (`time.newton`): the factorised Newton matrix is kept across iterations and
+//! steps and refactorised only when the contraction rate exceeds
+//! `time.refactor_rate`, a step diverges, or the matrix's weights (dt, scheme)
+//! change ([`super::newton::solve_kept`]). A step that still fails is retried
+//! as 2^k substeps over the same interval (k <= `time.max_splits`).
+//! [`StepCounts`] records assemblies, factorisations and solves per run.
 
-use super::linear::{SparseLu, SymbolicFactor};
-use super::newton::{self, NewtonReport, NewtonSettings, Nonlinear};
+use super::linear::SymbolicFactor;
+use super::newton::{self, KeptMatrix, NewtonReport, NewtonSettings, Nonlinear, SolveCounts};
 use super::System;
 use crate::assembly::{Assembled, Want};
-use crate::case::TimeScheme;
-use crate::error::Result;
+use crate::case::{StepNewton, TimeScheme};
+use crate::error::{Result, VelumError};
 use faer::c64;
+use serde::{Deserialize, Serialize};
+
+/// Where the kept Newton matrix came from: the step problem (its key, start
+/// time t, size h, q_n and for BDF2 q_{n-1}) and the iterate it was assembled
+/// at. From it a restart rebuilds the very same matrix, so a resumed run
+/// repeats the uninterrupted one bit for bit.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct KeptOrigin {
+    pub key: MatrixKey,
+    pub t: f64,
+    pub h: f64,
+    pub qn: Vec<f64>,
+    pub qnm1: Option<Vec<f64>>,
+    pub q: Vec<f64>,
+}
+
+/// Everything of a [`Stepper`] a checkpoint needs besides the state q.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct StepperState {
+    pub t: f64,
+    pub dt: f64,
+    pub scheme: TimeScheme,
+    pub q_prev: Option<Vec<f64>>,
+    pub steps_taken: usize,
+    pub total_newton_iterations: usize,
+    pub counts: StepCounts,
+    pub kept: Option<KeptOrigin>,
+    /// The initial step size (what the case asked for).
+    pub dt0: f64,
+    /// The size of the last step.
+    pub last_h: f64,
+    /// Accepted states before the current one (error control's predictor).
+    pub past: Vec<(f64, Vec<f64>)>,
+}
+
+/// What the steps of a run cost: assemblies, factorisations and solves, and
+/// the steps retried as substeps.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, Default, PartialEq, Eq)]
+pub struct StepCounts {
+    pub steps: usize,
+    pub newton_iterations: usize,
+    #[serde(flatten)]
+    pub solve: SolveCounts,
+    /// Steps whose Newton iteration failed and that were retried as substeps.
+    pub split_steps: usize,
+    /// Substeps taken by those retries.
+    pub substeps: usize,
+    /// Error-controlled steps rejected (error above time.tol, or Newton failed) and retried smaller.
+    pub rejected_steps: usize,
+}
+
+/// Error control of the step size (`time.tol`, midpoint / theta).
+///
+/// Milne's device: the predictor p is the quadratic extrapolation of the last
+/// three accepted states (t_{n-2}, t_{n-1}, t_n) to t_{n+1} = t_n + h, whose
+/// error is E_p y''' with E_p = h (h + h_1)(h + h_1 + h_2)/6 (h_1, h_2 the
+/// previous steps); the midpoint/trapezoid rule's local error is C h^3 y'''
+/// with C = 1/12 (the z^3 term of (1 + z/2)/(1 - z/2) - e^z). So
+///
+///   LTE ~ C h^3 / (C h^3 + E_p) (q_{n+1} - p)   (= (q_{n+1} - p)/13 at a constant step),
+///
+/// measured per field f in the max norm relative to the field's scale
+/// s_f = max_i |q_i| over its differential unknowns: err = max_i |LTE_i| /
+/// (tol s_f(i)). A step with err > 1 (or whose Newton iteration fails) is
+/// rejected and retried with h 0.9 err^(-1/3) (at least 0.2 h; 0.25 h after a
+/// Newton failure). After an accepted step h grows to h min(2, 0.9 err^(-1/3))
+/// only when that factor is at least 1.5, and otherwise stays: a kept Newton
+/// matrix is valid for one h only, so h changes in few, large jumps. The first
+/// two steps (too few states for the predictor) are taken at the initial h
+/// without an estimate. The predictor is also the Newton iteration's start.
+#[derive(Debug, Clone, Copy)]
+pub struct ErrorControl {
+    pub tol: f64,
+    pub h_min: f64,
+    pub h_max: f64,
+}
+
+impl ErrorControl {
+    /// The error control of `time.tol` (None: fixed steps of `time.dt`).
+    pub fn of(t: &crate::case::TimeSection) -> Option<Self> {
+        t.tol.map(|tol| ErrorControl { tol, h_min: t.dt_min.unwrap_or(t.dt * 1e-6), h_max: t.dt_max.unwrap_or(t.dt * 64.0) })
+    }
+}
+
+/// What one error-controlled step did.
+#[derive(Debug, Clone, Copy, Serialize, Default)]
+pub struct AdaptiveStep {
+    pub h: f64,
+    /// The estimated local error over the tolerance (0 for the first two steps).
+    pub error: f64,
+    pub rejected: usize,
+}
+
+/// How the Newton matrix of a step is formed: the scheme's weights on K and
+/// C; a kept factorisation is valid only for the same weights.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum MatrixKey {
+    Theta { dt: f64, theta: f64 },
+    Bdf2 { dt: f64 },
+}
+
+/// Time-stepper settings beyond the scheme (`[time]`).
+#[derive(Debug, Clone, Copy)]
+pub struct StepSettings {
+    pub newton: StepNewton,
+    pub refactor_rate: f64,
+    pub max_splits: usize,
+}
+
+impl Default for StepSettings {
+    fn default() -> Self {
+        StepSettings { newton: StepNewton::Simplified, refactor_rate: 0.1, max_splits: 4 }
+    }
+}
+
+impl From<&crate::case::TimeSection> for StepSettings {
+    fn from(t: &crate::case::TimeSection) -> Self {
+        StepSettings { newton: t.newton, refactor_rate: t.refactor_rate, max_splits: t.max_splits }
+    }
+}
 
 /// A time stepper holding history and the reusable LU.
 pub struct Stepper {
@@ -28,44 +156,380 @@ pub struct Stepper {
     pub theta: f64,
     pub dt: f64,
     pub t: f64,
-    /// q_n (current) and q_{n-1} (BDF2)
+    /// q_{n-1} (BDF2 history; None before the first step).
     q_prev: Option<Vec<f64>>,
     sym: SymbolicFactor,
-    lu: SparseLu<f64>,
+    kept: KeptMatrix,
+    key: Option<MatrixKey>,
     pub newton: NewtonSettings,
+    pub settings: StepSettings,
     pub steps_taken: usize,
     pub total_newton_iterations: usize,
+    pub counts: StepCounts,
+    /// Why the last split step's full-size attempt failed.
+    pub last_split_reason: Option<String>,
+    origin: Option<KeptOrigin>,
+    /// The initial step size, the last step's size.
+    pub dt0: f64,
+    pub last_h: f64,
+    past: Vec<(f64, Vec<f64>)>,
 }
 
 impl Stepper {
     pub fn new(sys: &dyn System, scheme: TimeScheme, theta: f64, dt: f64, t0: f64, newton: NewtonSettings) -> Result<Self> {
+        Self::with_settings(sys, scheme, theta, dt, t0, newton, StepSettings::default())
+    }
+
+    /// A stepper with the case's `[time]` settings (Newton variant, splits).
+    pub fn with_settings(
+        sys: &dyn System,
+        scheme: TimeScheme,
+        theta: f64,
+        dt: f64,
+        t0: f64,
+        newton: NewtonSettings,
+        settings: StepSettings,
+    ) -> Result<Self> {
         let sym = SymbolicFactor::with_kind(sys.pattern(), newton.lu)?;
-        let lu = SparseLu::new(&sym);
+        let kept = KeptMatrix::new(&sym);
         let theta = match scheme {
             TimeScheme::Midpoint => 0.5,
             TimeScheme::Theta => theta,
             TimeScheme::Bdf2 => 0.5,
         };
-        Ok(Stepper { scheme, theta, dt, t: t0, q_prev: None, sym, lu, newton, steps_taken: 0, total_newton_iterations: 0 })
+        Ok(Stepper {
+            scheme,
+            theta,
+            dt,
+            t: t0,
+            q_prev: None,
+            sym,
+            kept,
+            key: None,
+            newton,
+            settings,
+            steps_taken: 0,
+            total_newton_iterations: 0,
+            counts: StepCounts::default(),
+            last_split_reason: None,
+            origin: None,
+            dt0: dt,
+            last_h: dt,
+            past: Vec::new(),
+        })
     }
 
-    /// Advance q (= q_n on entry, q_{n+1} on exit) by one step.
+    /// The stepper's state for a checkpoint.
+    pub fn state(&self) -> StepperState {
+        StepperState {
+            t: self.t,
+            dt: self.dt,
+            scheme: self.scheme,
+            q_prev: self.q_prev.clone(),
+            steps_taken: self.steps_taken,
+            total_newton_iterations: self.total_newton_iterations,
+            counts: self.counts,
+            kept: if self.kept.valid { self.origin.clone() } else { None },
+            dt0: self.dt0,
+            last_h: self.last_h,
+            past: self.past.clone(),
+        }
+    }
+
+    /// Continue from a checkpoint's state: history, counters and the kept
+    /// Newton matrix, rebuilt from its origin (the same assembly and
+    /// factorisation, so the continued run matches an uninterrupted one).
+    pub fn restore(&mut self, sys: &dyn System, st: StepperState) -> Result<()> {
+        if st.scheme != self.scheme || st.dt0.to_bits() != self.dt0.to_bits() {
+            return Err(VelumError::case(
+                "checkpoint",
+                format!(
+                    "was written by a {} run with dt = {}, not {} with dt = {}",
+                    st.scheme.name(),
+                    st.dt0,
+                    self.scheme.name(),
+                    self.dt0
+                ),
+            ));
+        }
+        self.dt = st.dt;
+        self.last_h = st.last_h;
+        self.past = st.past;
+        if st.q_prev.as_ref().is_some_and(|p| p.len() != sys.n_dofs()) {
+            return Err(VelumError::case("checkpoint", "its state does not have this mesh's number of unknowns"));
+        }
+        self.t = st.t;
+        self.q_prev = st.q_prev;
+        self.steps_taken = st.steps_taken;
+        self.total_newton_iterations = st.total_newton_iterations;
+        self.counts = st.counts;
+        self.kept.valid = false;
+        self.key = None;
+        if let Some(o) = st.kept {
+            if o.q.len() != sys.n_dofs() || o.qn.len() != sys.n_dofs() {
+                return Err(VelumError::case("checkpoint", "its kept matrix origin does not fit this mesh"));
+            }
+            let mut r = Vec::new();
+            let mut rep = NewtonReport::default();
+            match (o.key, o.qnm1.as_deref()) {
+                (MatrixKey::Bdf2 { dt }, Some(qnm1)) => {
+                    let prob = Bdf2Step { sys, t: o.t + o.h, dt, qn: &o.qn, qnm1 };
+                    newton::refresh(&prob, &o.q, &self.sym, &mut self.kept, &mut r, &mut rep)?;
+                }
+                (MatrixKey::Theta { dt, theta }, _) => {
+                    let prob = ThetaStep { sys, t: o.t + theta * o.h, dt, theta, qn: &o.qn };
+                    newton::refresh(&prob, &o.q, &self.sym, &mut self.kept, &mut r, &mut rep)?;
+                }
+                _ => return Err(VelumError::case("checkpoint", "kept BDF2 matrix without its q_{n-1}")),
+            }
+            self.key = Some(o.key);
+            self.origin = Some(o);
+        }
+        Ok(())
+    }
+
+    /// The history a restart needs besides q and t: q_{n-1} (BDF2).
+    pub fn history(&self) -> Option<&[f64]> {
+        self.q_prev.as_deref()
+    }
+
+    /// Restore the history of a checkpoint (q_{n-1}, or None).
+    pub fn set_history(&mut self, q_prev: Option<Vec<f64>>) {
+        self.q_prev = q_prev;
+    }
+
+    /// Solve one step problem with the stepper's Newton variant, keeping the
+    /// matrix for `key`.
+    fn solve(&mut self, prob: &dyn Nonlinear, key: MatrixKey, q: &mut [f64]) -> Result<NewtonReport> {
+        if self.key != Some(key) {
+            self.kept.valid = false;
+            self.key = Some(key);
+        }
+        match self.settings.newton {
+            StepNewton::Simplified => newton::solve_kept(prob, q, &self.sym, &mut self.kept, &self.newton, self.settings.refactor_rate),
+            StepNewton::Full => {
+                self.kept.valid = false;
+                newton::solve(prob, q, &self.sym, &mut self.kept.lu, &self.newton)
+            }
+        }
+    }
+
+    /// One step of size h from (t, qn) with the scheme (BDF2 when `qnm1` is
+    /// the state at t - h), the result in q.
+    fn attempt(&mut self, sys: &dyn System, t: f64, h: f64, qn: &[f64], qnm1: Option<&[f64]>, q: &mut [f64]) -> Result<NewtonReport> {
+        let key = match qnm1 {
+            Some(_) => MatrixKey::Bdf2 { dt: h },
+            None => MatrixKey::Theta { dt: h, theta: self.theta },
+        };
+        let rep = match qnm1 {
+            Some(qnm1) => {
+                let prob = Bdf2Step { sys, t: t + h, dt: h, qn, qnm1 };
+                self.solve(&prob, key, q)
+            }
+            None => {
+                let prob = ThetaStep { sys, t: t + self.theta * h, dt: h, theta: self.theta, qn };
+                self.solve(&prob, key, q)
+            }
+        };
+        // a matrix factorised in this attempt: remember its origin (checkpoints)
+        if self.kept.valid && rep.as_ref().is_ok_and(|r| r.counts.factorisations > 0) {
+            self.origin = Some(KeptOrigin { key, t, h, qn: qn.to_vec(), qnm1: qnm1.map(|v| v.to_vec()), q: self.kept.origin.clone() });
+        }
+        rep
+    }
+
+    /// Advance q (= q_n on entry, q_{n+1} on exit) by one step of dt.
+    ///
+    /// A step whose Newton iteration fails is retried as 2^k substeps of the
+    /// one-step scheme (midpoint / theta; k = 1 .. `max_splits`) over the same
+    /// interval, so the output times do not change; BDF2 resumes after it with
+    /// q_n as its q_{n-1}. If every split fails, the first failure is returned.
     pub fn step(&mut self, sys: &dyn System, q: &mut [f64]) -> Result<NewtonReport> {
         let qn = q.to_vec();
         let use_bdf2 = self.scheme == TimeScheme::Bdf2 && self.q_prev.is_some();
-        let rep = if use_bdf2 {
-            let qnm1 = self.q_prev.as_ref().unwrap();
-            let prob = Bdf2Step { sys, t: self.t + self.dt, dt: self.dt, qn: &qn, qnm1 };
-            newton::solve(&prob, q, &self.sym, &mut self.lu, &self.newton)?
-        } else {
-            let prob = ThetaStep { sys, t: self.t + self.theta * self.dt, dt: self.dt, theta: self.theta, qn: &qn };
-            newton::solve(&prob, q, &self.sym, &mut self.lu, &self.newton)?
+        let qnm1 = if use_bdf2 { self.q_prev.clone() } else { None };
+        let rep = match self.attempt(sys, self.t, self.dt, &qn, qnm1.as_deref(), q) {
+            Ok(rep) => rep,
+            Err(first) => {
+                q.copy_from_slice(&qn);
+                let mut done = None;
+                for k in 1..=self.settings.max_splits {
+                    let m = 1usize << k;
+                    let h = self.dt / m as f64;
+                    let mut qs = qn.clone();
+                    let mut total = NewtonReport::default();
+                    let mut ok = true;
+                    for j in 0..m {
+                        let qa = qs.clone();
+                        match self.attempt(sys, self.t + j as f64 * h, h, &qa, None, &mut qs) {
+                            Ok(r) => {
+                                total.iterations += r.iterations;
+                                total.counts.add(&r.counts);
+                                total.converged = true;
+                                total.converged_by = r.converged_by;
+                                total.initial_residual = total.initial_residual.max(r.initial_residual);
+                                total.residual_history.extend(r.residual_history);
+                            }
+                            Err(_) => {
+                                ok = false;
+                                break;
+                            }
+                        }
+                    }
+                    if ok {
+                        self.counts.split_steps += 1;
+                        self.counts.substeps += m;
+                        self.last_split_reason = Some(format!("t = {:.6}: {first}; done as {m} substeps", self.t));
+                        q.copy_from_slice(&qs);
+                        done = Some(total);
+                        break;
+                    }
+                }
+                match done {
+                    Some(r) => r,
+                    None => {
+                        q.copy_from_slice(&qn);
+                        return Err(match first {
+                            VelumError::NotConverged { what, detail } => VelumError::NotConverged {
+                                what,
+                                detail: format!("{detail} (also as up to {} substeps)", 1usize << self.settings.max_splits),
+                            },
+                            e => e,
+                        });
+                    }
+                }
+            }
         };
         self.q_prev = Some(qn);
         self.t += self.dt;
+        self.last_h = self.dt;
         self.steps_taken += 1;
         self.total_newton_iterations += rep.iterations;
+        self.counts.steps += 1;
+        self.counts.newton_iterations += rep.iterations;
+        self.counts.solve.add(&rep.counts);
         Ok(rep)
+    }
+
+    /// One error-controlled step ([`ErrorControl`]) of at most `h_cap` from
+    /// q (= q_n on entry, q_{n+1} on exit); `self.dt` is the step size it
+    /// proposes next.
+    pub fn step_adaptive(&mut self, sys: &dyn System, q: &mut [f64], ec: &ErrorControl, h_cap: f64) -> Result<AdaptiveStep> {
+        if self.scheme == TimeScheme::Bdf2 {
+            return Err(VelumError::case("time.tol", "error control is implemented for the midpoint and theta schemes, not bdf2"));
+        }
+        let qn = q.to_vec();
+        let n = qn.len();
+        let alg = sys.algebraic().to_vec();
+        let mut rejected = 0;
+        loop {
+            let h = self.dt.min(h_cap);
+            // predictor: Lagrange extrapolation through the last (up to) three states
+            let (p, n_nodes, h1, h2) = {
+                let mut nodes: Vec<(f64, &[f64])> = self.past.iter().map(|(t, v)| (*t, v.as_slice())).collect();
+                nodes.push((self.t, &qn));
+                let k0 = nodes.len().saturating_sub(3);
+                let nodes = &nodes[k0..];
+                let tn1 = self.t + h;
+                let mut p = vec![0.0; n];
+                for (a, (ta, va)) in nodes.iter().enumerate() {
+                    let mut w = 1.0;
+                    for (b, (tb, _)) in nodes.iter().enumerate() {
+                        if a != b {
+                            w *= (tn1 - tb) / (ta - tb);
+                        }
+                    }
+                    for i in 0..n {
+                        p[i] += w * va[i];
+                    }
+                }
+                let (h1, h2) = if nodes.len() >= 3 { (nodes[2].0 - nodes[1].0, nodes[1].0 - nodes[0].0) } else { (0.0, 0.0) };
+                (p, nodes.len(), h1, h2)
+            };
+            let mut qt = p.clone();
+            match self.attempt(sys, self.t, h, &qn, None, &mut qt) {
+                Err(e) => {
+                    rejected += 1;
+                    self.counts.rejected_steps += 1;
+                    self.dt = 0.25 * h;
+                    if self.dt < ec.h_min {
+                        return Err(VelumError::not_converged(
+                            "error-controlled step",
+                            format!(
+                                "at t = {:.6} the step fell below time.h_min = {:.3e} after a failed Newton iteration: {e}",
+                                self.t, ec.h_min
+                            ),
+                        ));
+                    }
+                    continue;
+                }
+                Ok(rep) => {
+                    let err = if n_nodes >= 3 {
+                        let c = h * h * h / 12.0;
+                        let ep = h * (h + h1) * (h + h1 + h2) / 6.0;
+                        let fac = c / (c + ep);
+                        let nf = sys.field_names().len().max(1);
+                        let mut scale = vec![0.0f64; nf];
+                        for i in 0..n {
+                            if !alg[i] {
+                                let f = sys.dof_field(i).min(nf - 1);
+                                scale[f] = scale[f].max(qt[i].abs());
+                            }
+                        }
+                        let mut e = 0.0f64;
+                        for i in 0..n {
+                            let f = sys.dof_field(i).min(nf - 1);
+                            if !alg[i] && scale[f] > 0.0 {
+                                e = e.max((fac * (qt[i] - p[i])).abs() / (ec.tol * scale[f]));
+                            }
+                        }
+                        e
+                    } else {
+                        0.0
+                    };
+                    if !(err <= 1.0) {
+                        rejected += 1;
+                        self.counts.rejected_steps += 1;
+                        let f = if err.is_finite() { (0.9 * err.powf(-1.0 / 3.0)).max(0.2) } else { 0.2 };
+                        self.dt = h * f;
+                        if self.dt < ec.h_min {
+                            return Err(VelumError::not_converged(
+                                "error-controlled step",
+                                format!(
+                                    "at t = {:.6} the step fell below time.h_min = {:.3e} (error {err:.2e} of time.tol)",
+                                    self.t, ec.h_min
+                                ),
+                            ));
+                        }
+                        continue;
+                    }
+                    q.copy_from_slice(&qt);
+                    self.past.push((self.t, qn.clone()));
+                    if self.past.len() > 2 {
+                        self.past.remove(0);
+                    }
+                    self.q_prev = Some(qn);
+                    self.t += h;
+                    self.last_h = h;
+                    self.steps_taken += 1;
+                    self.total_newton_iterations += rep.iterations;
+                    self.counts.steps += 1;
+                    self.counts.newton_iterations += rep.iterations;
+                    self.counts.solve.add(&rep.counts);
+                    let ratio = if n_nodes < 3 {
+                        1.0
+                    } else if err > 0.0 {
+                        0.9 * err.powf(-1.0 / 3.0)
+                    } else {
+                        2.0
+                    };
+                    if h >= self.dt && ratio >= 1.5 {
+                        self.dt = (h * ratio.min(2.0)).min(ec.h_max);
+                    }
+                    return Ok(AdaptiveStep { h, error: err, rejected });
+                }
+            }
+        }
     }
 
     /// The rate dq/dt at the end of the last step as the scheme defines it
@@ -73,7 +537,7 @@ impl Stepper {
     pub fn rate(&self, q: &[f64]) -> Vec<f64> {
         match &self.q_prev {
             None => vec![0.0; q.len()],
-            Some(p) => q.iter().zip(p).map(|(a, b)| (a - b) / self.dt).collect(),
+            Some(p) => q.iter().zip(p).map(|(a, b)| (a - b) / self.last_h).collect(),
         }
     }
 }

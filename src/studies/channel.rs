@@ -28,7 +28,7 @@ use crate::solvers::continuation::{continue_to, solve_here, ContinuationReport, 
 use crate::solvers::eigen::{multi_shift, EigenPair, EigenSettings};
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::NewtonSettings;
-use crate::solvers::time::Stepper;
+use crate::solvers::time::{StepCounts, StepSettings, Stepper};
 use crate::solvers::System;
 use faer::c64;
 use serde::Serialize;
@@ -181,6 +181,8 @@ pub struct ChannelRun {
     pub steps: usize,
     pub ramp_time: f64,
     pub newton_iterations_mean: f64,
+    /// Assemblies, factorisations and solves of the run.
+    pub counts: StepCounts,
     pub total_seconds: f64,
     pub seconds_per_step: f64,
     #[serde(rename = "final")]
@@ -212,7 +214,7 @@ pub fn run(case: &Case, progress: &dyn Progress) -> Result<(ChannelFlow, Channel
         q
     };
     progress.start("run", tc.steps as u64);
-    let mut st = Stepper::new(&ch, tc.scheme, tc.theta, tc.dt, 0.0, ns)?;
+    let mut st = Stepper::with_settings(&ch, tc.scheme, tc.theta, tc.dt, 0.0, ns, StepSettings::from(tc))?;
     let z = vec![0.0; q.len()];
     let f0 = ch.plate_force(0.0, &q, &z);
     let mut trace =
@@ -240,6 +242,7 @@ pub fn run(case: &Case, progress: &dyn Progress) -> Result<(ChannelFlow, Channel
         steps: tc.steps,
         ramp_time: ramp,
         newton_iterations_mean: st.total_newton_iterations as f64 / tc.steps as f64,
+        counts: st.counts,
         total_seconds: total,
         seconds_per_step: total / tc.steps as f64,
         last,

@@ -15,7 +15,7 @@ use crate::models::{InVacuoModel, ModeKind};
 use crate::solvers::eigen::{multi_shift, EigenPair, EigenSettings};
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::{self, NewtonSettings};
-use crate::solvers::time::{SteadyProblem, Stepper};
+use crate::solvers::time::{SteadyProblem, StepCounts, StepSettings, Stepper};
 use faer::c64;
 use serde::Serialize;
 use std::time::Instant;
@@ -147,6 +147,8 @@ pub struct RunResult {
     pub energy_drift: f64,
     pub initial_energy: f64,
     pub newton_iterations_mean: f64,
+    /// Assemblies, factorisations and solves of the run.
+    pub counts: StepCounts,
     pub seconds_per_step: f64,
     pub total_seconds: f64,
     pub initial_tip: [f64; 2],
@@ -167,7 +169,7 @@ pub fn run(model: &mut dyn InVacuoModel, case: &Case, progress: &dyn Progress, n
     model.set_load_factor(0.0);
     let ns = NewtonSettings::of(case);
     let tc = &case.time;
-    let mut stepper = Stepper::new(&*model, tc.scheme, tc.theta, tc.dt, 0.0, ns)?;
+    let mut stepper = Stepper::with_settings(&*model, tc.scheme, tc.theta, tc.dt, 0.0, ns, StepSettings::from(tc))?;
     let (k0, s0) = model.energy(&q);
     let e0 = k0 + s0;
     let tip0 = model.tip(&q);
@@ -216,6 +218,7 @@ pub fn run(model: &mut dyn InVacuoModel, case: &Case, progress: &dyn Progress, n
         energy_drift: drift,
         initial_energy: e0,
         newton_iterations_mean: stepper.total_newton_iterations as f64 / steps_done.max(1) as f64,
+        counts: stepper.counts,
         seconds_per_step: total / steps_done.max(1) as f64,
         total_seconds: total,
         initial_tip: tip0,

@@ -36,6 +36,7 @@ pub mod channel;
 pub mod check;
 pub mod fsi;
 pub mod invacuo;
+pub mod run_control;
 pub mod turek_hron;
 pub mod validation;
 

@@ -42,6 +42,7 @@
 //!   check-jacobian` compares K and C with finite differences.
 
 use crate::analysis::fit::Fit;
+use crate::analysis::periodic::{periodicity, Periodicity, PeriodicityTest};
 use crate::analysis::window::fit_with_halves;
 use crate::assembly::{Assembled, Want};
 use crate::case::{Case, TimeScheme, TurekHronModel, TurekHronStart, TurekHronTest};
@@ -60,10 +61,11 @@ use crate::solvers::jacobian_check::wiggle;
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::NewtonSettings;
 use crate::solvers::onset::{onset_newton, OnsetNewton, OnsetSettings, OnsetStart};
-use crate::solvers::time::{discrete_eigenvalue, Stepper};
+use crate::solvers::time::{discrete_eigenvalue, ErrorControl, StepCounts, StepSettings, Stepper};
 use crate::solvers::track::{track as track_branches, TrackResult, TrackSettings};
 use crate::solvers::System;
 use crate::studies::check::CheckSettings;
+use crate::studies::run_control::{Checkpoint, CheckpointClock, CheckpointHeader, RunControl};
 use faer::c64;
 use serde::Serialize;
 use std::f64::consts::PI;
@@ -931,7 +933,7 @@ pub fn track(case: &Case, progress: &dyn Progress) -> Result<(TurekHronFsi, Trac
 // ---------------------------------------------------------------- run
 
 /// One sample of a transient [SI units: s, m, N/m].
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy, Serialize, serde::Deserialize)]
 pub struct TraceRow {
     pub t: f64,
     pub ux: f64,
@@ -1016,15 +1018,27 @@ pub struct RunStudy {
     pub steps_done: usize,
     pub t_end_s: f64,
     pub stopped_early: Option<String>,
+    /// The signal that stopped the run (a checkpoint was written), if any.
+    pub interrupted: Option<&'static str>,
+    /// The step the run was resumed from (`--resume`), if any.
+    pub resumed_from_step: Option<usize>,
+    pub checkpoints_written: usize,
     /// Base state of the eigenvector start.
     pub base: Option<TurekHronObservables>,
     pub growth: Option<GrowthCheck>,
+    /// Whether uy(A) has settled to a periodic oscillation (successive periods
+    /// agree in amplitude and period); the published comparison is made only then.
+    pub periodicity: Periodicity,
     /// Statistics of the last period (window: the last `periodic_window_s` seconds).
     pub periodic: Vec<Periodic>,
     pub periodic_window_s: f64,
     pub published: Option<PublishedPeriodic>,
     pub forces_note: &'static str,
     pub newton_iterations_mean: f64,
+    /// Assemblies, factorisations and solves of the run.
+    pub counts: StepCounts,
+    /// The last step that had to be split into substeps, and why.
+    pub last_split: Option<String>,
     pub seconds_per_step: f64,
     pub base_state_seconds: f64,
     pub total_seconds: f64,
@@ -1038,6 +1052,13 @@ pub const LINEAR_GROWTH_LIMIT: f64 = 20.0;
 
 /// Integrate the case's transient.
 pub fn run(case: &Case, progress: &dyn Progress) -> Result<(TurekHronFsi, RunStudy)> {
+    run_controlled(case, progress, &RunControl::default())
+}
+
+/// [`run`] with checkpoints, resume and interruption ([`RunControl`]); the
+/// checkpoint's payload is the trace so far.
+pub fn run_controlled(case: &Case, progress: &dyn Progress, control: &RunControl) -> Result<(TurekHronFsi, RunStudy)> {
+    let resume = control.resume_as::<Vec<TraceRow>>(case)?;
     let t_all = Instant::now();
     let setup = TurekHronSetup::from_case(case)?;
     let th = case.turek_hron.as_ref().ok_or_else(|| VelumError::case("turek_hron", "section [turek_hron] is required"))?;
@@ -1076,7 +1097,7 @@ pub fn run(case: &Case, progress: &dyn Progress) -> Result<(TurekHronFsi, RunStu
         }
     };
     let base_state_seconds = tb0.elapsed().as_secs_f64();
-    let mut stepper = Stepper::new(&m, tc.scheme, tc.theta, dt, 0.0, ns)?;
+    let mut stepper = Stepper::with_settings(&m, tc.scheme, tc.theta, dt, 0.0, ns, StepSettings::from(tc))?;
     let sample = |t: f64, q: &[f64], qd: &[f64]| -> TraceRow {
         let a = m.displacement_a(q);
         let f = m.forces(t, q, qd);
@@ -1086,23 +1107,66 @@ pub fn run(case: &Case, progress: &dyn Progress) -> Result<(TurekHronFsi, RunStu
     let mut trace = vec![sample(0.0, &q, &zeros)];
     let mut stopped = None;
     let mut steps_done = 0;
+    let mut interrupted = None;
+    let resumed_from_step = resume.as_ref().map(|c| c.header.step);
+    if let Some(c) = resume {
+        if c.q.len() != q.len() {
+            return Err(VelumError::case("--resume", "the checkpoint's state does not have this mesh's number of unknowns"));
+        }
+        stepper.restore(&m, c.stepper)?;
+        q = c.q;
+        trace = c.payload;
+        steps_done = c.header.step;
+    }
+    let mut clock = CheckpointClock::new(control);
+    let checkpoint = |i: usize, q: &[f64], stepper: &Stepper, trace: &Vec<TraceRow>| Checkpoint {
+        header: CheckpointHeader::of(case, i),
+        stepper: stepper.state(),
+        q: q.to_vec(),
+        payload: trace.clone(),
+    };
     progress.start("run", tc.steps as u64);
+    progress.inc(steps_done as u64);
     let t0 = Instant::now();
-    for i in 1..=tc.steps {
+    // fixed steps, or error-controlled ones to the same end time (time.tol; steps in seconds)
+    let t_end = tc.steps as f64 * dt;
+    let control_err = ErrorControl::of(tc).map(|e| ErrorControl { tol: e.tol, h_min: e.h_min / ts, h_max: e.h_max / ts });
+    let finished = |i: usize, t: f64| match control_err {
+        None => i >= tc.steps,
+        Some(_) => t >= t_end * (1.0 - 1e-12),
+    };
+    let mut i = steps_done;
+    while !finished(i, stepper.t) {
+        i += 1;
+        if let Some(sig) = progress.interrupted() {
+            interrupted = Some(sig);
+            stopped = Some(format!("interrupted by {sig} after {} steps (t = {:.5} s)", i - 1, stepper.t * ts));
+            clock.write(control, &checkpoint(i - 1, &q, &stepper, &trace))?;
+            break;
+        }
         let qn = q.clone();
-        if let Err(e) = stepper.step(&m, &mut q) {
-            stopped = Some(format!("step {i} (t = {:.5} s) failed: {e}", (stepper.t + dt) * ts));
+        let stepped = match &control_err {
+            None => stepper.step(&m, &mut q).map(|_| ()),
+            Some(ec) => stepper.step_adaptive(&m, &mut q, ec, t_end - stepper.t).map(|_| ()),
+        };
+        if let Err(e) = stepped {
+            stopped = Some(format!("step {i} (t = {:.5} s) failed: {e}", (stepper.t + stepper.dt) * ts));
             break;
         }
         steps_done = i;
-        if i % tc.output_every == 0 || i == tc.steps {
-            let qd: Vec<f64> = q.iter().zip(&qn).map(|(a, b)| (a - b) / dt).collect();
+        let last = finished(i, stepper.t);
+        if i % tc.output_every == 0 || last {
+            let qd: Vec<f64> = q.iter().zip(&qn).map(|(a, b)| (a - b) / stepper.last_h).collect();
             trace.push(sample(stepper.t, &q, &qd));
+        }
+        if clock.due(i) || last {
+            clock.write(control, &checkpoint(i, &q, &stepper, &trace))?;
         }
         progress.inc(1);
     }
     progress.finish();
     let run_seconds = t0.elapsed().as_secs_f64();
+    let steps_run = steps_done - resumed_from_step.unwrap_or(0);
     let t_end_s = stepper.t * ts;
     // growth of the eigenvector start (linear part of the trace)
     let growth = eig.as_ref().zip(base.as_ref()).map(|(f, b)| {
@@ -1133,6 +1197,9 @@ pub fn run(case: &Case, progress: &dyn Progress) -> Result<(TurekHronFsi, RunStu
     let period_guess = published.map(|p| 1.0 / p.uy_frequency).unwrap_or(0.5);
     let window = (3.0 * period_guess).min(0.5 * t_end_s);
     let tt: Vec<f64> = trace.iter().map(|r| r.t).collect();
+    let uy: Vec<f64> = trace.iter().map(|r| r.uy).collect();
+    let periodicity = periodicity(&tt, &uy, PeriodicityTest::default());
+    let compare = periodicity.periodic;
     let mut periodic = Vec::new();
     for (name, unit, col) in [
         ("ux(A)", "m", (|r: &TraceRow| r.ux) as fn(&TraceRow) -> f64),
@@ -1160,8 +1227,8 @@ pub fn run(case: &Case, progress: &dyn Progress) -> Result<(TurekHronFsi, RunStu
                 published_mean: pm,
                 published_amplitude: pa,
                 published_frequency_hz: pf,
-                relative_error_amplitude: pa.map(|p| amp / p - 1.0),
-                relative_error_frequency: pf.map(|p| freq / p - 1.0),
+                relative_error_amplitude: pa.filter(|_| compare).map(|p| amp / p - 1.0),
+                relative_error_frequency: pf.filter(|_| compare).map(|p| freq / p - 1.0),
             });
         }
     }
@@ -1176,14 +1243,20 @@ pub fn run(case: &Case, progress: &dyn Progress) -> Result<(TurekHronFsi, RunStu
         steps_done,
         t_end_s,
         stopped_early: stopped,
+        interrupted,
+        resumed_from_step,
+        checkpoints_written: clock.written,
         base,
         growth,
+        periodicity,
         periodic,
         periodic_window_s: window,
         published,
         forces_note: "drag and lift at the end of each step with the step's rate (q_{n+1} - q_n)/dt in the fluid inertia (first order in dt for that term)",
         newton_iterations_mean: stepper.total_newton_iterations as f64 / steps_done.max(1) as f64,
-        seconds_per_step: run_seconds / steps_done.max(1) as f64,
+        counts: stepper.counts,
+        last_split: stepper.last_split_reason.clone(),
+        seconds_per_step: run_seconds / steps_run.max(1) as f64,
         base_state_seconds,
         total_seconds: t_all.elapsed().as_secs_f64(),
         trace,

@@ -21,4 +21,7 @@ pub use eigen::{
     FsiEigen, FsiPair, PairLabel, ShiftSummary, Stability, STRUCTURAL_SHARE,
 };
 pub use onset::{accurate_onset, onset, track_fsi, AccurateOnset, FsiTrack, LevelOnset};
-pub use transient::{initial_state, run_fsi, run_fsi_with, FsiRun, SnapshotPlan, StartState, Trace, TraceRow, FIT_SKIP_PERIODS};
+pub use transient::{
+    initial_state, run_fsi, run_fsi_controlled, run_fsi_with, FsiRun, FsiRunPayload, SnapshotPlan, StartState, Trace, TraceRow,
+    FIT_SKIP_PERIODS,
+};

@@ -13,6 +13,7 @@
 //! state; E_{n+1} - E_n = P dt closes exactly for the midpoint rule.
 
 use crate::analysis::fit::Fit;
+use crate::analysis::periodic::{periodicity, Periodicity, PeriodicityTest};
 use crate::analysis::window::{fit_trace, fit_window, fit_with_halves, FitWindow};
 use crate::case::{Case, FsiStart, TimeScheme};
 use crate::error::{Result, VelumError};
@@ -22,8 +23,9 @@ use crate::physics::loads::{cantilever_mode, cantilever_mode_slope};
 use crate::solvers::eigen::EigenSettings;
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::NewtonSettings;
-use crate::solvers::time::{discrete_eigenvalue, Stepper};
+use crate::solvers::time::{discrete_eigenvalue, ErrorControl, StepCounts, StepSettings, Stepper};
 use crate::solvers::System;
+use crate::studies::run_control::{Checkpoint, CheckpointClock, CheckpointHeader, RunControl};
 use faer::c64;
 use serde::Serialize;
 use std::time::Instant;
@@ -38,7 +40,7 @@ use super::eigen::{fsi_eigen, fsi_shifts, FsiPair};
 pub const FIT_SKIP_PERIODS: f64 = 1.0;
 /// One sample of a transient: time, centreline tip, structure energies
 /// (structural units) and the fluid's work and power on the plate.
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy, Serialize, serde::Deserialize)]
 pub struct TraceRow {
     pub t: f64,
     pub tip_x: f64,
@@ -98,6 +100,14 @@ pub struct FsiRun {
     /// Steps completed (< steps if a step failed: see `stopped_early`).
     pub steps_done: usize,
     pub stopped_early: Option<String>,
+    /// The signal that stopped the run (a checkpoint was written), if any.
+    pub interrupted: Option<&'static str>,
+    /// The step the run was resumed from (`--resume`), if any.
+    pub resumed_from_step: Option<usize>,
+    /// Checkpoints written.
+    pub checkpoints_written: usize,
+    /// Whether the transverse tip motion has settled to a limit cycle.
+    pub periodicity: Periodicity,
     /// Damped-sinusoid fit of the transverse tip position on `fit_window`;
     /// `trustworthy` also requires the two halves of the window to agree.
     pub fit: Option<Fit>,
@@ -137,6 +147,10 @@ pub struct FsiRun {
     /// (E_final - E_initial) - W (structural units).
     pub energy_balance_residual: f64,
     pub newton_iterations_mean: f64,
+    /// Assemblies, factorisations and solves of the run.
+    pub counts: StepCounts,
+    /// The last step that had to be split into substeps, and why.
+    pub last_split: Option<String>,
     pub seconds_per_step: f64,
     pub total_seconds: f64,
     pub base_state_seconds: f64,
@@ -259,12 +273,27 @@ pub fn run_fsi(m: &mut Fsi, case: &Case, progress: &dyn Progress, n_snapshots: u
 /// trapezoid in time (BDF2 dissipates, so its balance is approximate).
 /// A step that fails ends the run early (`stopped_early`); the trace so far is kept.
 pub fn run_fsi_with(m: &mut Fsi, case: &Case, progress: &dyn Progress, plan: SnapshotPlan) -> Result<FsiRun> {
+    run_fsi_controlled(m, case, progress, plan, &RunControl::default())
+}
+
+/// What an FSI run's checkpoint holds besides the stepper and q.
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
+pub struct FsiRunPayload {
+    pub rows: Vec<TraceRow>,
+    pub work: f64,
+    pub p_end_prev: f64,
+    pub q_nm1: Option<Vec<f64>>,
+}
+
+/// [`run_fsi_with`] with checkpoints, resume and interruption ([`RunControl`]).
+pub fn run_fsi_controlled(m: &mut Fsi, case: &Case, progress: &dyn Progress, plan: SnapshotPlan, control: &RunControl) -> Result<FsiRun> {
+    let resume = control.resume_as::<FsiRunPayload>(case)?;
     let ns = NewtonSettings::from(&case.newton);
     let st = initial_state(m, case, &ns, progress)?;
     let (mut q, qbase) = (st.q, st.q_base);
     let tc = &case.time;
     let dt = tc.dt;
-    let mut stepper = Stepper::new(&*m, tc.scheme, tc.theta, dt, 0.0, ns)?;
+    let mut stepper = Stepper::with_settings(&*m, tc.scheme, tc.theta, dt, 0.0, ns, StepSettings::from(tc))?;
     let theta = stepper.theta;
     let alg: Vec<bool> = m.algebraic().to_vec();
     let tip_base = m.tip(&qbase);
@@ -291,42 +320,89 @@ pub fn run_fsi_with(m: &mut Fsi, case: &Case, progress: &dyn Progress, plan: Sna
     let mut q_nm1: Option<Vec<f64>> = None;
     let mut stopped = None;
     let mut steps_done = 0;
+    let mut interrupted = None;
+    let resumed_from_step = resume.as_ref().map(|c| c.header.step);
+    if let Some(c) = resume {
+        if c.q.len() != q.len() {
+            return Err(VelumError::case("--resume", "the checkpoint's state does not have this mesh's number of unknowns"));
+        }
+        stepper.restore(&*m, c.stepper)?;
+        q = c.q;
+        trace.rows = c.payload.rows;
+        work = c.payload.work;
+        p_end_prev = c.payload.p_end_prev;
+        q_nm1 = c.payload.q_nm1;
+        steps_done = c.header.step;
+        snaps.clear();
+    }
+    let mut clock = CheckpointClock::new(control);
+    let checkpoint =
+        |i: usize, q: &[f64], stepper: &Stepper, trace: &Trace, work: f64, p_end_prev: f64, q_nm1: &Option<Vec<f64>>| Checkpoint {
+            header: CheckpointHeader::of(case, i),
+            stepper: stepper.state(),
+            q: q.to_vec(),
+            payload: FsiRunPayload { rows: trace.rows.clone(), work, p_end_prev, q_nm1: q_nm1.clone() },
+        };
     let t0 = Instant::now();
-    for i in 1..=tc.steps {
-        let qn = q.clone();
-        if let Err(e) = stepper.step(&*m, &mut q) {
-            q = qn;
-            stopped = Some(format!("step {i} (t = {:.5}) failed: {e}", stepper.t + dt));
+    // fixed steps, or error-controlled ones to the same end time (time.tol)
+    let t_end = tc.steps as f64 * dt;
+    let control_err = ErrorControl::of(tc);
+    let finished = |i: usize, t: f64| match control_err {
+        None => i >= tc.steps,
+        Some(_) => t >= t_end * (1.0 - 1e-12),
+    };
+    let mut i = steps_done;
+    while !finished(i, stepper.t) {
+        i += 1;
+        if let Some(sig) = progress.interrupted() {
+            interrupted = Some(sig);
+            stopped = Some(format!("interrupted by {sig} after {} steps (t = {:.5})", i - 1, stepper.t));
+            clock.write(control, &checkpoint(i - 1, &q, &stepper, &trace, work, p_end_prev, &q_nm1))?;
             break;
         }
+        let qn = q.clone();
+        let stepped = match &control_err {
+            None => stepper.step(&*m, &mut q).map(|_| ()),
+            Some(ec) => stepper.step_adaptive(&*m, &mut q, ec, t_end - stepper.t).map(|_| ()),
+        };
+        if let Err(e) = stepped {
+            q = qn;
+            stopped = Some(format!("step {i} (t = {:.5}) failed: {e}", stepper.t + stepper.dt));
+            break;
+        }
+        let h = stepper.last_h;
         steps_done = i;
         let t1 = stepper.t;
+        let last = finished(i, t1);
         let bdf = tc.scheme == TimeScheme::Bdf2 && q_nm1.is_some();
         let p = if bdf {
             let qm1 = q_nm1.as_ref().unwrap();
-            let qd: Vec<f64> = (0..q.len()).map(|j| (3.0 * q[j] - 4.0 * qn[j] + qm1[j]) / (2.0 * dt)).collect();
+            let qd: Vec<f64> = (0..q.len()).map(|j| (3.0 * q[j] - 4.0 * qn[j] + qm1[j]) / (2.0 * h)).collect();
             let pe = m.fluid_power(t1, &q, &qd)?;
-            work += 0.5 * dt * (p_end_prev + pe);
+            work += 0.5 * h * (p_end_prev + pe);
             p_end_prev = pe;
             pe
         } else {
-            let qd: Vec<f64> = q.iter().zip(&qn).map(|(a, b)| (a - b) / dt).collect();
+            let qd: Vec<f64> = q.iter().zip(&qn).map(|(a, b)| (a - b) / h).collect();
             let qt: Vec<f64> = (0..q.len()).map(|j| if alg[j] { q[j] } else { theta * q[j] + (1.0 - theta) * qn[j] }).collect();
-            let pm = m.fluid_power(t1 - (1.0 - theta) * dt, &qt, &qd)?;
-            work += pm * dt;
+            let pm = m.fluid_power(t1 - (1.0 - theta) * h, &qt, &qd)?;
+            work += pm * h;
             if tc.scheme == TimeScheme::Bdf2 {
                 p_end_prev = m.fluid_power(t1, &q, &qd)?;
             }
             pm
         };
         q_nm1 = Some(qn);
-        if i % tc.output_every == 0 || i == tc.steps {
+        if i % tc.output_every == 0 || last {
             let tip = m.tip(&q);
             let (k, s) = m.structure_energy(&q);
             trace.rows.push(row(t1, tip, k, s, work, p));
         }
         if plan.every > 0 && i % plan.every == 0 && t1 >= plan.from_time - 1e-12 {
             snaps.push((t1, q.clone()));
+        }
+        if clock.due(i) || last {
+            clock.write(control, &checkpoint(i, &q, &stepper, &trace, work, p_end_prev, &q_nm1))?;
         }
         progress.inc(1);
     }
@@ -347,6 +423,7 @@ pub fn run_fsi_with(m: &mut Fsi, case: &Case, progress: &dyn Progress, plan: Sna
     } else {
         (None, None, None, "no fit: empty window".to_string())
     };
+    let periodicity = periodicity(&tt, &ty, PeriodicityTest::default());
     let ia = tt.iter().position(|&x| x >= 2.0 * m.ramp_time).unwrap_or(tt.len());
     let fit_all = fit_trace(&tt[ia..], &ty[ia..], tip_base[1]).0;
     // over the whole run, the initial state included
@@ -371,6 +448,10 @@ pub fn run_fsi_with(m: &mut Fsi, case: &Case, progress: &dyn Progress, plan: Sna
         steps: tc.steps,
         steps_done,
         stopped_early: stopped,
+        interrupted,
+        resumed_from_step,
+        checkpoints_written: clock.written,
+        periodicity,
         fit,
         fit_window: window,
         fit_method,
@@ -396,7 +477,9 @@ pub fn run_fsi_with(m: &mut Fsi, case: &Case, progress: &dyn Progress, plan: Sna
         energy_balance_error: balance,
         energy_balance_residual: residual,
         newton_iterations_mean: stepper.total_newton_iterations as f64 / steps_done.max(1) as f64,
-        seconds_per_step: total / steps_done.max(1) as f64,
+        counts: stepper.counts,
+        last_split: stepper.last_split_reason.clone(),
+        seconds_per_step: total / (steps_done - resumed_from_step.unwrap_or(0)).max(1) as f64,
         total_seconds: total,
         base_state_seconds: st.seconds,
         unknowns: m.n_dofs(),

@@ -1,0 +1,134 @@
+//! Checkpoints and interruption of long transients.
+//!
+//! A run writes its state every `every_steps` steps or `every_seconds` of
+//! wall time (whichever comes first; 0 disables either) through a caller's
+//! sink (the CLI writes `checkpoint.json` atomically: temporary file and
+//! rename). The state is the study's own [`Checkpoint`]: a header that
+//! identifies the velum version and the case (FNV-1a hash of the resolved
+//! case with `time.steps` left out, so a resumed run may go further), the
+//! stepper's state (t, history, counters and the origin of the kept Newton
+//! matrix, from which the identical factorisation is rebuilt) and the trace so
+//! far. A run resumed from it continues to the same trace as an uninterrupted
+//! one, bit for bit at a fixed step. A checkpoint of another velum version or
+//! another case is refused as bad input (exit 2) before anything is written.
+//!
+//! When the progress sink reports a signal ([`crate::io::Progress::interrupted`])
+//! the run finishes the step in hand, writes a checkpoint and returns its
+//! partial result marked `interrupted`.
+
+use crate::case::Case;
+use crate::error::{Result, VelumError};
+use crate::solvers::time::StepperState;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// The checkpoint format version (bumped when the layout changes).
+pub const CHECKPOINT_FORMAT: u32 = 1;
+
+/// Identifies what a checkpoint is a checkpoint of.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Eq)]
+pub struct CheckpointHeader {
+    pub format: u32,
+    pub velum_version: String,
+    /// FNV-1a of the resolved case without `time.steps`.
+    pub case_hash: String,
+    /// Steps done when it was written.
+    pub step: usize,
+}
+
+impl CheckpointHeader {
+    /// The header of a checkpoint of `case` after `step` steps.
+    pub fn of(case: &Case, step: usize) -> Self {
+        CheckpointHeader { format: CHECKPOINT_FORMAT, velum_version: env!("CARGO_PKG_VERSION").into(), case_hash: case_hash(case), step }
+    }
+
+    /// Refuse a checkpoint of another format, velum version or case.
+    pub fn check(&self, case: &Case) -> Result<()> {
+        if self.format != CHECKPOINT_FORMAT {
+            return Err(VelumError::case("--resume", format!("checkpoint format {} is not this velum's {CHECKPOINT_FORMAT}", self.format)));
+        }
+        if self.velum_version != env!("CARGO_PKG_VERSION") {
+            return Err(VelumError::case(
+                "--resume",
+                format!("checkpoint written by velum {}, this is velum {}", self.velum_version, env!("CARGO_PKG_VERSION")),
+            ));
+        }
+        let h = case_hash(case);
+        if self.case_hash != h {
+            return Err(VelumError::case(
+                "--resume",
+                format!("checkpoint is of another case (hash {}, this case {h}); only time.steps may change on a resume", self.case_hash),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// FNV-1a (64 bit) of the resolved case's JSON with `time.steps` zeroed.
+pub fn case_hash(case: &Case) -> String {
+    let mut c = case.clone();
+    c.time.steps = 0;
+    let s = serde_json::to_string(&c).unwrap_or_default();
+    format!("{:016x}", crate::studies::boundary::fnv1a(s.as_bytes()))
+}
+
+/// A study's checkpoint: header, stepper, state and the study's own payload.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Checkpoint<T> {
+    pub header: CheckpointHeader,
+    pub stepper: StepperState,
+    pub q: Vec<f64>,
+    pub payload: T,
+}
+
+/// Where checkpoints go and when (the caller decides the file; the study only
+/// hands over bytes).
+#[derive(Default)]
+pub struct RunControl<'a> {
+    pub every_steps: usize,
+    pub every_seconds: f64,
+    /// Receives each checkpoint as JSON bytes.
+    pub sink: Option<&'a (dyn Fn(&[u8]) -> Result<()> + Sync)>,
+    /// A checkpoint to continue from (JSON bytes of the study's type).
+    pub resume: Option<Vec<u8>>,
+}
+
+impl RunControl<'_> {
+    /// Parse the resume checkpoint (if any) as the study's type and check it against the case.
+    pub fn resume_as<T: for<'de> Deserialize<'de>>(&self, case: &Case) -> Result<Option<Checkpoint<T>>> {
+        let Some(b) = &self.resume else { return Ok(None) };
+        let c: Checkpoint<T> =
+            serde_json::from_slice(b).map_err(|e| VelumError::case("--resume", format!("not a checkpoint of this kind of run: {e}")))?;
+        c.header.check(case)?;
+        Ok(Some(c))
+    }
+}
+
+/// Decides when the next checkpoint is due.
+pub struct CheckpointClock {
+    every_steps: usize,
+    every_seconds: f64,
+    last: Instant,
+    pub written: usize,
+}
+
+impl CheckpointClock {
+    pub fn new(c: &RunControl) -> Self {
+        CheckpointClock { every_steps: c.every_steps, every_seconds: c.every_seconds, last: Instant::now(), written: 0 }
+    }
+    /// Whether a checkpoint is due after step `i`.
+    pub fn due(&self, i: usize) -> bool {
+        (self.every_steps > 0 && i % self.every_steps == 0)
+            || (self.every_seconds > 0.0 && self.last.elapsed().as_secs_f64() >= self.every_seconds)
+    }
+    /// Hand a checkpoint to the sink (if there is one) and restart the clock.
+    pub fn write<T: Serialize>(&mut self, c: &RunControl, ck: &Checkpoint<T>) -> Result<()> {
+        if let Some(sink) = c.sink {
+            let bytes = serde_json::to_vec(ck).map_err(|e| VelumError::solver("checkpoint", e.to_string()))?;
+            sink(&bytes)?;
+            self.written += 1;
+        }
+        self.last = Instant::now();
+        Ok(())
+    }
+}

@@ -1,0 +1,176 @@
+//! Transients at the cost of a few solves per step (issue 19): simplified
+//! Newton against full Newton, a failed step retried as substeps on a problem
+//! with a known solution, kill-and-resume of the real binary bit for bit, and
+//! the refusal of a checkpoint of another case.
+
+use faer::sparse::SymbolicSparseColMat;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use velum::assembly::{Assembled, Want};
+use velum::case::{Case, StepNewton, TimeScheme};
+use velum::io::Silent;
+use velum::models::fsi::Fsi;
+use velum::solvers::newton::NewtonSettings;
+use velum::solvers::time::{StepSettings, Stepper};
+use velum::solvers::System;
+use velum::studies::fsi::{run_fsi_with, SnapshotPlan};
+
+fn case(name: &str, sets: &[&str]) -> Case {
+    let s: Vec<String> = sets.iter().map(|x| x.to_string()).collect();
+    Case::load(&Path::new("cases").join(name), &s).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+#[test]
+fn simplified_newton_matches_full_newton_with_a_fraction_of_the_factorisations() {
+    let sets = ["mesh.level=1", "fsi.start=base_eigenvector", "fsi.perturbation=1e-3", "time.dt=0.1", "time.steps=40"];
+    let mut runs = Vec::new();
+    for newton in ["full", "simplified"] {
+        let mut s: Vec<&str> = sets.to_vec();
+        let n = format!("time.newton={newton}");
+        s.push(&n);
+        let c = case("fsi_beam1d.toml", &s);
+        let mut m = Fsi::from_case(&c).unwrap();
+        let r = run_fsi_with(&mut m, &c, &Silent, SnapshotPlan::default()).unwrap();
+        assert!(r.stopped_early.is_none(), "{newton}: {:?}", r.stopped_early);
+        runs.push(r);
+    }
+    let (full, simp) = (&runs[0], &runs[1]);
+    let amp = full.trace.rows.iter().map(|x| (x.tip_y - full.tip_base[1]).abs()).fold(0.0f64, f64::max);
+    let diff = full.trace.rows.iter().zip(&simp.trace.rows).map(|(a, b)| (a.tip_y - b.tip_y).abs()).fold(0.0f64, f64::max);
+    // both solve every step to newton.tol = 1e-10 relative: the traces agree far below the amplitude
+    assert!(diff < 1e-6 * amp, "tip traces differ by {diff:.3e} (amplitude {amp:.3e})");
+    let (cf, cs) = (full.counts, simp.counts);
+    assert_eq!(cf.steps, 40);
+    assert_eq!(cs.steps, 40);
+    assert_eq!(cf.solve.factorisations, cf.newton_iterations, "full Newton factorises every iteration: {cf:?}");
+    assert!(cs.solve.factorisations * 4 <= cf.solve.factorisations, "simplified {cs:?} against full {cf:?}");
+    assert_eq!(cs.solve.solves, cs.newton_iterations, "one solve per simplified iteration: {cs:?}");
+}
+
+/// dq/dt = -q^3 (exact q(t) = q0 / sqrt(1 + 2 q0^2 t)), one unknown.
+struct Cubic {
+    pattern: SymbolicSparseColMat<usize>,
+    alg: Vec<bool>,
+}
+
+impl Cubic {
+    fn new() -> Self {
+        Cubic { pattern: SymbolicSparseColMat::new_checked(1, 1, vec![0, 1], None, vec![0]), alg: vec![false] }
+    }
+}
+
+impl System for Cubic {
+    fn n_dofs(&self) -> usize {
+        1
+    }
+    fn pattern(&self) -> &SymbolicSparseColMat<usize> {
+        &self.pattern
+    }
+    fn assemble(&self, _t: f64, q: &[f64], qdot: &[f64], want: Want, out: &mut Assembled) -> velum::Result<()> {
+        out.r = if want.residual { vec![qdot[0] + q[0].powi(3)] } else { Vec::new() };
+        out.k = if want.jacobian { vec![3.0 * q[0] * q[0]] } else { Vec::new() };
+        out.c = if want.mass { vec![1.0] } else { Vec::new() };
+        Ok(())
+    }
+    fn algebraic(&self) -> &[bool] {
+        &self.alg
+    }
+}
+
+#[test]
+fn a_step_whose_newton_fails_is_retried_as_substeps_and_stays_accurate() {
+    let sys = Cubic::new();
+    let q0 = 10.0;
+    let ns = NewtonSettings { max_iter: 6, ..Default::default() };
+    let exact = |t: f64| q0 / (1.0 + 2.0 * q0 * q0 * t).sqrt();
+    // without splits the first step (q from 10 towards ~0.7 at dt = 0.01) fails in 6 iterations
+    let settings = StepSettings { newton: StepNewton::Simplified, refactor_rate: 0.1, max_splits: 0 };
+    let mut st = Stepper::with_settings(&sys, TimeScheme::Midpoint, 0.5, 0.01, 0.0, ns, settings).unwrap();
+    let mut q = vec![q0];
+    assert!(st.step(&sys, &mut q).is_err(), "the test needs a step that fails at full size");
+    assert_eq!(q[0], q0, "a failed step leaves the state as it was");
+    // with splits: every step done, the solution within the midpoint rule's accuracy
+    let settings = StepSettings { max_splits: 8, ..settings };
+    let mut st = Stepper::with_settings(&sys, TimeScheme::Midpoint, 0.5, 0.01, 0.0, ns, settings).unwrap();
+    let mut q = vec![q0];
+    for _ in 0..100 {
+        st.step(&sys, &mut q).unwrap();
+    }
+    assert!(st.counts.split_steps >= 1, "{:?}", st.counts);
+    assert!((st.t - 1.0).abs() < 1e-12);
+    let e = exact(1.0);
+    assert!((q[0] - e).abs() < 1e-3 * e, "q(1) = {} against exact {e}", q[0]);
+    assert!(st.last_split_reason.as_deref().is_some_and(|s| s.contains("substeps")), "{:?}", st.last_split_reason);
+}
+
+fn velum() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_velum"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("velum-transient-control-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn a_killed_run_resumes_to_the_same_trace_bit_for_bit() {
+    let sets = [
+        "--set",
+        "mesh.level=1",
+        "--set",
+        "fsi.start=base_eigenvector",
+        "--set",
+        "fsi.perturbation=1e-3",
+        "--set",
+        "time.dt=0.05",
+        "--set",
+        "time.steps=240",
+        "--set",
+        "time.checkpoint_every=10",
+    ];
+    let (a, b) = (tmp("a"), tmp("b"));
+    let st = velum().args(["run", "cases/fsi_beam1d.toml", "--quiet", "--out"]).arg(&a).args(sets).status().unwrap();
+    assert!(st.success());
+    // the same run, killed (SIGKILL) once it has written a checkpoint
+    let mut child = velum().args(["run", "cases/fsi_beam1d.toml", "--quiet", "--out"]).arg(&b).args(sets).spawn().unwrap();
+    let ck = b.join("checkpoint.json");
+    let t0 = std::time::Instant::now();
+    while !ck.exists() && t0.elapsed().as_secs() < 120 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    let status = child.wait().unwrap();
+    assert!(ck.exists(), "no checkpoint written");
+    let head: serde_json::Value = serde_json::from_slice(&std::fs::read(&ck).unwrap()).unwrap();
+    let step = head["header"]["step"].as_u64().unwrap();
+    assert!(!status.success() && step < 240, "the run was not killed before its end (step {step}, {status:?})");
+    assert!(!b.join("trace.csv").exists());
+    let st = velum().args(["run", "cases/fsi_beam1d.toml", "--quiet", "--resume", "--out"]).arg(&b).args(sets).status().unwrap();
+    assert!(st.success());
+    let (ta, tb) = (std::fs::read(a.join("trace.csv")).unwrap(), std::fs::read(b.join("trace.csv")).unwrap());
+    assert!(ta == tb, "the resumed trace differs from the uninterrupted one (killed at step {step})");
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(b.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["results"]["run"]["resumed_from_step"].as_u64(), Some(step));
+
+    // a checkpoint of another case is refused (exit 2) and nothing is overwritten
+    let ck_before = std::fs::read(&ck).unwrap();
+    let out = velum()
+        .args(["run", "cases/fsi_beam1d.toml", "--quiet", "--resume", "--out"])
+        .arg(&b)
+        .args(sets)
+        .args(["--set", "fsi.perturbation=2e-3"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--resume") && err.contains("another case"), "{err}");
+    assert!(std::fs::read(&ck).unwrap() == ck_before && std::fs::read(b.join("trace.csv")).unwrap() == tb);
+    // and a resume without a checkpoint is bad input too
+    let c = tmp("c");
+    let out = velum().args(["run", "cases/fsi_beam1d.toml", "--quiet", "--resume", "--out"]).arg(&c).args(sets).output().unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    for d in [a, b, c] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
