@@ -130,7 +130,7 @@ fn a_killed_run_resumes_to_the_same_trace_bit_for_bit() {
         "time.checkpoint_every=10",
     ];
     let (a, b) = (tmp("a"), tmp("b"));
-    let st = velum().args(["run", "cases/fsi_beam1d.toml", "--quiet", "--out"]).arg(&a).args(sets).status().unwrap();
+    let st = velum().args(["run", "cases/fsi_beam1d.toml", "--quiet", "--out"]).arg(&a).args(sets).output().unwrap().status;
     assert!(st.success());
     // the same run, killed (SIGKILL) once it has written a checkpoint
     let mut child = velum().args(["run", "cases/fsi_beam1d.toml", "--quiet", "--out"]).arg(&b).args(sets).spawn().unwrap();
@@ -146,7 +146,7 @@ fn a_killed_run_resumes_to_the_same_trace_bit_for_bit() {
     let step = head["header"]["step"].as_u64().unwrap();
     assert!(!status.success() && step < 240, "the run was not killed before its end (step {step}, {status:?})");
     assert!(!b.join("trace.csv").exists());
-    let st = velum().args(["run", "cases/fsi_beam1d.toml", "--quiet", "--resume", "--out"]).arg(&b).args(sets).status().unwrap();
+    let st = velum().args(["run", "cases/fsi_beam1d.toml", "--quiet", "--resume", "--out"]).arg(&b).args(sets).output().unwrap().status;
     assert!(st.success());
     let (ta, tb) = (std::fs::read(a.join("trace.csv")).unwrap(), std::fs::read(b.join("trace.csv")).unwrap());
     assert!(ta == tb, "the resumed trace differs from the uninterrupted one (killed at step {step})");

@@ -35,9 +35,16 @@
 //! a step raises the residual by more than `max_growth`, or a linear solve
 //! fails its check, J_F is assembled and factorised afresh at the current
 //! iterate and the solve continues as full Newton from there (with step
-//! halving on growth). The convergence tests are those of [`solve`], with the
-//! round-off floor from the kept matrix's ||J||_inf. Every assembly,
-//! factorisation and solve is counted ([`SolveCounts`]).
+//! halving on growth). The residual test is made per block b of unknowns
+//! (fields: fluid velocity, pressure, mesh, structure, ...):
+//! ||F_b|| <= max(tol ||F_b(q_0)||, atol, F_floor,b) for every b, with
+//! F_floor,b = 100 eps ||J_b||_inf max(||q||_inf, 1) from the kept matrix's
+//! rows of b, and the contraction rate is the largest over the blocks not yet
+//! converged: a linearly converging iteration must not stop when the block
+//! with the largest residual (in its own units) has converged and a small one
+//! (a thin structure's) has not, which a quadratically converging full Newton
+//! never shows. Every assembly, factorisation and solve is counted
+//! ([`SolveCounts`]).
 
 use super::linear::{SparseLu, SymbolicFactor};
 use super::max_norm;
@@ -51,6 +58,11 @@ pub trait Nonlinear {
     fn residual(&self, q: &[f64], r: &mut Vec<f64>) -> Result<()>;
     /// F(q) into `r` and the Jacobian values (on the symbolic factor's pattern) into `jac`.
     fn residual_and_jacobian(&self, q: &[f64], r: &mut Vec<f64>, jac: &mut Vec<f64>) -> Result<()>;
+    /// The block (field) of each unknown, for [`solve_kept`]'s convergence
+    /// test per block (None: one block).
+    fn blocks(&self) -> Option<&[usize]> {
+        None
+    }
 }
 
 /// Newton settings.
@@ -141,6 +153,37 @@ impl SolveCounts {
         self.jacobian_assemblies += o.jacobian_assemblies;
         self.factorisations += o.factorisations;
         self.solves += o.solves;
+    }
+}
+
+/// Row sums of |J| of values on the factor's pattern.
+fn row_sums(sym: &SymbolicFactor, jac: &[f64]) -> Vec<f64> {
+    let pat = &sym.pattern;
+    let cp = pat.col_ptr();
+    let ri = pat.row_idx();
+    let mut rows = vec![0.0f64; pat.nrows()];
+    if jac.len() == ri.len() {
+        for j in 0..pat.ncols() {
+            for k in cp[j]..cp[j + 1] {
+                rows[ri[k]] += jac[k].abs();
+            }
+        }
+    }
+    rows
+}
+
+/// Max-norm of v per block (`blocks[i]` the block of entry i; NaN propagates).
+fn block_norms(v: &[f64], blocks: Option<&[usize]>, nb: usize) -> Vec<f64> {
+    match blocks {
+        None => vec![max_norm(v)],
+        Some(b) => {
+            let mut out = vec![0.0f64; nb];
+            for (i, x) in v.iter().enumerate() {
+                let k = b[i];
+                out[k] = if x.is_nan() || out[k].is_nan() { f64::NAN } else { out[k].max(x.abs()) };
+            }
+            out
+        }
     }
 }
 
@@ -265,12 +308,14 @@ pub struct KeptMatrix {
     /// The iterate at which the factorised matrix was assembled (a restart
     /// rebuilds the identical matrix from it).
     pub origin: Vec<f64>,
+    /// Row sums of |J| of the factorised matrix (per-block round-off floors).
+    pub row_sums: Vec<f64>,
 }
 
 impl KeptMatrix {
     /// Storage for the factor's pattern, holding no factorisation yet.
     pub fn new(sym: &SymbolicFactor) -> Self {
-        KeptMatrix { lu: SparseLu::new(sym), valid: false, row_norm: 0.0, origin: Vec::new() }
+        KeptMatrix { lu: SparseLu::new(sym), valid: false, row_norm: 0.0, origin: Vec::new(), row_sums: Vec::new() }
     }
 }
 
@@ -294,7 +339,8 @@ pub fn refresh(
     km.lu.factor(&jac)?;
     rep.lu_seconds += t1.elapsed().as_secs_f64();
     rep.counts.factorisations += 1;
-    km.row_norm = row_norm(sym, &jac);
+    km.row_sums = row_sums(sym, &jac);
+    km.row_norm = km.row_sums.iter().cloned().fold(0.0, f64::max);
     km.origin.clear();
     km.origin.extend_from_slice(q);
     km.valid = true;
@@ -324,6 +370,29 @@ pub fn solve_kept(
     let mut rnorm = max_norm(&r);
     rep.initial_residual = rnorm;
     rep.residual_history.push(rnorm);
+    let blocks = f.blocks().filter(|b| b.len() == n);
+    let nb = blocks.map(|b| b.iter().cloned().max().unwrap_or(0) + 1).unwrap_or(1);
+    let bref = block_norms(&r, blocks, nb);
+    let mut bnorm = bref.clone();
+    // per-block round-off floors of the kept matrix, 100 eps ||J_b||_inf (times max(||q||, 1) when used)
+    let block_floors = |km: &KeptMatrix| -> Vec<f64> {
+        if !km.valid {
+            return vec![0.0; nb];
+        }
+        match blocks {
+            None => vec![100.0 * f64::EPSILON * km.row_norm],
+            Some(b) => {
+                let mut out = vec![0.0f64; nb];
+                for (i, s) in km.row_sums.iter().enumerate() {
+                    out[b[i]] = out[b[i]].max(100.0 * f64::EPSILON * s);
+                }
+                out
+            }
+        }
+    };
+    let block_done = |bn: &[f64], floors: &[f64], qn: f64| -> Vec<bool> {
+        (0..nb).map(|k| bn[k] <= s.tol * bref[k] || bn[k] <= s.atol || bn[k] <= floors[k] * qn).collect()
+    };
     let mut qtrial = vec![0.0; n];
     let mut rtrial = Vec::with_capacity(n);
     // the matrix was factorised at an iterate of this solve
@@ -332,18 +401,17 @@ pub fn solve_kept(
         if !rnorm.is_finite() {
             return Err(VelumError::not_converged("Newton", format!("residual not finite after {} iterations", rep.iterations)));
         }
-        if km.valid {
-            let floor = 100.0 * f64::EPSILON * km.row_norm * max_norm(q).max(1.0);
-            rep.residual_floor = floor;
-            let by_residual = rnorm <= s.tol * rep.initial_residual || rnorm <= s.atol;
-            if by_residual || (rnorm <= floor && rnorm <= rep.initial_residual) {
-                rep.converged = true;
-                rep.converged_by = if by_residual { "residual".into() } else { "round-off floor".into() };
-                return Ok(rep);
-            }
-        } else if rnorm <= s.tol * rep.initial_residual || rnorm <= s.atol {
+        let floors = block_floors(km);
+        let qn = max_norm(q).max(1.0);
+        rep.residual_floor = 100.0 * f64::EPSILON * km.row_norm * qn;
+        let done = block_done(&bnorm, &floors, qn);
+        if done.iter().all(|&d| d) && rnorm <= rep.initial_residual.max(rep.residual_floor) {
             rep.converged = true;
-            rep.converged_by = "residual".into();
+            rep.converged_by = if (0..nb).all(|k| bnorm[k] <= s.tol * bref[k] || bnorm[k] <= s.atol) {
+                "residual".into()
+            } else {
+                "round-off floor".into()
+            };
             return Ok(rep);
         }
         if rep.iterations >= s.max_iter {
@@ -414,6 +482,7 @@ pub fn solve_kept(
         rep.iterations += 1;
         let rold = rnorm;
         rnorm = max_norm(&r);
+        let bold = std::mem::replace(&mut bnorm, block_norms(&r, blocks, nb));
         let dqn = alpha * max_norm(&dq);
         rep.step_history.push(dqn);
         rep.residual_history.push(rnorm);
@@ -425,8 +494,11 @@ pub fn solve_kept(
             rep.converged_by = "step".into();
             return Ok(rep);
         }
-        // contraction too slow for the kept matrix: a fresh one at the next iterate
-        if rnorm > refactor_rate * rold && !(rnorm <= s.tol * rep.initial_residual) {
+        // contraction too slow for the kept matrix (in a block not yet
+        // converged): a fresh one at the next iterate
+        let done = block_done(&bnorm, &block_floors(km), max_norm(q).max(1.0));
+        let rate = (0..nb).filter(|&k| !done[k]).map(|k| bnorm[k] / bold[k].max(f64::MIN_POSITIVE)).fold(0.0f64, f64::max);
+        if rate > refactor_rate {
             km.valid = false;
         }
     }

@@ -173,6 +173,8 @@ pub struct Stepper {
     pub dt0: f64,
     pub last_h: f64,
     past: Vec<(f64, Vec<f64>)>,
+    /// The field of each unknown (Newton's per-block convergence test).
+    blocks: std::sync::Arc<[usize]>,
 }
 
 impl Stepper {
@@ -216,6 +218,7 @@ impl Stepper {
             dt0: dt,
             last_h: dt,
             past: Vec::new(),
+            blocks: (0..sys.n_dofs()).map(|j| sys.dof_field(j)).collect::<Vec<_>>().into(),
         })
     }
 
@@ -273,11 +276,11 @@ impl Stepper {
             let mut rep = NewtonReport::default();
             match (o.key, o.qnm1.as_deref()) {
                 (MatrixKey::Bdf2 { dt }, Some(qnm1)) => {
-                    let prob = Bdf2Step { sys, t: o.t + o.h, dt, qn: &o.qn, qnm1 };
+                    let prob = Bdf2Step { sys, blocks: &self.blocks, t: o.t + o.h, dt, qn: &o.qn, qnm1 };
                     newton::refresh(&prob, &o.q, &self.sym, &mut self.kept, &mut r, &mut rep)?;
                 }
                 (MatrixKey::Theta { dt, theta }, _) => {
-                    let prob = ThetaStep { sys, t: o.t + theta * o.h, dt, theta, qn: &o.qn };
+                    let prob = ThetaStep { sys, blocks: &self.blocks, t: o.t + theta * o.h, dt, theta, qn: &o.qn };
                     newton::refresh(&prob, &o.q, &self.sym, &mut self.kept, &mut r, &mut rep)?;
                 }
                 _ => return Err(VelumError::case("checkpoint", "kept BDF2 matrix without its q_{n-1}")),
@@ -321,13 +324,14 @@ impl Stepper {
             Some(_) => MatrixKey::Bdf2 { dt: h },
             None => MatrixKey::Theta { dt: h, theta: self.theta },
         };
+        let blocks = self.blocks.clone();
         let rep = match qnm1 {
             Some(qnm1) => {
-                let prob = Bdf2Step { sys, t: t + h, dt: h, qn, qnm1 };
+                let prob = Bdf2Step { sys, blocks: &blocks, t: t + h, dt: h, qn, qnm1 };
                 self.solve(&prob, key, q)
             }
             None => {
-                let prob = ThetaStep { sys, t: t + self.theta * h, dt: h, theta: self.theta, qn };
+                let prob = ThetaStep { sys, blocks: &blocks, t: t + self.theta * h, dt: h, theta: self.theta, qn };
                 self.solve(&prob, key, q)
             }
         };
@@ -544,6 +548,7 @@ impl Stepper {
 
 struct ThetaStep<'a> {
     sys: &'a dyn System,
+    blocks: &'a [usize],
     t: f64,
     dt: f64,
     theta: f64,
@@ -562,6 +567,9 @@ impl ThetaStep<'_> {
 impl Nonlinear for ThetaStep<'_> {
     fn n(&self) -> usize {
         self.sys.n_dofs()
+    }
+    fn blocks(&self) -> Option<&[usize]> {
+        Some(self.blocks)
     }
     fn residual(&self, q: &[f64], r: &mut Vec<f64>) -> Result<()> {
         let (qt, qd) = self.states(q);
@@ -593,6 +601,7 @@ impl Nonlinear for ThetaStep<'_> {
 
 struct Bdf2Step<'a> {
     sys: &'a dyn System,
+    blocks: &'a [usize],
     t: f64,
     dt: f64,
     qn: &'a [f64],
@@ -608,6 +617,9 @@ impl Bdf2Step<'_> {
 impl Nonlinear for Bdf2Step<'_> {
     fn n(&self) -> usize {
         self.sys.n_dofs()
+    }
+    fn blocks(&self) -> Option<&[usize]> {
+        Some(self.blocks)
     }
     fn residual(&self, q: &[f64], r: &mut Vec<f64>) -> Result<()> {
         let qd = self.rate(q);
