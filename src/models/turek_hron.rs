@@ -1010,6 +1010,15 @@ impl System for TurekHronFsi {
     fn dof_field(&self, j: usize) -> usize {
         self.raw_field(self.asm.map.raw_index(j))
     }
+    fn diagnose(&self, q: &[f64]) -> Option<String> {
+        let st = self.mesh.fluid.min_jacobian(&self.fluid_positions(q));
+        Some(format!(
+            "fluid mesh: smallest det J / det J_0 = {:.3e} (element {}{})",
+            st.min_ratio,
+            st.element,
+            if st.min_det > 0.0 { "" } else { ", INVERTED" }
+        ))
+    }
 }
 
 impl Parametric for TurekHronFsi {

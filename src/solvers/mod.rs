@@ -37,6 +37,11 @@ pub trait System: Sync {
     fn dof_field(&self, _j: usize) -> usize {
         0
     }
+    /// What may explain a failed step at state q (e.g. the moving mesh's
+    /// smallest Jacobian ratio), for error messages.
+    fn diagnose(&self, _q: &[f64]) -> Option<String> {
+        None
+    }
 }
 
 /// Max-norm; NaN if any entry is NaN (`f64::max` drops NaN, which made a NaN

@@ -396,7 +396,11 @@ impl Stepper {
                         return Err(match first {
                             VelumError::NotConverged { what, detail } => VelumError::NotConverged {
                                 what,
-                                detail: format!("{detail} (also as up to {} substeps)", 1usize << self.settings.max_splits),
+                                detail: format!(
+                                    "{detail} (also as up to {} substeps){}",
+                                    1usize << self.settings.max_splits,
+                                    sys.diagnose(&qn).map(|d| format!("; at the step's start, {d}")).unwrap_or_default()
+                                ),
                             },
                             e => e,
                         });
