@@ -44,7 +44,8 @@ use crate::physics::loads::{cantilever_mode, cantilever_mode_slope};
 use crate::solvers::eigen::{shift_invert, shift_invert_many, EigenSettings, KrylovMethod, ShiftResult};
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::{self, NewtonSettings};
-use crate::solvers::time::{SteadyProblem, Stepper};
+use crate::case::StepNewton;
+use crate::solvers::time::{StepSettings, SteadyProblem, Stepper};
 use crate::solvers::System;
 use crate::studies::fsi::{steady_base, track_fsi};
 use faer::c64;
@@ -401,14 +402,28 @@ fn bench_fsi(case: &Case, mesh: MeshChoice, onset: bool, threads: usize, quick: 
     let (l, _) = m.plate_dims();
     let dq = m.structure_displacement(|xi| (cantilever_mode(2, xi, l), cantilever_mode_slope(2, xi, l)));
     let q1: Vec<f64> = q.iter().zip(&dq).map(|(a, b)| a + 1e-4 * b).collect();
-    let mut stp = Stepper::new(&m, crate::case::TimeScheme::Midpoint, 0.5, dt, 0.0, ns)?;
-    let (mut st, its) = time_stage("time_step_midpoint", threads, reps, || {
+    // the step's cost with full Newton (a fresh LU every iteration) and with
+    // simplified Newton (the LU kept across iterations and steps), over the
+    // same consecutive steps of the trajectory
+    for (name, newton) in [("time_step_full_newton", StepNewton::Full), ("time_step_simplified_newton", StepNewton::Simplified)] {
+        let settings = StepSettings { newton, ..StepSettings::default() };
+        let mut stp = Stepper::with_settings(&m, crate::case::TimeScheme::Midpoint, 0.5, dt, 0.0, ns, settings)?;
         let mut qq = q1.clone();
-        Ok(stp.step(&m, &mut qq)?.iterations)
-    })?;
-    st.note = format!("dt = T_2/50 = {dt:.4}, {its} Newton iterations");
-    out.push(st);
-    drop(stp);
+        let steps = reps.max(4);
+        let (mut st, _) = time_stage(name, threads, steps, || Ok(stp.step(&m, &mut qq)?.iterations))?;
+        let c = stp.counts;
+        let per = |x: usize| x as f64 / c.steps.max(1) as f64;
+        st.note = format!(
+            "dt = T_2/50 = {dt:.4}, median of {} consecutive steps; per step: {:.2} iterations, {:.2} residual and {:.2} Jacobian assemblies, {:.2} factorisations, {:.2} solves",
+            c.steps,
+            per(c.newton_iterations),
+            per(c.solve.residual_assemblies),
+            per(c.solve.jacobian_assemblies),
+            per(c.solve.factorisations),
+            per(c.solve.solves)
+        );
+        out.push(st);
+    }
     drop(lu);
     let mut ab = Assembled::default();
     m.assemble(0.0, &q, &z, Want::MATRICES, &mut ab)?;

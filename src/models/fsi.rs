@@ -851,6 +851,14 @@ impl System for Fsi {
     fn dof_field(&self, j: usize) -> usize {
         self.raw_field(self.asm.map.raw_index(j))
     }
+    fn inadmissible(&self, q: &[f64]) -> Option<String> {
+        let st = self.mesh.fluid.min_jacobian(&self.sample_fields(0.0, q).pos);
+        if st.min_det > 0.0 {
+            None
+        } else {
+            Some(format!("the fluid mesh's element {} is inverted (det J = {:.3e})", st.element, st.min_det))
+        }
+    }
     fn diagnose(&self, q: &[f64]) -> Option<String> {
         let st = self.mesh.fluid.min_jacobian(&self.sample_fields(0.0, q).pos);
         Some(format!(

@@ -42,6 +42,12 @@ pub trait System: Sync {
     fn diagnose(&self, _q: &[f64]) -> Option<String> {
         None
     }
+    /// Why a converged step's state q is not admissible (e.g. an inverted
+    /// element of the moving mesh), if it is not: the stepper then treats
+    /// the step as failed (and retries it as substeps).
+    fn inadmissible(&self, _q: &[f64]) -> Option<String> {
+        None
+    }
 }
 
 /// Max-norm; NaN if any entry is NaN (`f64::max` drops NaN, which made a NaN

@@ -370,6 +370,7 @@ pub fn solve_kept(
     let mut rnorm = max_norm(&r);
     rep.initial_residual = rnorm;
     rep.residual_history.push(rnorm);
+    let q0_norm = max_norm(q).max(1.0);
     let blocks = f.blocks().filter(|b| b.len() == n);
     let nb = blocks.map(|b| b.iter().cloned().max().unwrap_or(0) + 1).unwrap_or(1);
     let bref = block_norms(&r, blocks, nb);
@@ -401,10 +402,11 @@ pub fn solve_kept(
         if !rnorm.is_finite() {
             return Err(VelumError::not_converged("Newton", format!("residual not finite after {} iterations", rep.iterations)));
         }
+        // the floors scale with the initial state's size, so that a diverging
+        // iterate (huge q) cannot raise them and pass as converged
         let floors = block_floors(km);
-        let qn = max_norm(q).max(1.0);
-        rep.residual_floor = 100.0 * f64::EPSILON * km.row_norm * qn;
-        let done = block_done(&bnorm, &floors, qn);
+        rep.residual_floor = 100.0 * f64::EPSILON * km.row_norm * q0_norm;
+        let done = block_done(&bnorm, &floors, q0_norm);
         if done.iter().all(|&d| d) && rnorm <= rep.initial_residual.max(rep.residual_floor) {
             rep.converged = true;
             rep.converged_by = if (0..nb).all(|k| bnorm[k] <= s.tol * bref[k] || bnorm[k] <= s.atol) {
@@ -496,7 +498,7 @@ pub fn solve_kept(
         }
         // contraction too slow for the kept matrix (in a block not yet
         // converged): a fresh one at the next iterate
-        let done = block_done(&bnorm, &block_floors(km), max_norm(q).max(1.0));
+        let done = block_done(&bnorm, &block_floors(km), q0_norm);
         let rate = (0..nb).filter(|&k| !done[k]).map(|k| bnorm[k] / bold[k].max(f64::MIN_POSITIVE)).fold(0.0f64, f64::max);
         if rate > refactor_rate {
             km.valid = false;

@@ -335,6 +335,17 @@ impl Stepper {
                 self.solve(&prob, key, q)
             }
         };
+        // a converged state the system does not admit (an inverted mesh element) fails the step
+        let rep = match rep {
+            Ok(r) => match sys.inadmissible(q) {
+                Some(why) => {
+                    self.kept.valid = false;
+                    Err(VelumError::not_converged("time step", format!("converged to an inadmissible state: {why}")))
+                }
+                None => Ok(r),
+            },
+            e => e,
+        };
         // a matrix factorised in this attempt: remember its origin (checkpoints)
         if self.kept.valid && rep.as_ref().is_ok_and(|r| r.counts.factorisations > 0) {
             self.origin = Some(KeptOrigin { key, t, h, qn: qn.to_vec(), qnm1: qnm1.map(|v| v.to_vec()), q: self.kept.origin.clone() });
