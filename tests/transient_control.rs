@@ -11,7 +11,7 @@ use velum::case::{Case, StepNewton, TimeScheme};
 use velum::io::Silent;
 use velum::models::fsi::Fsi;
 use velum::solvers::newton::NewtonSettings;
-use velum::solvers::time::{StepSettings, Stepper};
+use velum::solvers::time::{ErrorControl, StepSettings, Stepper};
 use velum::solvers::System;
 use velum::studies::fsi::{run_fsi_with, SnapshotPlan};
 
@@ -101,6 +101,58 @@ fn a_step_whose_newton_fails_is_retried_as_substeps_and_stays_accurate() {
     let e = exact(1.0);
     assert!((q[0] - e).abs() < 1e-3 * e, "q(1) = {} against exact {e}", q[0]);
     assert!(st.last_split_reason.as_deref().is_some_and(|s| s.contains("substeps")), "{:?}", st.last_split_reason);
+}
+
+#[test]
+fn error_controlled_steps_follow_a_known_solution_with_growing_steps() {
+    // dq/dt = -q^3 from q0 = 1: the solution slows down, so the steps should grow
+    let sys = Cubic::new();
+    let exact = |t: f64| 1.0 / (1.0 + 2.0 * t).sqrt();
+    let mut errors = Vec::new();
+    for tol in [1e-4, 1e-6] {
+        let ec = ErrorControl { tol, h_min: 1e-9, h_max: 1.0 };
+        let mut st =
+            Stepper::with_settings(&sys, TimeScheme::Midpoint, 0.5, 1e-3, 0.0, NewtonSettings::default(), StepSettings::default()).unwrap();
+        let mut q = vec![1.0];
+        let mut hs = Vec::new();
+        while st.t < 10.0 * (1.0 - 1e-12) {
+            let s = st.step_adaptive(&sys, &mut q, &ec, 10.0 - st.t).unwrap();
+            hs.push(s.h);
+        }
+        assert!((st.t - 10.0).abs() < 1e-9);
+        let e = (q[0] - exact(10.0)).abs() / exact(10.0);
+        errors.push(e);
+        // far fewer steps than at the first step size, and the last step much larger than the first
+        assert!(hs.len() < 2_000 && hs[hs.len() - 2] > 8.0 * hs[0], "{} steps, h {} .. {}", hs.len(), hs[0], hs[hs.len() - 2]);
+        assert!(e < 50.0 * tol, "tol {tol}: relative error at t = 10 {e:.2e}");
+    }
+    // a tighter tolerance gives a smaller error
+    assert!(errors[1] < 0.1 * errors[0], "{errors:?}");
+    // BDF2 is refused
+    let mut st = Stepper::new(&sys, TimeScheme::Bdf2, 0.5, 1e-3, 0.0, NewtonSettings::default()).unwrap();
+    let ec = ErrorControl { tol: 1e-6, h_min: 1e-9, h_max: 1.0 };
+    assert!(st.step_adaptive(&sys, &mut [1.0], &ec, 1.0).is_err());
+}
+
+#[test]
+fn bad_time_settings_are_refused_naming_the_field() {
+    for (set, field) in [
+        ("time.dt=0", "time.dt"),
+        ("time.dt=nan", "time.dt"),
+        ("time.tol=-1", "time.tol"),
+        ("time.tol=nan", "time.tol"),
+        ("time.refactor_rate=1.5", "time.refactor_rate"),
+        ("time.checkpoint_seconds=-3", "time.checkpoint_seconds"),
+    ] {
+        let out = velum().args(["run", "cases/fsi_beam1d.toml", "--quiet", "--set", set]).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{set}: {err}");
+        assert!(err.contains(field), "{set}: {err}");
+    }
+    let out =
+        velum().args(["run", "cases/fsi_beam1d.toml", "--quiet", "--set", "time.scheme=bdf2", "--set", "time.tol=1e-4"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("time.tol"));
 }
 
 fn velum() -> Command {

@@ -36,6 +36,7 @@ pub mod speed_accuracy;
 
 use crate::assembly::{Assembled, Want};
 use crate::case::Case;
+use crate::case::StepNewton;
 use crate::error::{Result, VelumError};
 use crate::io::{OutDir, Silent, VERSION};
 use crate::mesh::channel::ChannelMeshOpts;
@@ -44,8 +45,7 @@ use crate::physics::loads::{cantilever_mode, cantilever_mode_slope};
 use crate::solvers::eigen::{shift_invert, shift_invert_many, EigenSettings, KrylovMethod, ShiftResult};
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::{self, NewtonSettings};
-use crate::case::StepNewton;
-use crate::solvers::time::{StepSettings, SteadyProblem, Stepper};
+use crate::solvers::time::{SteadyProblem, StepSettings, Stepper};
 use crate::solvers::System;
 use crate::studies::fsi::{steady_base, track_fsi};
 use faer::c64;

@@ -235,7 +235,7 @@ pub fn run(job: &Job, resume: bool) -> Result<i32> {
             }
             match &res.fit {
                 Some(f) => println!(
-                    "growth rate {:.6e} +- {:.1e}, omega {:.6} ({:.4} of in-vacuo mode 2 = {:.6}), quality {:.6}, {}; fluid work per cycle {:.3e} (energy change {:.3e}); {:.3} s/step ({} unknowns)",
+                    "growth rate {:.6e} +- {:.1e}, omega {:.6} ({:.4} of in-vacuo mode 2 = {:.6}), quality {:.6}, {}; fluid work per cycle {:.3e} (energy change {:.3e}); tip motion {}; {:.3} s/step ({} unknowns)",
                     f.growth_rate,
                     f.growth_rate_stderr,
                     f.omega,
@@ -245,10 +245,14 @@ pub fn run(job: &Job, resume: bool) -> Result<i32> {
                     if f.trustworthy { "trustworthy".to_string() } else { format!("NOT trustworthy: {}", f.reasons.join("; ")) },
                     res.fluid_work_per_cycle.unwrap_or(f64::NAN),
                     res.structure_energy_change_per_cycle.unwrap_or(f64::NAN),
+                    res.periodicity.verdict,
                     res.seconds_per_step,
                     res.unknowns
                 ),
-                None => println!("no fit of the tip trace ({} steps, {:.3} s/step)", res.steps_done, res.seconds_per_step),
+                None => println!(
+                    "no fit of the tip trace ({} steps, tip motion {}, {:.3} s/step)",
+                    res.steps_done, res.periodicity.verdict, res.seconds_per_step
+                ),
             }
             Ok(0)
         }
