@@ -7,7 +7,7 @@ use faer::sparse::SymbolicSparseColMat;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use velum::assembly::{Assembled, Want};
-use velum::case::{Case, StepNewton, TimeScheme};
+use velum::case::{Case, TimeScheme};
 use velum::io::Silent;
 use velum::models::fsi::Fsi;
 use velum::solvers::newton::NewtonSettings;
@@ -84,7 +84,7 @@ fn a_step_whose_newton_fails_is_retried_as_substeps_and_stays_accurate() {
     let ns = NewtonSettings { max_iter: 6, ..Default::default() };
     let exact = |t: f64| q0 / (1.0 + 2.0 * q0 * q0 * t).sqrt();
     // without splits the first step (q from 10 towards ~0.7 at dt = 0.01) fails in 6 iterations
-    let settings = StepSettings { newton: StepNewton::Simplified, refactor_rate: 0.1, max_splits: 0 };
+    let settings = StepSettings { max_splits: 0, ..StepSettings::default() };
     let mut st = Stepper::with_settings(&sys, TimeScheme::Midpoint, 0.5, 0.01, 0.0, ns, settings).unwrap();
     let mut q = vec![q0];
     assert!(st.step(&sys, &mut q).is_err(), "the test needs a step that fails at full size");

@@ -382,6 +382,12 @@ pub struct TimeSection {
     /// the Newton matrix is refactorised at the current iterate.
     #[serde(default = "d_refactor_rate")]
     pub refactor_rate: f64,
+    /// Relative residual tolerance of a time step's Newton iteration (default:
+    /// `newton.tol`). A step's Newton error is about this times the step's
+    /// change of state, so 1e-8 already lies far below the local truncation
+    /// error of any useful dt, while `newton.tol` also serves steady solves.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub newton_tol: Option<f64>,
     /// A step whose Newton iteration fails is retried as 2, 4, ... substeps
     /// covering the same interval, at most 2^max_splits of them, before the run
     /// is declared stopped.
@@ -441,6 +447,7 @@ impl Default for TimeSection {
             newton: StepNewton::default(),
             refactor_rate: d_refactor_rate(),
             max_splits: d_max_splits(),
+            newton_tol: None,
             tol: None,
             dt_min: None,
             dt_max: None,
@@ -463,6 +470,9 @@ impl TimeSection {
             if self.scheme == TimeScheme::Bdf2 {
                 return Err(VelumError::case("time.tol", "error control needs time.scheme = \"midpoint\" or \"theta\" (not bdf2)"));
             }
+        }
+        if let Some(v) = self.newton_tol {
+            positive("time.newton_tol", v)?;
         }
         if let Some(v) = self.dt_min {
             positive("time.dt_min", v)?;

@@ -136,17 +136,19 @@ pub struct StepSettings {
     pub newton: StepNewton,
     pub refactor_rate: f64,
     pub max_splits: usize,
+    /// Relative residual tolerance of a step's Newton iteration (None: the Newton settings' own).
+    pub newton_tol: Option<f64>,
 }
 
 impl Default for StepSettings {
     fn default() -> Self {
-        StepSettings { newton: StepNewton::Simplified, refactor_rate: 0.1, max_splits: 4 }
+        StepSettings { newton: StepNewton::Simplified, refactor_rate: 0.1, max_splits: 4, newton_tol: None }
     }
 }
 
 impl From<&crate::case::TimeSection> for StepSettings {
     fn from(t: &crate::case::TimeSection) -> Self {
-        StepSettings { newton: t.newton, refactor_rate: t.refactor_rate, max_splits: t.max_splits }
+        StepSettings { newton: t.newton, refactor_rate: t.refactor_rate, max_splits: t.max_splits, newton_tol: t.newton_tol }
     }
 }
 
@@ -194,6 +196,7 @@ impl Stepper {
     ) -> Result<Self> {
         let sym = SymbolicFactor::with_kind(sys.pattern(), newton.lu)?;
         let kept = KeptMatrix::new(&sym);
+        let newton = NewtonSettings { tol: settings.newton_tol.unwrap_or(newton.tol), ..newton };
         let theta = match scheme {
             TimeScheme::Midpoint => 0.5,
             TimeScheme::Theta => theta,

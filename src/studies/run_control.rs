@@ -5,7 +5,8 @@
 //! sink (the CLI writes `checkpoint.json` atomically: temporary file and
 //! rename). The state is the study's own [`Checkpoint`]: a header that
 //! identifies the velum version and the case (FNV-1a hash of the resolved
-//! case with `time.steps` left out, so a resumed run may go further), the
+//! case without `time.steps` and the step-solving and checkpoint settings, so
+//! a resumed run may go further, or be solved differently), the
 //! stepper's state (t, history, counters and the origin of the kept Newton
 //! matrix, from which the identical factorisation is rebuilt) and the trace so
 //! far. A run resumed from it continues to the same trace as an uninterrupted
@@ -64,10 +65,20 @@ impl CheckpointHeader {
     }
 }
 
-/// FNV-1a (64 bit) of the resolved case's JSON with `time.steps` zeroed.
+/// FNV-1a (64 bit) of the resolved case's JSON with `time.steps` zeroed and
+/// the settings that decide only how steps are solved and saved (Newton
+/// variant and tolerance, refactor rate, splits, checkpoint intervals) reset:
+/// a resume may change those.
 pub fn case_hash(case: &Case) -> String {
     let mut c = case.clone();
     c.time.steps = 0;
+    let d = crate::case::TimeSection::default();
+    c.time.newton = d.newton;
+    c.time.newton_tol = None;
+    c.time.refactor_rate = d.refactor_rate;
+    c.time.max_splits = d.max_splits;
+    c.time.checkpoint_every = 0;
+    c.time.checkpoint_seconds = d.checkpoint_seconds;
     let s = serde_json::to_string(&c).unwrap_or_default();
     format!("{:016x}", crate::studies::boundary::fnv1a(s.as_bytes()))
 }
