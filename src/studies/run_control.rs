@@ -58,7 +58,7 @@ impl CheckpointHeader {
         if self.case_hash != h {
             return Err(VelumError::case(
                 "--resume",
-                format!("checkpoint is of another case (hash {}, this case {h}); only time.steps may change on a resume", self.case_hash),
+                format!("checkpoint is of another case (hash {}, this case {h}); only time.steps and the step-solving and checkpoint settings may change on a resume", self.case_hash),
             ));
         }
         Ok(())
