@@ -851,6 +851,10 @@ impl System for Fsi {
     fn dof_field(&self, j: usize) -> usize {
         self.raw_field(self.asm.map.raw_index(j))
     }
+    fn error_controlled(&self, field: usize) -> bool {
+        // not the mesh: its rows are the node update's constraints
+        field != 2
+    }
     fn inadmissible(&self, q: &[f64]) -> Option<String> {
         let st = self.mesh.fluid.min_jacobian(&self.sample_fields(0.0, q).pos);
         if st.min_det > 0.0 {

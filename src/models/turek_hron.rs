@@ -1010,6 +1010,10 @@ impl System for TurekHronFsi {
     fn dof_field(&self, j: usize) -> usize {
         self.raw_field(self.asm.map.raw_index(j))
     }
+    fn error_controlled(&self, field: usize) -> bool {
+        // not the mesh: its rows are the node update's constraints
+        field != 2
+    }
     fn inadmissible(&self, q: &[f64]) -> Option<String> {
         let st = self.mesh.fluid.min_jacobian(&self.fluid_positions(q));
         if st.min_det > 0.0 {

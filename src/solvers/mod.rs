@@ -48,6 +48,13 @@ pub trait System: Sync {
     fn inadmissible(&self, _q: &[f64]) -> Option<String> {
         None
     }
+    /// Whether field f's local error counts in error-controlled steps (a
+    /// field fixed by constraint rows evaluated at the scheme's collocation
+    /// state, such as a node update, carries the midpoint rule's alternating
+    /// component in its end values and tells nothing of the step's accuracy).
+    fn error_controlled(&self, _field: usize) -> bool {
+        true
+    }
 }
 
 /// Max-norm; NaN if any entry is NaN (`f64::max` drops NaN, which made a NaN

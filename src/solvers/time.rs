@@ -492,16 +492,17 @@ impl Stepper {
                         let fac = c / (c + ep);
                         let nf = sys.field_names().len().max(1);
                         let mut scale = vec![0.0f64; nf];
+                        let counts: Vec<bool> = (0..nf).map(|f| sys.error_controlled(f)).collect();
                         for i in 0..n {
                             if !alg[i] {
-                                let f = sys.dof_field(i).min(nf - 1);
+                                let f = self.blocks[i].min(nf - 1);
                                 scale[f] = scale[f].max(qt[i].abs());
                             }
                         }
                         let mut e = 0.0f64;
                         for i in 0..n {
-                            let f = sys.dof_field(i).min(nf - 1);
-                            if !alg[i] && scale[f] > 0.0 {
+                            let f = self.blocks[i].min(nf - 1);
+                            if !alg[i] && counts[f] && scale[f] > 0.0 {
                                 e = e.max((fac * (qt[i] - p[i])).abs() / (ec.tol * scale[f]));
                             }
                         }
