@@ -23,7 +23,10 @@
 //!   nev = 6, one shift s = i omega_2 near the flutter frequency, velum's
 //!   Krylov-Schur; `eigen_nev6_faer`: the same with faer's Krylov-Schur;
 //!   `eigen_2_shifts`: shifts i omega_1 and i omega_2 in a rayon `par_iter`
-//!   (the second core takes the second shift);
+//!   (the second core takes the second shift); `eigen_slepc_mumps` (FSI, one
+//!   thread, not `--quick`): the same solve as `eigen_nev6` by SLEPc's
+//!   Krylov-Schur with a MUMPS shift-invert ([`peer`]), skipped with a note
+//!   when slepc4py cannot be imported;
 //! * `onset_search`: the full onset search of `velum track` with
 //!   track.modes = [2] (base state at Re = 6, multi-shift scan, sweep 6..30,
 //!   Illinois refinement of the sign change of Re(lambda) to 1e-6 in Re).
@@ -32,6 +35,7 @@
 //! side) and prints the table. It is a benchmark, not a test: CI runs only
 //! `--quick` (an in-vacuo beam and a coarse FSI channel) as a smoke test.
 
+pub mod peer;
 pub mod speed_accuracy;
 
 use crate::assembly::{Assembled, Want};
@@ -174,7 +178,7 @@ pub fn bench_system(sys: &dyn System, q_guess: &[f64], threads: usize, quick: bo
     st.note = format!("dt = {dt}, {its} Newton iterations");
     out.push(st);
     let sym = SymbolicFactor::new(sys.pattern())?;
-    out.extend(eigen_stages(&sym, &a, threads, if quick { 1 } else { 3 }, quick, &[shift])?);
+    out.extend(eigen_stages(&sym, &a, threads, if quick { 1 } else { 3 }, quick, &[shift])?.0);
     Ok(out)
 }
 
@@ -225,7 +229,14 @@ fn eigen_note(r: &ShiftResult) -> String {
 
 /// One eigen solve (velum's and, unless quick, faer's Krylov-Schur) about
 /// `shifts[0]`; with two shifts also both in a rayon par_iter.
-fn eigen_stages(sym: &SymbolicFactor, a: &Assembled, threads: usize, reps: usize, quick: bool, shifts: &[c64]) -> Result<Vec<Stage>> {
+fn eigen_stages(
+    sym: &SymbolicFactor,
+    a: &Assembled,
+    threads: usize,
+    reps: usize,
+    quick: bool,
+    shifts: &[c64],
+) -> Result<(Vec<Stage>, ShiftResult)> {
     let mut out = Vec::new();
     let es = EigenSettings { nev: 6, tol: 1e-10, method: KrylovMethod::Velum, ..Default::default() };
     let (mut st, r) = time_stage("eigen_nev6", threads, reps, || shift_invert(sym, &a.k, &a.c, shifts[0], &es))?;
@@ -249,7 +260,7 @@ fn eigen_stages(sym: &SymbolicFactor, a: &Assembled, threads: usize, reps: usize
         );
         out.push(st);
     }
-    Ok(out)
+    Ok((out, r))
 }
 
 /// |lambda_a - lambda_b| / |lambda_a| of the converged pairs nearest the shift
@@ -346,7 +357,14 @@ pub fn problems(quick: bool) -> Vec<Problem> {
 }
 
 /// All stages of one FSI problem at one thread count.
-fn bench_fsi(case: &Case, mesh: MeshChoice, onset: bool, threads: usize, quick: bool) -> Result<(Vec<Stage>, usize, usize)> {
+fn bench_fsi(
+    case: &Case,
+    mesh: MeshChoice,
+    onset: bool,
+    threads: usize,
+    quick: bool,
+    peer_dir: Option<&Path>,
+) -> Result<(Vec<Stage>, usize, usize)> {
     let reps = if quick { 1 } else { 3 };
     let quiet = Silent;
     let mut m = build_fsi(case, mesh)?;
@@ -413,7 +431,12 @@ fn bench_fsi(case: &Case, mesh: MeshChoice, onset: bool, threads: usize, quick: 
     let mut ab = Assembled::default();
     m.assemble(0.0, &q, &z, Want::MATRICES, &mut ab)?;
     let ereps = if quick || n > 15_000 { 1 } else { 3 };
-    out.extend(eigen_stages(&sym, &ab, threads, ereps, quick, &[c64::new(0.0, w2), c64::new(0.0, m.invacuo_omega(1))])?);
+    let (stages, r) = eigen_stages(&sym, &ab, threads, ereps, quick, &[c64::new(0.0, w2), c64::new(0.0, m.invacuo_omega(1))])?;
+    out.extend(stages);
+    // the same solve by SLEPc + MUMPS (one thread, full bench only)
+    if let Some(d) = peer_dir.filter(|_| threads == 1 && !quick) {
+        out.push(peer::peer_stage(d, m.pattern(), &ab, c64::new(0.0, w2), Some(&r))?);
+    }
     drop(ab);
     if onset {
         let mut c2 = case.clone();
@@ -465,7 +488,7 @@ pub fn bench(quick: bool, out: &Path, quiet: bool) -> Result<()> {
                         let st = bench_system(&*model, &q0, threads, quick, c64::new(0.0, 0.0))?;
                         Ok((st, model.n_dofs(), model.pattern().row_idx().len()))
                     }
-                    Some((mesh, onset)) => bench_fsi(&case, mesh, onset, threads, quick),
+                    Some((mesh, onset)) => bench_fsi(&case, mesh, onset, threads, quick, Some(&dir.file(&format!("peer_{}", p.name)))),
                 }
             })?;
             let e = pb.get_or_insert_with(|| ProblemBench {

@@ -125,7 +125,11 @@ pub enum Command {
         /// the error of the onset and of the flutter eigenvalue; resumable)
         #[arg(long)]
         speed_accuracy: bool,
-        /// Speed-accuracy: mesh levels of the eigen onset and eigenvalue (0 = coarse channel)
+        /// Instead of the stage timings: velum's eigen stage against SLEPc + MUMPS on the
+        /// plate per mesh level (--levels; needs Debian's python3-slepc4py-complex)
+        #[arg(long, conflicts_with = "speed_accuracy")]
+        peer: bool,
+        /// Speed-accuracy and --peer: mesh levels of the eigen onset and eigenvalue (0 = coarse channel)
         #[arg(long, value_delimiter = ',', default_value = "0,1,2,3")]
         levels: Vec<u32>,
         /// Speed-accuracy: mesh levels of the transient runs

@@ -1,4 +1,5 @@
-//! `velum bench`: stage timings, or (`--speed-accuracy`) the speed-accuracy study.
+//! `velum bench`: stage timings, or (`--speed-accuracy`) the speed-accuracy
+//! study, or (`--peer`) the eigen stage against SLEPc + MUMPS per mesh level.
 
 use super::args::{BenchModel, BenchPart};
 use crate::bench::speed_accuracy::{speed_accuracy, Plan};
@@ -10,12 +11,16 @@ pub fn run(
     out: &Path,
     quiet: bool,
     speed: bool,
+    peer: bool,
     levels: Vec<u32>,
     transient_levels: Vec<u32>,
     models: Vec<BenchModel>,
     parts: Vec<BenchPart>,
 ) -> Result<()> {
-    if speed {
+    if peer {
+        crate::bench::peer::peer_bench(&levels, out, quiet)?;
+        println!("peer comparison in {}", out.join("peer.md").display());
+    } else if speed {
         speed_accuracy(&Plan { models, levels, transient_levels, parts }, out, quiet)?;
         println!("speed-accuracy chart and tables in {}", out.display());
     } else {

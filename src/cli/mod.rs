@@ -128,8 +128,8 @@ fn dispatch_inner(cli: Cli) -> Result<i32> {
         Command::Validate { study, args, levels, re_values, periods } => {
             validate::run(study, &args, &levels, &re_values, periods).map(|_| 0)
         }
-        Command::Bench { quick, out, quiet, speed_accuracy, levels, transient_levels, models, parts } => {
-            bench::run(quick, &out, quiet, speed_accuracy, levels, transient_levels, models, parts).map(|_| 0)
+        Command::Bench { quick, out, quiet, speed_accuracy, peer, levels, transient_levels, models, parts } => {
+            bench::run(quick, &out, quiet, speed_accuracy, peer, levels, transient_levels, models, parts).map(|_| 0)
         }
     }
 }

@@ -4,5 +4,6 @@
 pub mod channel;
 pub mod grading;
 pub mod plate;
+pub mod prolong;
 pub mod rect;
 pub mod turek_hron;

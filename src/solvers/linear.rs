@@ -307,6 +307,42 @@ impl SymbolicFactor {
         Ok(SymbolicFactor { pattern: pattern.clone(), lu: Arc::new(lu), spares: Arc::default(), kind })
     }
 
+    /// Exact numbers of entries of L and U (diagonal of U included, unit
+    /// diagonal of L not) of a partial-pivoting LU of the matrix with values
+    /// `vals` in this analysis' column order, by faer's simplicial
+    /// (Gilbert-Peierls) LU: the structural fill of the ordering, to compare
+    /// with other solvers' factor sizes. The supernodal factors velum solves
+    /// with store at least this (dense blocks within supernodes). Slow (the
+    /// simplicial kernel is several times slower): for benchmarks only.
+    pub fn exact_fill<T: LuScalar>(&self, vals: &[T]) -> Result<(usize, usize)> {
+        if vals.len() != self.pattern.row_idx().len() {
+            return Err(VelumError::solver("LU fill", "value array does not match the pattern"));
+        }
+        let n = self.pattern.ncols();
+        let a = SparseColMatRef::new(self.pattern.as_ref(), vals);
+        let mut row_fwd = vec![0usize; n];
+        let mut row_inv = vec![0usize; n];
+        let mut lu = faer::sparse::linalg::lu::simplicial::SimplicialLu::<usize, T>::new();
+        let mut mem = MemBuffer::new(faer::sparse::linalg::lu::simplicial::factorize_simplicial_numeric_lu_scratch::<usize, T>(n, n));
+        let perm = match &*self.lu {
+            Symbolic::High(s) => s.col_perm(),
+            Symbolic::Low(l) => l.perm(),
+        };
+        faer::sparse::linalg::lu::simplicial::factorize_simplicial_numeric_lu(
+            &mut row_fwd,
+            &mut row_inv,
+            &mut lu,
+            a,
+            perm,
+            MemStack::new(&mut mem),
+        )
+        .map_err(|e| VelumError::Singular { what: "LU fill".into(), detail: format!("{e:?}") })?;
+        let l = lu.l_factor_unsorted().compute_nnz();
+        let u = lu.u_factor_unsorted().compute_nnz();
+        // faer's simplicial L stores its unit diagonal explicitly
+        Ok((l.saturating_sub(n), u))
+    }
+
     fn factor_scratch<T: LuScalar>(&self, par: Par) -> StackReq {
         match &*self.lu {
             Symbolic::High(s) => s.factorize_numeric_lu_scratch::<T>(par, Spec::<PartialPivLuParams, T>::default()),

@@ -5,12 +5,21 @@
 //! then continued to the target Re with the secant predictor and step
 //! halving of [`crate::solvers::continuation`]; Q and Lambda^2 move with Re
 //! along the case's path (`fsi.path`).
+//!
+//! On a finer level of a nested mesh sequence the base state at Re is found
+//! instead by Newton at Re from the coarser level's state at the same Re,
+//! interpolated onto the finer mesh ([`prolongated_state`]: the coarse Q9
+//! velocity and plate displacement, Q4 pressure at the fine nodes,
+//! [`crate::mesh::prolong`]); continuation from Re_0 is the fallback.
 
 use crate::case::Case;
 use crate::error::Result;
 use crate::io::Progress;
+use crate::mesh::plate::PlateMesh;
+use crate::mesh::prolong::{q4_value, q9_value, ChannelLocator};
 use crate::models::channel::pressure_drop as channel_pressure_drop;
 use crate::models::fsi::Fsi;
+use crate::models::fsi::Structure;
 use crate::solvers::continuation::{continue_to, solve_here, ContinuationReport, ContinuationSettings, ContinuationStep};
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::NewtonSettings;
@@ -53,6 +62,146 @@ pub fn steady_base(m: &mut Fsi, re: f64, ns: &NewtonSettings, progress: &dyn Pro
         rep.newton_iterations += r2.newton_iterations;
         rep.lu_seconds += r2.lu_seconds;
     }
+    rep.seconds = t0.elapsed().as_secs_f64();
+    Ok((q, rep))
+}
+
+/// The raw vector `rf` of `fine` interpolated from the raw vector `rc` of
+/// `coarse` (the same scene on a coarser level of a nested sequence): fluid
+/// velocity and mesh positions (Q9) and pressure (Q4) from the coarse fluid
+/// element containing each fine node's reference position, the node update's
+/// control points from the coarse mesh positions at their reference points
+/// (their velocities from the nearest coarse control point on the same face),
+/// the 2-d plate's [X, Y, VX, VY] (Q9) from the coarse plate element. None
+/// when an unknown has no counterpart (a 1-d beam, or a point outside the
+/// coarse mesh).
+pub fn prolongate_raw(coarse: &Fsi, rc: &[f64], fine: &Fsi, rf: &mut [f64]) -> Option<()> {
+    let (Structure::Solid { mesh: pc, .. }, Structure::Solid { mesh: pf, .. }) = (&coarse.structure, &fine.structure) else {
+        return None;
+    };
+    let (lc, lf) = (&coarse.lay, &fine.lay);
+    let loc = ChannelLocator::new(&coarse.mesh);
+    let (cm, fm) = (&coarse.mesh.fluid, &fine.mesh.fluid);
+    // fluid nodes: velocity and mesh position (Q9), pressure on the corners (Q4)
+    for n in 0..fm.n_nodes() {
+        let (e, xi, eta) = loc.locate(fm.nodes[n])?;
+        let el = &cm.elems[e];
+        for k in 0..2 {
+            rf[lf.vel(n, k)] = q9_value(el, xi, eta, |a| rc[lc.vel(a, k)]);
+            rf[lf.pos(n, k)] = q9_value(el, xi, eta, |a| rc[lc.pos(a, k)]);
+        }
+    }
+    for (m, &n) in fm.pressure_nodes().iter().enumerate() {
+        let (e, xi, eta) = loc.locate(fm.nodes[n])?;
+        let el = &cm.elems[e];
+        if [0, 2, 6, 8].iter().any(|&c| cm.pressure_index(el[c]).is_none()) {
+            return None;
+        }
+        rf[lf.pres(m)] = q4_value(el, xi, eta, |a| cm.pressure_index(a).map(|p| rc[lc.pres(p)]).unwrap_or(0.0));
+    }
+    // control points of the node update
+    let (cc, fc) = (coarse.mesh.control_points(), fine.mesh.control_points());
+    let dist = |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).hypot(a[1] - b[1]);
+    for (c, p) in fc.iter().enumerate() {
+        let (e, xi, eta) = loc.locate(p.reference)?;
+        let el = &cm.elems[e];
+        let near = cc
+            .iter()
+            .enumerate()
+            .filter(|(_, q)| q.face == p.face)
+            .min_by(|a, b| dist(a.1.reference, p.reference).total_cmp(&dist(b.1.reference, p.reference)))
+            .map(|(i, _)| i)?;
+        for k in 0..2 {
+            rf[lf.ctrl_pos(c, k)] = q9_value(el, xi, eta, |a| rc[lc.pos(a, k)]);
+            rf[lf.ctrl_vel(c, k)] = rc[lc.ctrl_vel(near, k)];
+        }
+    }
+    // the plate: [X, Y, VX, VY] per node (Q9 on the coarse plate's stations)
+    let (xs, ys) = (&pc.x_stations, &pc.y_stations);
+    let inside = |v: f64, s: &[f64]| {
+        let tol = 1e-12 * (s[s.len() - 1] - s[0]).abs();
+        v >= s[0] - tol && v <= s[s.len() - 1] + tol
+    };
+    for n in 0..pf.n_nodes() {
+        let r = pf.nodes[n];
+        if !(inside(r[0], xs) && inside(r[1], ys)) {
+            return None;
+        }
+        let (e, xi, eta) = pc.locate(r[0], r[1]);
+        let el = &pc.elements[e];
+        for k in 0..crate::physics::solid2d::DOFS_PER_NODE {
+            rf[PlateMesh::raw_dof(fine.base, n, k)] = q9_value(el, xi, eta, |a| rc[PlateMesh::raw_dof(coarse.base, a, k)]);
+        }
+    }
+    Some(())
+}
+
+/// The free state of `fine` interpolated from the state `qc` of `coarse`
+/// ([`prolongate_raw`] of the expanded state; the fine constraints' values
+/// from its own offsets).
+pub fn prolongated_state(coarse: &Fsi, qc: &[f64], fine: &Fsi) -> Option<Vec<f64>> {
+    if qc.len() != coarse.n_dofs() {
+        return None;
+    }
+    let rc = coarse.raw(0.0, qc);
+    let mut rf = fine.raw(0.0, &fine.initial_state());
+    prolongate_raw(coarse, &rc, fine, &mut rf)?;
+    let q = fine.asm.map.restrict(&rf);
+    q.iter().all(|v| v.is_finite()).then_some(q)
+}
+
+/// A perturbation (eigenvector) of `coarse` interpolated onto `fine`
+/// (real and imaginary parts expanded without offsets, [`prolongate_raw`]).
+pub fn prolongated_vector(coarse: &Fsi, xc: &[faer::c64], fine: &Fsi) -> Option<Vec<faer::c64>> {
+    if xc.len() != coarse.n_dofs() {
+        return None;
+    }
+    let n_raw = fine.asm.map.n_raw;
+    let zeros = vec![0.0; coarse.asm.map.n_raw];
+    let mut parts = Vec::with_capacity(2);
+    for part in [|z: &faer::c64| z.re, |z: &faer::c64| z.im] {
+        let x: Vec<f64> = xc.iter().map(part).collect();
+        let rc = coarse.asm.map.expand(&x, Some(&zeros));
+        let mut rf = vec![0.0; n_raw];
+        prolongate_raw(coarse, &rc, fine, &mut rf)?;
+        parts.push(fine.asm.map.restrict(&rf));
+    }
+    let v: Vec<faer::c64> = parts[0].iter().zip(&parts[1]).map(|(&a, &b)| faer::c64::new(a, b)).collect();
+    v.iter().all(|z| z.re.is_finite() && z.im.is_finite()).then_some(v)
+}
+
+/// The steady base state of `m` at `re`: Newton at `re` from the state `qc`
+/// of the coarser level `coarse` at the same Re, interpolated
+/// ([`prolongated_state`]); if that is not possible or Newton fails from it,
+/// continuation from Re_0 ([`steady_base`]).
+pub fn steady_base_from(
+    m: &mut Fsi,
+    coarse: &Fsi,
+    qc: &[f64],
+    re: f64,
+    ns: &NewtonSettings,
+    progress: &dyn Progress,
+) -> Result<(Vec<f64>, ContinuationReport)> {
+    let t0 = Instant::now();
+    if let Some(mut q) = prolongated_state(coarse, qc, m) {
+        m.set_re(re);
+        let sym = SymbolicFactor::with_kind(m.pattern(), ns.lu)?;
+        let mut lu = SparseLu::new(&sym);
+        progress.message(&format!("Re {re:.3}: Newton from the coarser level's state"));
+        if let Ok(its) = solve_here(&*m, &mut q, ns, &sym, &mut lu) {
+            let mut rep = ContinuationReport::default();
+            rep.steps.push(ContinuationStep {
+                parameter: re,
+                accepted: true,
+                newton_iterations: its,
+                note: "from the coarser level's state, interpolated".into(),
+            });
+            rep.newton_iterations = its;
+            rep.seconds = t0.elapsed().as_secs_f64();
+            return Ok((q, rep));
+        }
+    }
+    let (q, mut rep) = steady_base(m, re, ns, progress)?;
     rep.seconds = t0.elapsed().as_secs_f64();
     Ok((q, rep))
 }

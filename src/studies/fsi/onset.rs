@@ -223,6 +223,9 @@ pub fn accurate_onset(case: &Case, tol: f64, progress: &dyn Progress) -> Result<
         newton: on.newton.clone().unwrap_or_default(),
     }];
     let mut lambda = faer::c64::new(0.0, on.omega_c);
+    // the coarser level's base state near its Re_c (the start of the next level's Newton)
+    let mut q_prev = sweep.track.onset_state.clone();
+    let mut x_prev = sweep.track.onset_vector.clone();
     let mut flags = Vec::new();
     let mut estimate: Option<(f64, f64, f64)> = None; // (order used, limit, error)
     let mut observed: Option<f64> = None;
@@ -236,7 +239,8 @@ pub fn accurate_onset(case: &Case, tol: f64, progress: &dyn Progress) -> Result<
         progress.message(&format!("level {level}: Newton from Re = {:.6}", prev.re_c));
         let c = with_level(case, level)?;
         let mut mf = Fsi::from_case(&c)?;
-        let (mut q, rep) = steady_base(&mut mf, prev.re_c, &ns, progress)?;
+        // base state at the coarser Re_c from the coarser state interpolated (nested meshes)
+        let (mut q, rep) = super::base::steady_base_from(&mut mf, &m, &q_prev, prev.re_c, &ns, progress)?;
         let base_s = rep.seconds;
         let w = mf.structure_weights();
         let os = OnsetSettings {
@@ -258,7 +262,9 @@ pub fn accurate_onset(case: &Case, tol: f64, progress: &dyn Progress) -> Result<
                 .min_by(|a, b| (a.1.lambda() - lambda).norm().total_cmp(&(b.1.lambda() - lambda).norm()))
                 .map(|(i, _)| i)
         };
-        let start = OnsetStart { lambda, vector: None, select: Some(&select), bracket: None };
+        // the start vector: the coarser level's eigenvector interpolated (inverse iteration from it)
+        let x0 = super::base::prolongated_vector(&m, &x_prev, &mf);
+        let start = OnsetStart { lambda, vector: x0, select: Some(&select), bracket: None };
         let mut mw = Fsi::from_case(&c)?;
         mw.set_re(mf.params.re);
         let r = onset_newton(&mut mw, &mut q, start, &w, &os, |s| progress.message(&format!("level {level}: {s}")))?;
@@ -266,6 +272,8 @@ pub fn accurate_onset(case: &Case, tol: f64, progress: &dyn Progress) -> Result<
             flags.push(format!("level {level}: Newton on sigma = 0 not converged ({})", r.warnings.join("; ")));
         }
         lambda = faer::c64::new(0.0, r.omega_c);
+        q_prev = q;
+        x_prev = r.vector.clone();
         m = mw;
         levels.push(LevelOnset {
             level,
