@@ -64,11 +64,16 @@ pub struct PeerRun {
     pub tol: f64,
     pub ncv: usize,
     pub eps_seconds: f64,
+    /// CPU time of the same (the process's; robust on a loaded machine).
+    #[serde(default)]
+    pub eps_cpu_seconds: f64,
     pub eps_setup_seconds: f64,
     pub eps_restarts: usize,
     pub n_converged: usize,
     pub eigenvalues: Vec<PeerEigenvalue>,
     pub mumps_factor_seconds: f64,
+    #[serde(default)]
+    pub mumps_factor_cpu_seconds: f64,
     pub mumps_solve_seconds: f64,
     pub mumps_factor_entries: u64,
     pub mumps_ordering: String,
@@ -164,6 +169,8 @@ pub struct PeerLevel {
     pub velum_solve_seconds: f64,
     /// Eigen stage (LU + Krylov), median, s; and its parts of that run.
     pub velum_eigen_seconds: f64,
+    /// CPU time of the eigen stage (median), s.
+    pub velum_eigen_cpu_seconds: f64,
     pub velum_eigen_lu_seconds: f64,
     pub velum_eigen_krylov_seconds: f64,
     pub velum_operator_applications: usize,
@@ -172,10 +179,12 @@ pub struct PeerLevel {
     pub peer: Option<PeerRun>,
     /// The peer's eigen stage (EPS setup + solve), median, s.
     pub peer_eigen_seconds: Option<f64>,
+    pub peer_eigen_cpu_seconds: Option<f64>,
     pub peer_factor_seconds: Option<f64>,
     pub peer_solve_seconds: Option<f64>,
-    /// velum eigen stage / peer eigen stage.
+    /// velum eigen stage / peer eigen stage (wall, and CPU).
     pub ratio: Option<f64>,
+    pub cpu_ratio: Option<f64>,
     /// velum complex refactorisation / MUMPS factorisation.
     pub factor_ratio: Option<f64>,
     /// |lambda_velum - lambda_peer| / |lambda_velum| of the eigenvalue nearest the shift.
@@ -246,18 +255,22 @@ fn compare_level(level: u32, dir: &Path, script: Option<&Path>, why: &str, reps:
     }
     let es = compared_settings();
     let (mut tv, mut tp) = (Vec::new(), Vec::new());
+    let (mut cv, mut cp) = (Vec::new(), Vec::new());
     let mut last: Option<ShiftResult> = None;
     let mut peer: Option<PeerRun> = None;
     let mut note = String::new();
     for rep in 0..reps.max(1) {
         let t0 = Instant::now();
+        let c0 = super::process_cpu_seconds();
         let r = shift_invert(&sym, &a.k, &a.c, s, &es)?;
         tv.push(t0.elapsed().as_secs_f64());
+        cv.push(super::process_cpu_seconds() - c0);
         last = Some(r);
         if let Some(sc) = script {
             match run_peer(sc, &mats, s, es.nev, es.tol) {
                 Ok(p) => {
                     tp.push(p.eps_seconds);
+                    cp.push(p.eps_cpu_seconds);
                     peer = Some(p);
                 }
                 Err(e) => {
@@ -277,6 +290,8 @@ fn compare_level(level: u32, dir: &Path, script: Option<&Path>, why: &str, reps:
     let lv = nearest(&r);
     let tvm = median(&mut tv);
     let tpm = if tp.is_empty() { None } else { Some(median(&mut tp)) };
+    let cvm = median(&mut cv);
+    let cpm = if cp.is_empty() { None } else { Some(median(&mut cp)) };
     let diff = match (lv, peer.as_ref().and_then(peer_nearest)) {
         (Some(x), Some(y)) => Some((x - y).norm() / x.norm().max(1e-300)),
         _ => None,
@@ -291,12 +306,15 @@ fn compare_level(level: u32, dir: &Path, script: Option<&Path>, why: &str, reps:
         velum_factor_seconds: f_re,
         velum_solve_seconds: solve,
         velum_eigen_seconds: tvm,
+        velum_eigen_cpu_seconds: cvm,
         velum_eigen_lu_seconds: r.lu_seconds,
         velum_eigen_krylov_seconds: r.arnoldi_seconds,
         velum_operator_applications: r.operator_applications,
         velum_lambda: lv.map(|z| [z.re, z.im]),
         repeats: tv.len(),
         peer_eigen_seconds: tpm,
+        peer_eigen_cpu_seconds: cpm,
+        cpu_ratio: cpm.map(|p| cvm / p),
         peer_factor_seconds: peer.as_ref().map(|p| p.mumps_factor_seconds),
         peer_solve_seconds: peer.as_ref().map(|p| p.mumps_solve_seconds),
         ratio: tpm.map(|p| tvm / p),
@@ -376,12 +394,12 @@ pub fn peer_bench(levels: &[u32], out: &Path, quiet: bool) -> Result<()> {
     let f = |x: Option<f64>, d: usize| x.map(|v| format!("{v:.d$}")).unwrap_or_else(|| "-".into());
     let mut md = format!(
         "velum bench --peer — plate (fsi_solid2d) at Re = 25.2, shift i omega_2, nev 6, tol 1e-10, one thread; load average {load_start:.1} at start, {load_end:.1} at end\n\n\
-         | level | unknowns | L+U velum | MUMPS factor entries | velum factor s | MUMPS factor s | velum solve ms | MUMPS solve ms | velum eigen s | SLEPc + MUMPS s | ratio | applications | eigenvalue difference |\n\
+         | level | unknowns | L+U velum | MUMPS factor entries | velum factor s | MUMPS factor s | velum solve ms | MUMPS solve ms | velum eigen s (CPU) | SLEPc + MUMPS s (CPU) | ratio wall (CPU) | applications | eigenvalue difference |\n\
          |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n"
     );
     for r in &rows {
         md.push_str(&format!(
-            "| {} | {} | {:.2}M | {} | {:.3} | {} | {:.1} | {} | {:.3} | {} | {} | {} | {} |\n",
+            "| {} | {} | {:.2}M | {} | {:.3} | {} | {:.1} | {} | {:.3} ({:.3}) | {} ({}) | {} ({}) | {} | {} |\n",
             r.level,
             r.unknowns,
             r.velum_lu_entries as f64 / 1e6,
@@ -394,8 +412,11 @@ pub fn peer_bench(levels: &[u32], out: &Path, quiet: bool) -> Result<()> {
             1e3 * r.velum_solve_seconds,
             f(r.peer_solve_seconds.map(|s| 1e3 * s), 1),
             r.velum_eigen_seconds,
+            r.velum_eigen_cpu_seconds,
             f(r.peer_eigen_seconds, 3),
+            f(r.peer_eigen_cpu_seconds, 3),
             f(r.ratio, 2),
+            f(r.cpu_ratio, 2),
             r.velum_operator_applications,
             r.eigenvalue_difference.map(|d| format!("{d:.1e}")).unwrap_or_else(|| "-".into()),
         ));

@@ -115,6 +115,7 @@ def main():
 
     # 1. the eigen stage: Krylov-Schur, shift-invert with MUMPS
     t0 = time.perf_counter()
+    c0 = time.process_time()
     eps = SLEPc.EPS().create(comm=PETSc.COMM_SELF)
     eps.setOperators(jmat, mmat)
     eps.setProblemType(SLEPc.EPS.ProblemType.GNHEP)
@@ -132,6 +133,7 @@ def main():
     t_setup = time.perf_counter() - t_setup0
     eps.solve()
     eps_seconds = time.perf_counter() - t0
+    eps_cpu_seconds = time.process_time() - c0
     nconv = eps.getConverged()
     ncv = eps.getDimensions()[1]
     its = eps.getIterationNumber()
@@ -158,8 +160,10 @@ def main():
     ksp.setOperators(a)
     mumps_pc(ksp)
     t1 = time.perf_counter()
+    c1 = time.process_time()
     ksp.setUp()
     factor_seconds = time.perf_counter() - t1
+    factor_cpu_seconds = time.process_time() - c1
     f = ksp.getPC().getFactorMatrix()
     factor_entries = int(f.getMumpsInfog(29))
     ordering = int(f.getMumpsInfog(7))
@@ -181,11 +185,13 @@ def main():
         "tol": args.tol,
         "ncv": ncv,
         "eps_seconds": eps_seconds,
+        "eps_cpu_seconds": eps_cpu_seconds,
         "eps_setup_seconds": t_setup,
         "eps_restarts": its,
         "n_converged": nconv,
         "eigenvalues": eigs,
         "mumps_factor_seconds": factor_seconds,
+        "mumps_factor_cpu_seconds": factor_cpu_seconds,
         "mumps_solve_seconds": solve_seconds,
         "mumps_factor_entries": factor_entries,
         "mumps_ordering": orderings.get(ordering, str(ordering)),
