@@ -63,7 +63,7 @@ def read_mtx(path):
 
 
 def petsc_csr(n, rows, cols, vals):
-    """A PETSc AIJ matrix (complex scalars) from coordinates (duplicates summed)."""
+    """A PETSc AIJ matrix (complex scalars) from coordinates (repeated entries summed)."""
     order = np.lexsort((cols, rows))
     r, c, v = rows[order], cols[order], vals[order]
     keep = np.ones(len(r), dtype=bool)
