@@ -48,6 +48,15 @@ pub enum VelumError {
     #[error("plot error in {what}: {detail}")]
     Plot { what: String, detail: String },
 
+    /// Another process holds the output folder's lock (one writer per `--out`).
+    #[error("output folder {} is in use by another velum process (pid {}): one writer per folder; wait for it to end or give another --out", dir.display(), pid.map(|p| p.to_string()).unwrap_or_else(|| "unknown".into()))]
+    Busy { dir: PathBuf, pid: Option<u32> },
+
+    /// The estimated peak memory of a command exceeds the memory available
+    /// (or `--max-memory`): refused before the large allocations.
+    #[error("not enough memory: {what} needs about {estimate_mib:.0} MiB (estimated peak), the limit is {limit_mib:.0} MiB ({limit_source}); use a coarser mesh.level or raise --max-memory")]
+    Memory { what: String, estimate_mib: f64, limit_mib: f64, limit_source: String },
+
     /// A signal (`SIGTERM`, `SIGINT`) asked the computation to stop; what was
     /// finished has been kept. Exit code 128 + the signal number.
     #[error("interrupted by {signal} ({detail})")]

@@ -10,6 +10,10 @@ fn main() {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
     let cli = velum::cli::Cli::parse();
+    // SIGTERM / SIGINT: a flag the long loops poll (a second signal exits at once)
+    if let Err(e) = velum::cli::progress::install_signal_handlers() {
+        eprintln!("warning: no SIGTERM/SIGINT handling ({e})");
+    }
     match velum::cli::dispatch(cli) {
         Ok(0) => {}
         Ok(code) => std::process::exit(code),

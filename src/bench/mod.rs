@@ -559,7 +559,7 @@ pub fn bench(quick: bool, out: &Path, quiet: bool) -> Result<()> {
             ));
         }
     }
-    std::fs::write(dir.file("bench.md"), &md).map_err(|e| VelumError::Io { path: dir.file("bench.md"), source: e })?;
+    crate::io::write_atomic(&dir.file("bench.md"), md.as_bytes())?;
     if !quiet {
         print!("{text}");
     }

@@ -345,6 +345,7 @@ pub fn run(a: &BoundaryArgs) -> Result<i32> {
     if a.out.is_none() {
         job.out = PathBuf::from("out").join(job.case.name()).join(stem(&params));
     }
+    job.claim()?;
     let spec = BoundarySpec { params: params.clone(), values: values.clone(), chain: a.chain };
     let hash = boundary_hash(&job.case, &spec);
     let model = Fsi::from_case(&job.case)?.info();

@@ -4,7 +4,16 @@
 //!
 //! Exit codes: 0 a result; 1 a failure (Newton divergence, singular matrix,
 //! I/O); 2 bad input (case file, override, arguments; a command that does not
-//! apply to the case's kind); 3 a sweep without onset.
+//! apply to the case's kind); 3 a sweep without onset; 130 / 143 stopped by
+//! SIGINT / SIGTERM after writing what was finished.
+//!
+//! Faults (docs/reliability.md): the output folder is locked for the whole
+//! command ([`crate::io::lock`]: a second process on it exits 1 at once); every
+//! file is written under a temporary name and renamed; a first SIGTERM or
+//! SIGINT sets a flag that [`progress::Reporter`]'s `interrupted()` reports,
+//! the long loops (`track`, `boundary`, `validate`) stop between steps, write
+//! what they have with `"interrupted": "SIGTERM"` in summary.json, and the
+//! command exits 143 / 130; a second signal ends the process at once.
 
 pub mod args;
 pub mod boundary;
@@ -23,7 +32,8 @@ mod validate;
 pub use args::{CaseArgs, Cli, Command};
 
 use crate::case::Case;
-use crate::error::Result;
+use crate::error::{Result, VelumError};
+use crate::io::lock::{holds_no_output, OutLock};
 use crate::io::{OutDir, Summary};
 use crate::models::ModelInfo;
 use crate::studies::SolverInfo;
@@ -38,6 +48,9 @@ pub struct Job {
     pub args: CaseArgs,
     pub out: PathBuf,
     pub progress: Reporter,
+    /// The lock of a default output folder (a folder named by `--out` is
+    /// locked by [`dispatch`] before the case is read).
+    pub lock: Option<OutLock>,
 }
 
 impl Job {
@@ -45,7 +58,21 @@ impl Job {
     pub fn new(args: &CaseArgs, command: &str) -> Result<Self> {
         let case = Case::load(&args.case, &args.set)?;
         let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(case.name()).join(command));
-        Ok(Job { case, args: args.clone(), out, progress: Reporter::new(args.quiet) })
+        Ok(Job { case, args: args.clone(), out, progress: Reporter::new(args.quiet), lock: None })
+    }
+    /// Lock the output folder `self.out` (created now) unless `--out` named
+    /// it (then [`dispatch`] holds its lock): call once the folder is final.
+    pub fn claim(&mut self) -> Result<()> {
+        if self.args.out.is_none() && self.lock.is_none() {
+            self.lock = Some(OutLock::acquire(&self.out)?);
+        }
+        Ok(())
+    }
+    /// [`Job::new`] and [`Job::claim`].
+    pub fn claimed(args: &CaseArgs, command: &str) -> Result<Self> {
+        let mut j = Self::new(args, command)?;
+        j.claim()?;
+        Ok(j)
     }
     /// Whether VTK files are asked for (--vtk or --vtk-binary).
     pub fn vtk(&self) -> bool {
@@ -69,7 +96,9 @@ impl Job {
         warnings: Vec<String>,
         results: R,
     ) -> Summary<ModelInfo, SolverInfo, T, R> {
-        Summary::new(command, &self.case, &self.args.case, model, SolverInfo::of(&self.case), timings, warnings, results)
+        let mut s = Summary::new(command, &self.case, &self.args.case, model, SolverInfo::of(&self.case), timings, warnings, results);
+        s.interrupted = crate::io::Progress::interrupted(&self.progress);
+        s
     }
 }
 
@@ -84,37 +113,49 @@ fn named_out(c: &Command) -> Option<PathBuf> {
     }
 }
 
-/// Whether a directory holds no file at any depth.
-fn holds_no_file(d: &std::path::Path) -> bool {
-    std::fs::read_dir(d).map(|it| it.flatten().all(|e| e.path().is_dir() && holds_no_file(&e.path()))).unwrap_or(false)
-}
-
 /// Run a parsed command line; returns the exit code of a result (0, or 3 for
-/// a sweep without onset). A command that fails leaves no empty output folder
-/// behind (one it created and wrote nothing into is removed).
+/// a sweep without onset). The folder `--out` names is locked first (a second
+/// process on it fails at once, [`VelumError::Busy`]). A command that fails
+/// leaves no empty output folder behind (one it created and wrote nothing into
+/// is removed). After a SIGTERM or SIGINT the command has written what it
+/// finished and the result becomes [`VelumError::Interrupted`] (exit 143 / 130).
 pub fn dispatch(cli: Cli) -> Result<i32> {
     let out = named_out(&cli.command);
     let existed = out.as_ref().is_some_and(|d| d.exists());
+    let lock = match &out {
+        Some(d) => Some(OutLock::acquire(d)?),
+        None => None,
+    };
     let r = dispatch_inner(cli);
     if let (Err(_), Some(d), false) = (&r, &out, existed) {
-        if d.is_dir() && holds_no_file(d) {
+        if d.is_dir() && holds_no_output(d) {
             let _ = std::fs::remove_dir_all(d);
         }
     }
-    r
+    drop(lock);
+    match (progress::signal(), r) {
+        (Some(signal), Ok(_)) | (Some(signal), Err(VelumError::NoOnset { .. })) => Err(VelumError::Interrupted {
+            signal,
+            detail: match &out {
+                Some(d) => format!("what was finished is written in {}", d.display()),
+                None => "what was finished is written in the output folder".into(),
+            },
+        }),
+        (_, r) => r,
+    }
 }
 
 fn dispatch_inner(cli: Cli) -> Result<i32> {
     match cli.command {
-        Command::Steady(a) => steady::run(&Job::new(&a, "steady")?).map(|_| 0),
-        Command::Run(a) => run::run(&Job::new(&a, "run")?),
-        Command::Eigen { args, export_matrices } => eigen::run(&Job::new(&args, "eigen")?, export_matrices.as_deref()).map(|_| 0),
+        Command::Steady(a) => steady::run(&Job::claimed(&a, "steady")?).map(|_| 0),
+        Command::Run(a) => run::run(&Job::claimed(&a, "run")?),
+        Command::Eigen { args, export_matrices } => eigen::run(&Job::claimed(&args, "eigen")?, export_matrices.as_deref()).map(|_| 0),
         Command::Track { args, accuracy, one_level } => {
             let mut a = args.clone();
             if let Some(t) = accuracy {
                 a.set.push(format!("track.accuracy={t:e}"));
             }
-            let mut job = Job::new(&a, "track")?;
+            let mut job = Job::claimed(&a, "track")?;
             if one_level {
                 if let Some(t) = job.case.track.as_mut() {
                     t.accuracy = None;
@@ -122,7 +163,7 @@ fn dispatch_inner(cli: Cli) -> Result<i32> {
             }
             track::run(&job)
         }
-        Command::CheckJacobian { args, eps, tol, perturb } => check::run(&Job::new(&args, "check-jacobian")?, &eps, tol, perturb),
+        Command::CheckJacobian { args, eps, tol, perturb } => check::run(&Job::claimed(&args, "check-jacobian")?, &eps, tol, perturb),
         Command::Plot { figure, out, quiet, level, set } => plot::run(&figure, &out, quiet, level, &set).map(|_| 0),
         Command::Boundary(a) => boundary::run(&a),
         Command::Validate { study, args, levels, re_values, periods } => {

@@ -7,11 +7,58 @@
 //! at most one line every [`PLAIN_INTERVAL_S`] seconds per stage, plus a line
 //! at the start and the end of each stage. `--quiet` hides progress only; the
 //! one-line result on stdout stays.
+//!
+//! Signals: [`install_signal_handlers`] (called by `main`) registers SIGTERM
+//! and SIGINT through signal-hook's flag API: the first one stores its number
+//! in a flag, which [`Reporter::interrupted`] (the `Progress` hook long
+//! studies poll between steps) and [`signal`] report; a second one of either
+//! ends the process at once with 128 + its number (143, 130).
 
 use crate::io::Progress;
 use std::io::IsTerminal;
-use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex, OnceLock};
 use std::time::Instant;
+
+/// The number of the first stopping signal that arrived (0: none yet).
+static SIGNAL: OnceLock<Arc<AtomicUsize>> = OnceLock::new();
+
+/// Register the SIGTERM and SIGINT flags (once per process; later calls do
+/// nothing). Before it, signals have their default action.
+#[cfg(unix)]
+pub fn install_signal_handlers() -> std::io::Result<()> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    if SIGNAL.get().is_some() {
+        return Ok(());
+    }
+    let which = Arc::new(AtomicUsize::new(0));
+    let armed = Arc::new(AtomicBool::new(false));
+    for sig in [SIGTERM, SIGINT] {
+        // order matters: the shutdown is tested before the first signal arms it
+        signal_hook::flag::register_conditional_shutdown(sig, 128 + sig, Arc::clone(&armed))?;
+        signal_hook::flag::register(sig, Arc::clone(&armed))?;
+        signal_hook::flag::register_usize(sig, Arc::clone(&which), sig as usize)?;
+    }
+    let _ = SIGNAL.set(which);
+    Ok(())
+}
+
+/// No signal handling off Unix.
+#[cfg(not(unix))]
+pub fn install_signal_handlers() -> std::io::Result<()> {
+    Ok(())
+}
+
+/// The first stopping signal that arrived, if any.
+pub fn signal() -> Option<&'static str> {
+    let n = SIGNAL.get()?.load(Ordering::Relaxed);
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    match n {
+        n if n == SIGTERM as usize => Some("SIGTERM"),
+        n if n == SIGINT as usize => Some("SIGINT"),
+        _ => None,
+    }
+}
 
 /// Seconds between two plain progress lines.
 pub const PLAIN_INTERVAL_S: f64 = 5.0;
@@ -29,6 +76,8 @@ struct Plain {
 pub struct Reporter {
     bar: Option<indicatif::ProgressBar>,
     plain: Option<Mutex<Plain>>,
+    /// Whether the arrival of a signal has been announced.
+    announced: AtomicBool,
 }
 
 impl Reporter {
@@ -40,7 +89,7 @@ impl Reporter {
     /// Explicit mode (tests: `terminal = false` forces plain lines).
     pub fn with_mode(quiet: bool, terminal: bool) -> Self {
         if quiet {
-            return Reporter { bar: None, plain: None };
+            return Reporter { bar: None, plain: None, announced: AtomicBool::new(false) };
         }
         if terminal {
             let bar = indicatif::ProgressBar::new(0);
@@ -49,10 +98,10 @@ impl Reporter {
                     .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
                     .progress_chars("=> "),
             );
-            return Reporter { bar: Some(bar), plain: None };
+            return Reporter { bar: Some(bar), plain: None, announced: AtomicBool::new(false) };
         }
         let p = Plain { stage: String::new(), len: 0, pos: 0, msg: String::new(), started: Instant::now(), last_line: None };
-        Reporter { bar: None, plain: Some(Mutex::new(p)) }
+        Reporter { bar: None, plain: Some(Mutex::new(p)), announced: AtomicBool::new(false) }
     }
 
     /// One line of its own (a finished point): above the bar on a terminal,
@@ -92,6 +141,19 @@ impl Reporter {
 }
 
 impl Progress for Reporter {
+    /// The signal that arrived ([`signal`]); the first call that sees it says
+    /// on stderr (even with `--quiet`) that the command is stopping.
+    fn interrupted(&self) -> Option<&'static str> {
+        let s = signal()?;
+        if !self.announced.swap(true, Ordering::Relaxed) {
+            let msg = format!("[velum] {s}: finishing the current step and writing what is done (a second signal stops at once)");
+            match &self.bar {
+                Some(b) => b.println(msg),
+                None => eprintln!("{msg}"),
+            }
+        }
+        Some(s)
+    }
     fn start(&self, stage: &str, len: u64) {
         if let Some(b) = &self.bar {
             b.reset();

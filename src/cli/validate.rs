@@ -46,6 +46,7 @@ pub fn run(study: Study, args: &CaseArgs, levels: &[u32], re_values: &[f64], per
     if job.args.out.is_none() {
         job.out = std::path::PathBuf::from("out").join(job.case.name()).join(format!("validate-{}", study.name()));
     }
+    job.claim()?;
     let t0 = Instant::now();
     let name = job.case.name().to_string();
     let info = match study {

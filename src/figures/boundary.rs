@@ -140,15 +140,27 @@ pub fn boundary_figure(f: &BoundaryFigure, dir: &Path, stem: &str) -> Result<()>
         let what = p.display().to_string();
         move |e: String| VelumError::Plot { what: what.clone(), detail: e }
     };
-    {
-        let root = BitMapBackend::new(&png, size).into_drawing_area();
+    // each file is drawn under a temporary name beside it and renamed when complete
+    let tmp = crate::io::temp_path(&png);
+    let r = (|| {
+        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
         draw(&root, f).map_err(err(&png))?;
-        root.present().map_err(|e| e.to_string()).map_err(err(&png))?;
+        root.present().map_err(|e| e.to_string()).map_err(err(&png))
+    })();
+    if let Err(e) = r {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
     }
-    {
-        let root = SVGBackend::new(&svg, size).into_drawing_area();
+    crate::io::commit_temp(&tmp, &png)?;
+    let tmp = crate::io::temp_path(&svg);
+    let r = (|| {
+        let root = SVGBackend::new(&tmp, size).into_drawing_area();
         draw(&root, f).map_err(err(&svg))?;
-        root.present().map_err(|e| e.to_string()).map_err(err(&svg))?;
+        root.present().map_err(|e| e.to_string()).map_err(err(&svg))
+    })();
+    if let Err(e) = r {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
     }
-    Ok(())
+    crate::io::commit_temp(&tmp, &svg)
 }

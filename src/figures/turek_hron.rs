@@ -58,26 +58,39 @@ pub fn draw(name: &str, out: &Path, opts: &FigureOptions) -> Result<()> {
 macro_rules! both {
     ($dir:expr, $stem:expr, $size:expr, |$root:ident| $body:block) => {{
         init_fonts();
+        // each file is drawn under a temporary name beside it and renamed when complete
         let png = $dir.file(&format!("{}.png", $stem));
-        {
-            let $root = BitMapBackend::new(&png, $size).into_drawing_area();
+        let tmp = crate::io::temp_path(&png);
+        #[allow(clippy::redundant_closure_call)]
+        let r = (|| {
+            let $root = BitMapBackend::new(&tmp, $size).into_drawing_area();
             $root.fill(&WHITE).map_err(perr(&png))?;
             // the closure lets `$body` use `?` on String errors
-            #[allow(clippy::redundant_closure_call)]
             let r: std::result::Result<(), String> = (|| $body)();
             r.map_err(perr(&png))?;
-            $root.present().map_err(perr(&png))?;
+            $root.present().map_err(perr(&png))
+        })();
+        if let Err(e) = r {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(e);
         }
+        crate::io::commit_temp(&tmp, &png)?;
         let svg = $dir.file(&format!("{}.svg", $stem));
-        {
-            let $root = SVGBackend::new(&svg, $size).into_drawing_area();
+        let tmp = crate::io::temp_path(&svg);
+        #[allow(clippy::redundant_closure_call)]
+        let r = (|| {
+            let $root = SVGBackend::new(&tmp, $size).into_drawing_area();
             $root.fill(&WHITE).map_err(perr(&svg))?;
             // the closure lets `$body` use `?` on String errors
-            #[allow(clippy::redundant_closure_call)]
             let r: std::result::Result<(), String> = (|| $body)();
             r.map_err(perr(&svg))?;
-            $root.present().map_err(perr(&svg))?;
+            $root.present().map_err(perr(&svg))
+        })();
+        if let Err(e) = r {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(e);
         }
+        crate::io::commit_temp(&tmp, &svg)?;
         Ok::<(), VelumError>(())
     }};
 }

@@ -12,26 +12,25 @@ use std::path::Path;
 /// Write the nonzeros of `vals` on `pattern` (header comments `comments`);
 /// returns the number written.
 pub fn write_matrix_market(path: &Path, pattern: &SymbolicSparseColMat<usize>, vals: &[f64], comments: &[String]) -> Result<usize> {
-    let f = std::fs::File::create(path).map_err(|e| VelumError::io(path, e))?;
-    let mut w = std::io::BufWriter::new(f);
-    let io = |e| VelumError::io(path, e);
     let cp = pattern.col_ptr();
     let ri = pattern.row_idx();
     let nnz = vals.iter().filter(|v| **v != 0.0).count();
-    writeln!(w, "%%MatrixMarket matrix coordinate real general").map_err(io)?;
-    writeln!(w, "% written by velum {}", super::VERSION).map_err(io)?;
-    for c in comments {
-        writeln!(w, "% {c}").map_err(io)?;
-    }
-    writeln!(w, "{} {} {}", pattern.nrows(), pattern.ncols(), nnz).map_err(io)?;
-    for j in 0..pattern.ncols() {
-        for k in cp[j]..cp[j + 1] {
-            if vals[k] != 0.0 {
-                writeln!(w, "{} {} {:.17e}", ri[k] + 1, j + 1, vals[k]).map_err(io)?;
+    super::write_with(path, |w| {
+        writeln!(w, "%%MatrixMarket matrix coordinate real general")?;
+        writeln!(w, "% written by velum {}", super::VERSION)?;
+        for c in comments {
+            writeln!(w, "% {c}")?;
+        }
+        writeln!(w, "{} {} {}", pattern.nrows(), pattern.ncols(), nnz)?;
+        for j in 0..pattern.ncols() {
+            for k in cp[j]..cp[j + 1] {
+                if vals[k] != 0.0 {
+                    writeln!(w, "{} {} {:.17e}", ri[k] + 1, j + 1, vals[k])?;
+                }
             }
         }
-    }
-    w.flush().map_err(io)?;
+        Ok(())
+    })?;
     Ok(nnz)
 }
 

@@ -12,11 +12,17 @@
 //! * [`matrix_market`]: J and M in Matrix Market coordinate format.
 //! * [`store`]: a resumable store of a study's points (one atomic JSON file each).
 //!
+//! Every file is written atomically ([`write_with`]): into a temporary name
+//! beside it, fsynced, then renamed, so a full disk, a kill or a crash never
+//! leaves a truncated file where a good one was (or would be); a failure is
+//! [`VelumError::Io`] naming the file and the OS error.
+//!
 //! CSV goes through the `csv` crate: a cell holding a comma or a quote is
 //! quoted, so a label such as "structure (static, near mode 2)" stays one
 //! column. Floating-point cells of numeric tables keep 13 significant digits
 //! (`{:.12e}`).
 
+pub mod lock;
 pub mod matrix_market;
 pub mod progress;
 pub mod store;
@@ -78,10 +84,9 @@ impl OutDir {
     }
 }
 
-/// Pretty JSON into `path`.
+/// Pretty JSON into `path` (atomically, [`write_with`]).
 pub fn write_json<T: Serialize>(path: &Path, v: &T) -> Result<()> {
-    let s = serde_json::to_string_pretty(v).map_err(|e| VelumError::Io { path: path.to_path_buf(), source: std::io::Error::other(e) })?;
-    std::fs::write(path, s).map_err(|e| VelumError::io(path, e))
+    write_json_atomic(path, v)
 }
 
 /// Pretty JSON into `path`, atomically: written to a temporary file beside it
@@ -94,36 +99,90 @@ pub fn write_json_atomic<T: Serialize>(path: &Path, v: &T) -> Result<()> {
 /// Bytes into `path` atomically (temporary file in the same directory, fsync, rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     use std::io::Write;
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-    let mut f = std::fs::File::create(&tmp).map_err(|e| VelumError::io(&tmp, e))?;
-    f.write_all(bytes).map_err(|e| VelumError::io(&tmp, e))?;
-    f.sync_all().map_err(|e| VelumError::io(&tmp, e))?;
-    drop(f);
-    std::fs::rename(&tmp, path).map_err(|e| VelumError::io(path, e))
+    write_with(path, |w| w.write_all(bytes))
 }
 
-fn csv_error(path: &Path, e: csv::Error) -> VelumError {
-    VelumError::Io { path: path.to_path_buf(), source: std::io::Error::other(e) }
+/// A fresh temporary name beside `path` for this process:
+/// `.<stem>.tmp<pid>-<n>.<ext>` (the extension kept, so writers that choose
+/// the format by it, such as plotters' PNG encoder, still see it). Names that
+/// start with `.` and hold `.tmp` are what [`store`] clears on reopening.
+pub fn temp_path(path: &Path) -> PathBuf {
+    static COUNTER: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let stem = path.file_stem().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = match path.extension() {
+        Some(e) => format!(".{stem}.tmp{}-{n}.{}", std::process::id(), e.to_string_lossy()),
+        None => format!(".{stem}.tmp{}-{n}", std::process::id()),
+    };
+    path.with_file_name(name)
 }
 
-/// A CSV file of string cells under a header.
+/// Move a finished temporary file onto `path` (fsync first, so a full disk is
+/// reported here and not after the rename; delayed allocation can defer
+/// ENOSPC to the flush). On failure the temporary file is removed and `path`
+/// keeps what it held.
+pub fn commit_temp(tmp: &Path, path: &Path) -> Result<()> {
+    let r = std::fs::File::open(tmp)
+        .and_then(|f| f.sync_all())
+        .map_err(|e| VelumError::io(path, e))
+        .and_then(|_| std::fs::rename(tmp, path).map_err(|e| VelumError::io(path, e)));
+    if r.is_err() {
+        let _ = std::fs::remove_file(tmp);
+    }
+    r
+}
+
+/// Write `path` through `body` atomically: into a temporary file beside it
+/// ([`temp_path`]), flushed, fsynced and renamed onto `path`. Any failure
+/// (ENOSPC, a parent that is a regular file or missing, permissions) is
+/// [`VelumError::Io`] naming `path` and the OS error; the temporary file is
+/// removed and a file already at `path` is left as it was.
+pub fn write_with(path: &Path, body: impl FnOnce(&mut std::io::BufWriter<std::fs::File>) -> std::io::Result<()>) -> Result<()> {
+    use std::io::Write;
+    let tmp = temp_path(path);
+    let f = std::fs::File::create(&tmp).map_err(|e| VelumError::io(path, e))?;
+    let mut w = std::io::BufWriter::new(f);
+    let r = body(&mut w)
+        .and_then(|_| w.flush())
+        .and_then(|_| w.into_inner().map_err(|e| e.into_error()))
+        .and_then(|f| f.sync_all())
+        .and_then(|_| std::fs::rename(&tmp, path));
+    if let Err(e) = r {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(VelumError::io(path, e));
+    }
+    Ok(())
+}
+
+/// A `csv::Error` as the I/O error under it (or a generic one).
+fn csv_io(e: csv::Error) -> std::io::Error {
+    match e.into_kind() {
+        csv::ErrorKind::Io(e) => e,
+        k => std::io::Error::other(format!("{k:?}")),
+    }
+}
+
+/// A CSV file of string cells under a header (atomically).
 pub fn write_csv_cells(path: &Path, header: &[&str], rows: &[Vec<String>]) -> Result<()> {
-    let mut w = csv::Writer::from_path(path).map_err(|e| csv_error(path, e))?;
-    w.write_record(header).map_err(|e| csv_error(path, e))?;
-    for r in rows {
-        w.write_record(r).map_err(|e| csv_error(path, e))?;
-    }
-    w.flush().map_err(|e| VelumError::io(path, e))
+    write_with(path, |f| {
+        let mut w = csv::Writer::from_writer(f);
+        w.write_record(header).map_err(csv_io)?;
+        for r in rows {
+            w.write_record(r).map_err(csv_io)?;
+        }
+        w.flush()
+    })
 }
 
-/// A CSV file of serialisable records (header from the field names).
+/// A CSV file of serialisable records (header from the field names; atomically).
 pub fn write_records<T: Serialize>(path: &Path, records: &[T]) -> Result<()> {
-    let mut w = csv::Writer::from_path(path).map_err(|e| csv_error(path, e))?;
-    for r in records {
-        w.serialize(r).map_err(|e| csv_error(path, e))?;
-    }
-    w.flush().map_err(|e| VelumError::io(path, e))
+    write_with(path, |f| {
+        let mut w = csv::Writer::from_writer(f);
+        for r in records {
+            w.serialize(r).map_err(csv_io)?;
+        }
+        w.flush()
+    })
 }
 
 /// Print a line to stderr unless quiet.

@@ -4,8 +4,12 @@
 //! { velum_version, command, case_file, case (the resolved case: every field,
 //!   defaults filled in, overrides applied), model (mesh, unknowns, nonzeros,
 //!   parameters), solver (settings and tolerances in effect), timings,
-//!   warnings, results }
+//!   warnings, results, interrupted? }
 //! ```
+//! `interrupted` ("SIGTERM", "SIGINT") is present only when a signal stopped
+//! the command early: the results are then those of the finished steps.
+//! Numbers are finite or null: serde_json writes a NaN or an infinity as
+//! `null` (tested in tests/reliability.rs).
 //! `model`, `solver`, `timings` and `results` are typed by the command that
 //! writes them; all four only need to be serialisable.
 
@@ -27,6 +31,9 @@ pub struct Summary<M: Serialize, S: Serialize, T: Serialize, R: Serialize> {
     pub timings: T,
     pub warnings: Vec<String>,
     pub results: R,
+    /// The signal that stopped the command early, if one did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub interrupted: Option<&'static str>,
 }
 
 impl<M: Serialize, S: Serialize, T: Serialize, R: Serialize> Summary<M, S, T, R> {
@@ -53,6 +60,7 @@ impl<M: Serialize, S: Serialize, T: Serialize, R: Serialize> Summary<M, S, T, R>
             timings,
             warnings,
             results,
+            interrupted: None,
         }
     }
 }

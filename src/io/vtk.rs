@@ -205,12 +205,9 @@ impl UnstructuredGrid {
         s
     }
 
-    /// Write the .vtu file.
+    /// Write the .vtu file (atomically: temporary name, rename).
     pub fn write(&self, path: &Path) -> Result<()> {
-        let f = std::fs::File::create(path).map_err(|e| VelumError::io(path, e))?;
-        let mut w = std::io::BufWriter::new(f);
-        w.write_all(self.to_xml().as_bytes()).map_err(|e| VelumError::io(path, e))?;
-        w.flush().map_err(|e| VelumError::io(path, e))
+        super::write_with(path, |w| w.write_all(self.to_xml().as_bytes()))
     }
 }
 
@@ -293,7 +290,7 @@ pub fn write_pvd(path: &Path, entries: &[(f64, Vec<String>)]) -> Result<()> {
         }
     }
     s.push_str("</Collection>\n</VTKFile>\n");
-    std::fs::write(path, s).map_err(|e| VelumError::io(path, e))
+    super::write_atomic(path, s.as_bytes())
 }
 
 #[cfg(test)]

@@ -171,21 +171,33 @@ pub fn svg_path(png: &Path) -> std::path::PathBuf {
 pub fn render(png: &Path, size: (u32, u32), mut draw: impl FnMut(&Area) -> std::result::Result<(), String>) -> Result<()> {
     init_fonts();
     let what = png.display().to_string();
-    {
-        let root = Backend::Png(BitMapBackend::new(png, size)).into_drawing_area();
+    // each file is drawn under a temporary name beside it and renamed when complete
+    let tmp = crate::io::temp_path(png);
+    let r = (|| {
+        let root = Backend::Png(BitMapBackend::new(&tmp, size)).into_drawing_area();
         root.fill(&WHITE).map_err(perr(&what))?;
         draw(&root).map_err(perr(&what))?;
-        root.present().map_err(perr(&what))?;
+        root.present().map_err(perr(&what))
+    })();
+    if let Err(e) = r {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
     }
+    crate::io::commit_temp(&tmp, png)?;
     let svg = svg_path(png);
     let what = svg.display().to_string();
-    {
-        let root = Backend::Svg(SVGBackend::new(&svg, size)).into_drawing_area();
+    let tmp = crate::io::temp_path(&svg);
+    let r = (|| {
+        let root = Backend::Svg(SVGBackend::new(&tmp, size)).into_drawing_area();
         root.fill(&WHITE).map_err(perr(&what))?;
         draw(&root).map_err(perr(&what))?;
-        root.present().map_err(perr(&what))?;
+        root.present().map_err(perr(&what))
+    })();
+    if let Err(e) = r {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
     }
-    Ok(())
+    crate::io::commit_temp(&tmp, &svg)
 }
 
 // ---------------------------------------------------------------- colours

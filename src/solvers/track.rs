@@ -173,7 +173,23 @@ pub fn track(
     initial: &[(EigenPair, String)],
     weights: &[f64],
     st: &TrackSettings,
+    progress: impl FnMut(&str),
+) -> Result<TrackResult> {
+    track_until(sys, q, ps, initial, weights, st, progress, &|| None)
+}
+
+/// [`track`], asking `stop` before each parameter step: when it names a
+/// signal the sweep ends there (a warning says where) and the points tracked
+/// so far are returned without an onset search.
+pub fn track_until(
+    sys: &mut dyn Parametric,
+    q: &mut Vec<f64>,
+    ps: &[f64],
+    initial: &[(EigenPair, String)],
+    weights: &[f64],
+    st: &TrackSettings,
     mut progress: impl FnMut(&str),
+    stop: &dyn Fn() -> Option<&'static str>,
 ) -> Result<TrackResult> {
     let sym = SymbolicFactor::with_kind(sys.pattern(), st.newton.lu)?;
     let mut lu = SparseLu::new(&sym);
@@ -210,6 +226,10 @@ pub fn track(
     for &p in ps {
         if (p - sys.parameter()).abs() < 1e-14 * p.abs().max(1.0) {
             continue;
+        }
+        if let Some(sig) = stop() {
+            res.warnings.push(format!("interrupted by {sig} before {} = {p}: the sweep ends at {}", sys.parameter_name(), sys.parameter()));
+            return Ok(res);
         }
         let tb = std::time::Instant::now();
         let cr = continue_to(sys, q, p, &st.cont, &st.newton, &sym, &mut lu, |_| {})?;

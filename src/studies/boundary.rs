@@ -64,6 +64,11 @@
 //!
 //! The study keeps no files: finished points come in through `done` and go out
 //! through `on_point` (the CLI stores each atomically, [`crate::io::store`]).
+//!
+//! A stop request ([`Progress::interrupted`], SIGTERM/SIGINT in the CLI) is
+//! asked before each new point: no new point starts, the points in progress
+//! finish (and are stored), and the result holds every finished point; a
+//! rerun on the same store computes only the rest.
 
 use crate::assembly::{Assembled, Want};
 use crate::case::Case;
@@ -998,14 +1003,27 @@ pub fn boundary(
     let total: usize = mine.iter().map(|s| 1 + s.arms.iter().map(Vec::len).sum::<usize>()).sum();
     progress.start("boundary", total as u64);
     let resumed = std::sync::atomic::AtomicUsize::new(0);
+    // every point of this run, for the partial result of an interrupted one
+    let got = std::sync::Mutex::new(BTreeMap::<usize, BoundaryPoint>::new());
+    let keep = |p: &BoundaryPoint| {
+        if let Ok(mut g) = got.lock() {
+            g.insert(p.index, p.clone());
+        }
+    };
     let get = |i: usize, seg: usize, prev: &[&BoundaryPoint]| -> Result<BoundaryPoint> {
         if let Some(p) = done.get(&i) {
             resumed.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             progress.inc(1);
+            keep(p);
             return Ok(p.clone());
+        }
+        // a signal: no new point starts (the ones in progress finish and are stored)
+        if let Some(signal) = progress.interrupted() {
+            return Err(VelumError::Interrupted { signal, detail: format!("before point {i}") });
         }
         let p = compute_point(src, sets, spec, i, seg, prev);
         on_point(&p)?;
+        keep(&p);
         progress.inc(1);
         Ok(p)
     };
@@ -1035,8 +1053,17 @@ pub fn boundary(
         })
         .collect();
     let mut points = Vec::new();
+    let mut interrupted = false;
     for s in per_seg {
-        points.extend(s?);
+        match s {
+            Ok(p) => points.extend(p),
+            Err(VelumError::Interrupted { .. }) => interrupted = true,
+            Err(e) => return Err(e),
+        }
+    }
+    if interrupted {
+        // the finished points (all stored): the caller writes them and reports the signal
+        points = got.into_inner().map(|g| g.into_values().collect()).unwrap_or_default();
     }
     points.sort_by_key(|p| p.index);
     progress.finish();

@@ -157,6 +157,10 @@ pub fn onset_at_level(case_path: &dyn CaseSource, sets: &[String], level: u32) -
 pub fn onset_convergence(case_path: &dyn CaseSource, sets: &[String], levels: &[u32], progress: &dyn Progress) -> Result<OnsetConvergence> {
     let mut out = Vec::new();
     for &l in levels {
+        // a stop request: the finished levels are the result
+        if progress.interrupted().is_some() {
+            break;
+        }
         let r = onset_at_level(case_path, sets, l)?;
         progress
             .message(&format!("level {l}: {} unknowns, Re_c = {:.8}, omega_c = {:.8}, {:.1} s", r.unknowns, r.re_c, r.omega_c, r.seconds));
@@ -234,6 +238,10 @@ pub fn cross_validation(
 ) -> Result<CrossValidation> {
     let mut rows = Vec::new();
     for &re in res {
+        // a stop request: the finished Re values are the result
+        if progress.interrupted().is_some() {
+            break;
+        }
         // eigenvalue at this Re
         let c = with_sets(case_path, sets, &[format!("flow.re={re}")])?;
         let mut m = Fsi::from_case(&c)?;

@@ -15,7 +15,7 @@ use crate::models::fsi::Fsi;
 use crate::solvers::eigen::{EigenPair, EigenSettings};
 use crate::solvers::newton::NewtonSettings;
 use crate::solvers::onset::{onset_newton, OnsetIterate, OnsetSettings, OnsetStart};
-use crate::solvers::track::{track, TrackResult, TrackSettings};
+use crate::solvers::track::{track_until, TrackResult, TrackSettings};
 use crate::solvers::System;
 use serde::Serialize;
 use std::time::Instant;
@@ -92,7 +92,7 @@ pub fn track_fsi(m: &mut Fsi, case: &Case, progress: &dyn Progress) -> Result<Fs
         min_overlap: 0.5,
     };
     let w = m.structure_weights();
-    let res = track(m, &mut q, &ps, &init, &w, &st, |msg| progress.message(msg))?;
+    let res = track_until(m, &mut q, &ps, &init, &w, &st, |msg| progress.message(msg), &|| progress.interrupted())?;
     let mut ps_all = vec![tr.re_start];
     ps_all.extend(ps);
     Ok(FsiTrack {
@@ -193,6 +193,9 @@ pub fn accurate_onset(case: &Case, tol: f64, progress: &dyn Progress) -> Result<
     let tl = Instant::now();
     let mut m = Fsi::from_case(&c0)?;
     let sweep = track_fsi(&mut m, &c0, progress)?;
+    if let Some(signal) = progress.interrupted() {
+        return Err(VelumError::Interrupted { signal, detail: format!("during the sweep on level {l0}") });
+    }
     let on = sweep
         .track
         .onset
@@ -231,6 +234,10 @@ pub fn accurate_onset(case: &Case, tol: f64, progress: &dyn Progress) -> Result<
     let mut es = EigenSettings::of(case);
     es.nev = es.nev.clamp(3, 6);
     for level in l0 + 1..=lmax {
+        if let Some(sig) = progress.interrupted() {
+            flags.push(format!("interrupted by {sig} before level {level}"));
+            break;
+        }
         let tl = Instant::now();
         let prev = levels.last().cloned().ok_or_else(|| VelumError::solver("onset", "no level"))?;
         progress.message(&format!("level {level}: Newton from Re = {:.6}", prev.re_c));
