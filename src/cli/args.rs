@@ -35,6 +35,10 @@ pub struct CaseArgs {
     /// VTK arrays as inline base64 binary instead of ASCII (implies --vtk)
     #[arg(long)]
     pub vtk_binary: bool,
+    /// Memory the command may use (512M, 3G, 2048 = MiB; default: MemAvailable):
+    /// a command whose estimated peak is above it stops before it factorises
+    #[arg(long, value_name = "SIZE")]
+    pub max_memory: Option<String>,
 }
 
 #[derive(Subcommand, Debug)]

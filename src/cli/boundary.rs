@@ -65,6 +65,9 @@ pub struct BoundaryArgs {
     /// No progress output
     #[arg(long)]
     pub quiet: bool,
+    /// Memory the run may use (512M, 3G; default: MemAvailable), see `velum eigen --help`
+    #[arg(long, value_name = "SIZE")]
+    pub max_memory: Option<String>,
 }
 
 /// What store.json records besides the hash (enough to merge without the case file).
@@ -332,6 +335,7 @@ pub fn run(a: &BoundaryArgs) -> Result<i32> {
         figures: false,
         vtk: false,
         vtk_binary: false,
+        max_memory: a.max_memory.clone(),
     };
     let mut job = Job::new(&ca, "boundary")?;
     if job.case.problem.kind != ProblemKind::Fsi {
@@ -346,6 +350,7 @@ pub fn run(a: &BoundaryArgs) -> Result<i32> {
         job.out = PathBuf::from("out").join(job.case.name()).join(stem(&params));
     }
     job.claim()?;
+    job.preflight("boundary", &[])?;
     let spec = BoundarySpec { params: params.clone(), values: values.clone(), chain: a.chain };
     let hash = boundary_hash(&job.case, &spec);
     let model = Fsi::from_case(&job.case)?.info();

@@ -36,6 +36,7 @@ use crate::error::{Result, VelumError};
 use crate::io::lock::{holds_no_output, OutLock};
 use crate::io::{OutDir, Summary};
 use crate::models::ModelInfo;
+use crate::solvers::memory::MemoryEstimate;
 use crate::studies::SolverInfo;
 use progress::Reporter;
 use serde::Serialize;
@@ -51,6 +52,8 @@ pub struct Job {
     /// The lock of a default output folder (a folder named by `--out` is
     /// locked by [`dispatch`] before the case is read).
     pub lock: Option<OutLock>,
+    /// The peak-memory estimate made before the command ran ([`Job::preflight`]).
+    pub memory: Option<MemoryEstimate>,
 }
 
 impl Job {
@@ -58,7 +61,7 @@ impl Job {
     pub fn new(args: &CaseArgs, command: &str) -> Result<Self> {
         let case = Case::load(&args.case, &args.set)?;
         let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(case.name()).join(command));
-        Ok(Job { case, args: args.clone(), out, progress: Reporter::new(args.quiet), lock: None })
+        Ok(Job { case, args: args.clone(), out, progress: Reporter::new(args.quiet), lock: None, memory: None })
     }
     /// Lock the output folder `self.out` (created now) unless `--out` named
     /// it (then [`dispatch`] holds its lock): call once the folder is final.
@@ -68,11 +71,72 @@ impl Job {
         }
         Ok(())
     }
-    /// [`Job::new`] and [`Job::claim`].
+    /// [`Job::new`], [`Job::claim`] and [`Job::preflight`].
     pub fn claimed(args: &CaseArgs, command: &str) -> Result<Self> {
         let mut j = Self::new(args, command)?;
         j.claim()?;
+        j.preflight(command, &[])?;
         Ok(j)
+    }
+    /// The peak-memory estimate of `command` on this case (at the finest of
+    /// `levels` if given, else at the finest level the command reaches), made
+    /// after a symbolic LU analysis of the model's pattern and before any
+    /// numeric factorisation, and checked against `--max-memory` or
+    /// MemAvailable: [`VelumError::Memory`] (exit 1) when it does not fit.
+    /// FSI and Turek-Hron cases only (the others are small).
+    pub fn preflight(&mut self, command: &str, levels: &[u32]) -> Result<()> {
+        use crate::solvers::memory::{check, estimate, parse_size, Workload};
+        let max = self.args.max_memory.as_deref().map(parse_size).transpose()?;
+        let case = &self.case;
+        let kind = case.problem.kind;
+        if !matches!(kind, crate::case::ProblemKind::Fsi | crate::case::ProblemKind::TurekHron) || command == "check-jacobian" {
+            return Ok(());
+        }
+        let mut c = case.clone();
+        let accurate = command == "track" && case.track.as_ref().is_some_and(|t| t.accuracy.is_some());
+        let level = match levels.iter().max() {
+            Some(&l) => Some(l),
+            None if accurate => case.track.as_ref().map(|t| t.max_level.unwrap_or(5)),
+            None => None,
+        };
+        if level.is_some() {
+            c.mesh.level = level;
+            c.validate()?;
+        }
+        let threads = rayon::current_num_threads().max(1);
+        let es = crate::solvers::eigen::EigenSettings::of(&c);
+        let nev = if matches!(command, "track" | "boundary" | "validate") { es.nev.clamp(3, 6) } else { es.nev };
+        let krylov_dim = if es.max_dim == 0 { (2 * nev + 16).max(28) } else { es.max_dim };
+        let eigen = matches!(command, "eigen" | "track" | "boundary" | "validate");
+        let (sym, shifts, what) = match kind {
+            crate::case::ProblemKind::Fsi => {
+                let m = crate::models::fsi::Fsi::from_case(&c)?;
+                let shifts = crate::studies::fsi::eigen::fsi_shifts(&m, &c).len();
+                let sym = crate::solvers::linear::SymbolicFactor::with_kind(crate::solvers::System::pattern(&m), c.linear.lu)?;
+                (sym, shifts, format!("mesh level {} of {}", m.mesh.level, c.name()))
+            }
+            _ => {
+                use crate::models::turek_hron::TurekHronScene as S;
+                let scene = S::from_case(&c)?;
+                let pat = match &scene {
+                    S::Csm(m) => crate::solvers::System::pattern(m).clone(),
+                    S::Cfd(m) => crate::solvers::System::pattern(m).clone(),
+                    S::Fsi(m) => crate::solvers::System::pattern(m).clone(),
+                };
+                let sym = crate::solvers::linear::SymbolicFactor::with_kind(&pat, c.linear.lu)?;
+                (sym, threads, format!("mesh level {} of {}", c.mesh.level.unwrap_or(0), c.name()))
+            }
+        };
+        let w = if command == "boundary" {
+            Workload { concurrent_complex: 1, krylov_dim, parallel: threads }
+        } else {
+            Workload { concurrent_complex: if eigen { shifts.clamp(1, threads) } else { 0 }, krylov_dim, parallel: 1 }
+        };
+        let mut est = estimate(&what, &sym, w);
+        drop(sym);
+        let r = check(&mut est, max);
+        self.memory = Some(est);
+        r
     }
     /// Whether VTK files are asked for (--vtk or --vtk-binary).
     pub fn vtk(&self) -> bool {
@@ -98,6 +162,7 @@ impl Job {
     ) -> Summary<ModelInfo, SolverInfo, T, R> {
         let mut s = Summary::new(command, &self.case, &self.args.case, model, SolverInfo::of(&self.case), timings, warnings, results);
         s.interrupted = crate::io::Progress::interrupted(&self.progress);
+        s.memory = self.memory.as_ref().and_then(|m| serde_json::to_value(m).ok());
         s
     }
 }

@@ -47,6 +47,9 @@ pub fn run(study: Study, args: &CaseArgs, levels: &[u32], re_values: &[f64], per
         job.out = std::path::PathBuf::from("out").join(job.case.name()).join(format!("validate-{}", study.name()));
     }
     job.claim()?;
+    if study != Study::TurekHronConvergence {
+        job.preflight("validate", levels)?;
+    }
     let t0 = Instant::now();
     let name = job.case.name().to_string();
     let info = match study {

@@ -59,9 +59,20 @@ impl OutLock {
         match f.try_lock() {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => {
-                let mut s = String::new();
-                let _ = f.read_to_string(&mut s);
-                return Err(VelumError::Busy { dir: dir.to_path_buf(), pid: s.trim().parse().ok() });
+                // the holder writes its pid just after locking: give it a moment
+                let mut pid = None;
+                for _ in 0..20 {
+                    let mut s = String::new();
+                    let _ = f.read_to_string(&mut s);
+                    pid = s.trim().parse().ok();
+                    if pid.is_some() {
+                        break;
+                    }
+                    std::thread::sleep(std::time::Duration::from_millis(10));
+                    use std::io::Seek;
+                    let _ = f.rewind();
+                }
+                return Err(VelumError::Busy { dir: dir.to_path_buf(), pid });
             }
             Err(std::fs::TryLockError::Error(e)) => return Err(VelumError::io(&p, e)),
         }

@@ -31,6 +31,10 @@ pub struct Summary<M: Serialize, S: Serialize, T: Serialize, R: Serialize> {
     pub timings: T,
     pub warnings: Vec<String>,
     pub results: R,
+    /// The command's peak-memory estimate and the limit it was checked
+    /// against (`crate::solvers::memory`), where the command makes one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub memory: Option<serde_json::Value>,
     /// The signal that stopped the command early, if one did.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub interrupted: Option<&'static str>,
@@ -60,6 +64,7 @@ impl<M: Serialize, S: Serialize, T: Serialize, R: Serialize> Summary<M, S, T, R>
             timings,
             warnings,
             results,
+            memory: None,
             interrupted: None,
         }
     }

@@ -133,6 +133,8 @@ pub struct LowSymbolic {
     fwd: Vec<usize>,
     inv: Vec<usize>,
     sym: supernodal::SymbolicSupernodalLu<usize>,
+    /// Sum of the column counts of chol(A^T A) in this order (bounds nnz(L), nnz(U)).
+    fill: usize,
 }
 
 impl LowSymbolic {
@@ -182,7 +184,8 @@ impl LowSymbolic {
             Default::default(),
         )
         .map_err(|e| VelumError::solver("symbolic LU", format!("{e:?}")))?;
-        Ok(LowSymbolic { n, fwd, inv, sym })
+        let fill = col_counts.iter().sum();
+        Ok(LowSymbolic { n, fwd, inv, sym, fill })
     }
 }
 
@@ -305,6 +308,16 @@ impl SymbolicFactor {
             }
         };
         Ok(SymbolicFactor { pattern: pattern.clone(), lu: Arc::new(lu), spares: Arc::default(), kind })
+    }
+
+    /// The fill bound of the analysis: the entries of chol(A^T A) in the LU's
+    /// column order, which hold the structures of L and U under any partial
+    /// pivoting (nnz(L) + nnz(U) <= 2 fill - n); None for faer's high-level path.
+    pub fn fill_bound(&self) -> Option<usize> {
+        match &*self.lu {
+            Symbolic::Low(l) => Some(l.fill),
+            Symbolic::High(_) => None,
+        }
     }
 
     fn factor_scratch<T: LuScalar>(&self, par: Par) -> StackReq {

@@ -10,6 +10,7 @@ pub mod continuation;
 pub mod eigen;
 pub mod jacobian_check;
 pub mod linear;
+pub mod memory;
 pub mod newton;
 pub mod onset;
 pub mod time;
