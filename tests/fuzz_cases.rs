@@ -230,6 +230,13 @@ fn mutated_case_files_load_or_fail_with_a_case_error() {
         .collect();
     files.sort();
     assert!(files.len() >= 10, "{files:?}");
+    // the detector of accepted non-finite numbers sees one
+    let mut c = Case::load(std::path::Path::new("cases/fsi_beam1d.toml"), &[]).unwrap();
+    assert!(non_finite(&c).is_none());
+    if let Some(t) = c.track.as_mut() {
+        t.re_tol = f64::NAN;
+    }
+    assert!(non_finite(&c).is_some_and(|s| s.contains("re_tol")), "{:?}", non_finite(&c));
     let per_file = 10_000 / files.len() + 1;
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
     let t0 = Instant::now();

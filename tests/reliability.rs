@@ -352,24 +352,24 @@ fn sigterm_stops_validate_with_the_finished_levels() {
 fn non_finite_numbers_in_a_summary_are_written_as_null() {
     #[derive(serde::Serialize)]
     struct R {
-        nan: f64,
-        inf: f64,
-        minus_inf: f64,
+        a: f64,
+        b: f64,
+        c: f64,
         fine: f64,
         list: Vec<f64>,
     }
-    let r = R { nan: f64::NAN, inf: f64::INFINITY, minus_inf: f64::NEG_INFINITY, fine: 0.1, list: vec![1.0, f64::NAN] };
+    let r = R { a: f64::NAN, b: f64::INFINITY, c: f64::NEG_INFINITY, fine: 0.1, list: vec![1.0, f64::NAN] };
     let s = velum::io::Summary::new("test", &serde_json::json!({}), Path::new("x.toml"), (), (), (), vec![], r);
     let d = tmp("nan");
     std::fs::create_dir_all(&d).unwrap();
     velum::io::write_json(&d.join("summary.json"), &s).unwrap();
     let text = std::fs::read_to_string(d.join("summary.json")).unwrap();
     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
-    for k in ["nan", "inf", "minus_inf"] {
+    for k in ["a", "b", "c"] {
         assert!(v["results"][k].is_null(), "{k}: {}", v["results"][k]);
     }
     assert_eq!(v["results"]["fine"], 0.1);
     assert!(v["results"]["list"][1].is_null());
-    assert!(!text.contains("NaN") && !text.contains("inf"), "{text}");
+    assert!(!text.contains("NaN") && !text.contains("nf"), "{text}");
     let _ = std::fs::remove_dir_all(&d);
 }

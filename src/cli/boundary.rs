@@ -229,7 +229,7 @@ fn write_outputs(dir: &Path, b: &Boundary, meta: &Meta, hash: &str, command: &st
     struct Timings {
         wall_seconds: f64,
     }
-    let s = Summary::new(
+    let mut s = Summary::new(
         command,
         &meta.case,
         Path::new(&meta.case_file),
@@ -239,6 +239,8 @@ fn write_outputs(dir: &Path, b: &Boundary, meta: &Meta, hash: &str, command: &st
         warnings,
         &res,
     );
+    // a signal stopped the run: these are the finished points (all in the store)
+    s.interrupted = super::progress::signal();
     write_json_atomic(&dir.join("summary.json"), &s)?;
     let name = meta.case.pointer("/problem/name").and_then(|v| v.as_str()).unwrap_or("case").to_string();
     let level = meta.case.pointer("/mesh/level").and_then(|v| v.as_u64()).map(|l| format!(", level {l}")).unwrap_or_default();
