@@ -373,3 +373,40 @@ fn non_finite_numbers_in_a_summary_are_written_as_null() {
     assert!(!text.contains("NaN") && !text.contains("nf"), "{text}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+// ------------------------------------------------------------------ memory
+
+#[test]
+fn a_level_that_does_not_fit_in_max_memory_is_refused_before_it_factorises() {
+    let d = tmp("memory");
+    let t0 = Instant::now();
+    let o = velum()
+        .args(["eigen", "cases/fsi_solid2d.toml", "--set", "mesh.level=3", "--max-memory", "200M", "--quiet", "--out", d.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    for needle in ["not enough memory", "mesh level 3", "unknowns", "MiB", "the limit is 200 MiB", "--max-memory"] {
+        assert!(err.contains(needle), "`{needle}` not in {err}");
+    }
+    assert!(t0.elapsed() < Duration::from_secs(60), "refused only after {:?}", t0.elapsed());
+    assert!(!d.exists(), "a refused command leaves no output folder");
+    // a level far beyond the machine is refused from the extrapolation of levels 1 and 2, before its mesh is built
+    let o = velum().args(["eigen", "cases/fsi_solid2d.toml", "--set", "mesh.level=7", "--quiet", "--out", d.to_str().unwrap()]).output().unwrap();
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("not enough memory") && err.contains("mesh level 7") && err.contains("extrapolated"), "{err}");
+    // a bad size is an input error
+    let o = velum().args(["eigen", "cases/fsi_beam1d.toml", "--max-memory", "lots", "--quiet", "--out", d.to_str().unwrap()]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    // a level that fits runs, and its summary holds the estimate and the limit
+    let o = velum().args(eigen_args(&d)).args(["--max-memory", "4G"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let m = &summary(&d)["memory"];
+    assert_eq!(m["limit_source"], "--max-memory");
+    assert_eq!(m["limit_mib"], 4096.0);
+    let est = m["estimate_mib"].as_f64().unwrap();
+    assert!(est > 1.0 && est < 4096.0, "{m}");
+    assert!(m["unknowns"].as_u64().unwrap() > 100 && m["lu_entries"].as_u64().is_some(), "{m}");
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -142,6 +142,39 @@ pub fn estimate(what: &str, sym: &SymbolicFactor, w: Workload) -> MemoryEstimate
     }
 }
 
+/// The estimate `up` levels above the one of `e2`, from the growth between
+/// the estimates `e1` and `e2` of two consecutive levels (each term grown by
+/// its own ratio per level; the resident memory above `base`, the process
+/// before any model was built, by the ratio of unknowns). For refusing a
+/// level whose mesh alone would not fit, before it is built.
+pub fn extrapolate(e1: &MemoryEstimate, e2: &MemoryEstimate, up: u32, base_bytes: f64, what: &str) -> MemoryEstimate {
+    let g = |a: f64, b: f64| if a > 0.0 && b > 0.0 { b * (b / a).powi(up as i32) } else { b };
+    let gu = |a: usize, b: usize| g(a as f64, b as f64).min(usize::MAX as f64 / 2.0) as usize;
+    let base = base_bytes / MIB;
+    let n_ratio = (e2.unknowns as f64 / (e1.unknowns.max(1) as f64)).powi(up as i32);
+    let resident = base + (e2.resident_mib - base).max(0.0) * n_ratio;
+    let (assembly, real, complex, krylov) =
+        (g(e1.assembly_mib, e2.assembly_mib), g(e1.real_lu_mib, e2.real_lu_mib), g(e1.complex_lu_mib, e2.complex_lu_mib), g(e1.krylov_mib, e2.krylov_mib));
+    MemoryEstimate {
+        what: what.to_string(),
+        unknowns: gu(e1.unknowns, e2.unknowns),
+        pattern_nonzeros: gu(e1.pattern_nonzeros, e2.pattern_nonzeros),
+        lu_entries: match (e1.lu_entries, e2.lu_entries) {
+            (Some(a), Some(b)) => Some(gu(a, b)),
+            _ => None,
+        },
+        resident_mib: resident,
+        assembly_mib: assembly,
+        real_lu_mib: real,
+        complex_lu_mib: complex,
+        krylov_mib: krylov,
+        estimate_mib: resident + assembly + real + complex + krylov,
+        limit_mib: None,
+        limit_source: String::new(),
+        ..e2.clone()
+    }
+}
+
 /// Check `est` against `max_bytes` (`--max-memory`) or, without it,
 /// MemAvailable; records the limit in the estimate. [`VelumError::Memory`]
 /// when the estimate is above the limit.
