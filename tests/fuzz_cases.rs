@@ -174,7 +174,8 @@ fn mutate(rng: &mut Rng, text: &str, keys: &[String]) -> (String, Vec<String>, S
         }
         7 => {
             // a whole value replaced (wrong type, non-finite, ...)
-            let cands: Vec<usize> = lines.iter().enumerate().filter(|(_, l)| l.contains('=') && !l.trim_start().starts_with('#')).map(|(i, _)| i).collect();
+            let cands: Vec<usize> =
+                lines.iter().enumerate().filter(|(_, l)| l.contains('=') && !l.trim_start().starts_with('#')).map(|(i, _)| i).collect();
             let v = *rng.pick(NASTY);
             if cands.is_empty() {
                 what = "no value".into();
@@ -191,7 +192,7 @@ fn mutate(rng: &mut Rng, text: &str, keys: &[String]) -> (String, Vec<String>, S
                 let k = if keys.is_empty() || rng.below(8) == 0 { "mesh.nosuch".to_string() } else { rng.pick(keys).clone() };
                 let v = *rng.pick(NASTY);
                 let s = match rng.below(10) {
-                    0 => format!("{k}"),
+                    0 => k.clone(),
                     1 => format!("{k}.sub={v}"),
                     2 => format!(".{k}={v}"),
                     _ => format!("{k}={v}"),
@@ -222,12 +223,8 @@ fn non_finite(case: &Case) -> Option<String> {
 
 #[test]
 fn mutated_case_files_load_or_fail_with_a_case_error() {
-    let mut files: Vec<_> = std::fs::read_dir("cases")
-        .unwrap()
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
-        .collect();
+    let mut files: Vec<_> =
+        std::fs::read_dir("cases").unwrap().flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "toml")).collect();
     files.sort();
     assert!(files.len() >= 10, "{files:?}");
     // the detector of accepted non-finite numbers sees one
@@ -281,7 +278,16 @@ fn mutated_case_files_load_or_fail_with_a_case_error() {
         }
     }
     let el = t0.elapsed();
-    eprintln!("fuzz: {n} variants of {} case files in {el:.2?} ({valid} valid, slowest {slowest:?}), {} failures", files.len(), failures.len());
+    eprintln!(
+        "fuzz: {n} variants of {} case files in {el:.2?} ({valid} valid, slowest {slowest:?}), {} failures",
+        files.len(),
+        failures.len()
+    );
     assert!(n >= 10_000);
-    assert!(failures.is_empty(), "{} of {n} variants failed, e.g.:\n{}", failures.len(), failures.iter().take(15).cloned().collect::<Vec<_>>().join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} of {n} variants failed, e.g.:\n{}",
+        failures.len(),
+        failures.iter().take(15).cloned().collect::<Vec<_>>().join("\n")
+    );
 }

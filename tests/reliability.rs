@@ -392,12 +392,16 @@ fn a_level_that_does_not_fit_in_max_memory_is_refused_before_it_factorises() {
     assert!(t0.elapsed() < Duration::from_secs(60), "refused only after {:?}", t0.elapsed());
     assert!(!d.exists(), "a refused command leaves no output folder");
     // a level far beyond the machine is refused from the extrapolation of levels 1 and 2, before its mesh is built
-    let o = velum().args(["eigen", "cases/fsi_solid2d.toml", "--set", "mesh.level=7", "--quiet", "--out", d.to_str().unwrap()]).output().unwrap();
+    let o = velum()
+        .args(["eigen", "cases/fsi_solid2d.toml", "--set", "mesh.level=7", "--quiet", "--out", d.to_str().unwrap()])
+        .output()
+        .unwrap();
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(err.contains("not enough memory") && err.contains("mesh level 7") && err.contains("extrapolated"), "{err}");
     // a bad size is an input error
-    let o = velum().args(["eigen", "cases/fsi_beam1d.toml", "--max-memory", "lots", "--quiet", "--out", d.to_str().unwrap()]).output().unwrap();
+    let o =
+        velum().args(["eigen", "cases/fsi_beam1d.toml", "--max-memory", "lots", "--quiet", "--out", d.to_str().unwrap()]).output().unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     // a level that fits runs, and its summary holds the estimate and the limit
     let o = velum().args(eigen_args(&d)).args(["--max-memory", "4G"]).output().unwrap();

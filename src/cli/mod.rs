@@ -105,7 +105,8 @@ impl Job {
             Some(l) if l >= 4 => {
                 let e1 = estimate_at(case, command, 1)?;
                 let e2 = estimate_at(case, command, 2)?;
-                let mut ex = extrapolate(&e1, &e2, l - 2, base, &format!("mesh level {l} of {} (extrapolated from levels 1, 2)", case.name()));
+                let mut ex =
+                    extrapolate(&e1, &e2, l - 2, base, &format!("mesh level {l} of {} (extrapolated from levels 1, 2)", case.name()));
                 check(&mut ex, max)?;
                 estimate_at(case, command, l)?
             }

@@ -54,8 +54,7 @@ impl OutLock {
         let created = !dir.exists();
         std::fs::create_dir_all(dir).map_err(|e| VelumError::io(dir, e))?;
         let p = dir.join(LOCK_FILE);
-        let mut f =
-            OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&p).map_err(|e| VelumError::io(&p, e))?;
+        let mut f = OpenOptions::new().read(true).write(true).create(true).truncate(false).open(&p).map_err(|e| VelumError::io(&p, e))?;
         match f.try_lock() {
             Ok(()) => {}
             Err(std::fs::TryLockError::WouldBlock) => {

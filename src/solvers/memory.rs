@@ -153,8 +153,12 @@ pub fn extrapolate(e1: &MemoryEstimate, e2: &MemoryEstimate, up: u32, base_bytes
     let base = base_bytes / MIB;
     let n_ratio = (e2.unknowns as f64 / (e1.unknowns.max(1) as f64)).powi(up as i32);
     let resident = base + (e2.resident_mib - base).max(0.0) * n_ratio;
-    let (assembly, real, complex, krylov) =
-        (g(e1.assembly_mib, e2.assembly_mib), g(e1.real_lu_mib, e2.real_lu_mib), g(e1.complex_lu_mib, e2.complex_lu_mib), g(e1.krylov_mib, e2.krylov_mib));
+    let (assembly, real, complex, krylov) = (
+        g(e1.assembly_mib, e2.assembly_mib),
+        g(e1.real_lu_mib, e2.real_lu_mib),
+        g(e1.complex_lu_mib, e2.complex_lu_mib),
+        g(e1.krylov_mib, e2.krylov_mib),
+    );
     MemoryEstimate {
         what: what.to_string(),
         unknowns: gu(e1.unknowns, e2.unknowns),
