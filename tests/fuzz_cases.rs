@@ -291,3 +291,26 @@ fn mutated_case_files_load_or_fail_with_a_case_error() {
         failures.iter().take(15).cloned().collect::<Vec<_>>().join("\n")
     );
 }
+
+/// Counts a typo or a fuzzed value makes absurd (they loaded as valid before
+/// and then panicked on a capacity overflow or looped for ever) are case errors.
+#[test]
+fn absurd_counts_are_case_errors_naming_the_field() {
+    for (case, field) in [
+        ("fsi_beam1d", "track.steps"),
+        ("fsi_beam1d", "eigen.nev"),
+        ("fsi_beam1d", "eigen.max_dim"),
+        ("fsi_beam1d", "eigen.max_restarts"),
+        ("fsi_beam1d", "newton.max_iter"),
+        ("fsi_beam1d", "time.steps"),
+        ("invacuo_solid2d", "mesh.nx"),
+        ("invacuo_solid2d", "load.increments"),
+    ] {
+        let p = format!("cases/{case}.toml");
+        let e = Case::load(std::path::Path::new(&p), &[format!("{field}=9223372036854775807")]).unwrap_err();
+        match e {
+            VelumError::Case { field: f, reason } => assert!(f == field && reason.contains("at most"), "{field}: `{f}`: {reason}"),
+            e => panic!("{field}: {e}"),
+        }
+    }
+}

@@ -259,6 +259,15 @@ pub(crate) fn finite(field: &str, v: f64) -> Result<()> {
     }
     Ok(())
 }
+/// A count in `[min, max]`: the upper bounds stop a typo or a fuzzed value
+/// (9223372036854775807 steps) before it allocates or loops for ever.
+pub(crate) fn count_in(field: &str, v: usize, min: usize, max: usize) -> Result<()> {
+    at_least(field, v, min)?;
+    if v > max {
+        return Err(VelumError::case(field, format!("must be at most {max} (got {v})")));
+    }
+    Ok(())
+}
 pub(crate) fn at_least(field: &str, v: usize, min: usize) -> Result<()> {
     if v < min {
         return Err(VelumError::case(field, format!("must be at least {min} (got {v})")));

@@ -1,7 +1,7 @@
 //! The typed sections of a case file. Each section validates itself and names
 //! the offending field as `section.field`.
 
-use super::{at_least, finite, non_negative, positive};
+use super::{at_least, count_in, finite, non_negative, positive};
 use crate::error::{Result, VelumError};
 use serde::{Deserialize, Serialize};
 
@@ -176,8 +176,8 @@ impl MeshSection {
     pub fn validate_solid(&self) -> Result<()> {
         let nx = self.nx.ok_or_else(|| VelumError::case("mesh.nx", "is required for the 2-d solid"))?;
         let ny = self.ny.ok_or_else(|| VelumError::case("mesh.ny", "is required for the 2-d solid"))?;
-        at_least("mesh.nx", nx, 1)?;
-        at_least("mesh.ny", ny, 1)?;
+        count_in("mesh.nx", nx, 1, 10_000)?;
+        count_in("mesh.ny", ny, 1, 10_000)?;
         if let Some(g) = self.grading {
             grading_ok(g)?;
         }
@@ -220,13 +220,13 @@ impl MeshSection {
             }
         }
         if let Some(n) = self.elements {
-            at_least("mesh.elements", n, 1)?;
+            count_in("mesh.elements", n, 1, 100_000)?;
         }
         if let Some(n) = self.nx {
-            at_least("mesh.nx", n, 1)?;
+            count_in("mesh.nx", n, 1, 100_000)?;
         }
         if let Some(n) = self.ny {
-            at_least("mesh.ny", n, 1)?;
+            count_in("mesh.ny", n, 1, 100_000)?;
         }
         if let Some(g) = self.grading {
             grading_ok(g)?;
@@ -303,7 +303,7 @@ impl LoadSection {
         }
         finite("load.amplitude", self.amplitude)?;
         finite("load.value", self.value)?;
-        at_least("load.increments", self.increments, 1)?;
+        count_in("load.increments", self.increments, 1, 1_000_000)?;
         let n = (self.direction[0].powi(2) + self.direction[1].powi(2)).sqrt();
         if !(n.is_finite() && n > 0.0) {
             return Err(VelumError::case("load.direction", "must be a non-zero finite 2-vector"));
@@ -387,7 +387,7 @@ impl Default for TimeSection {
 impl TimeSection {
     pub fn validate(&self) -> Result<()> {
         positive("time.dt", self.dt)?;
-        at_least("time.steps", self.steps, 1)?;
+        count_in("time.steps", self.steps, 1, 100_000_000)?;
         at_least("time.output_every", self.output_every, 1)?;
         if let Some(v) = self.vtk_every {
             at_least("time.vtk_every", v, 1)?;
@@ -495,7 +495,9 @@ impl Default for EigenSection {
 
 impl EigenSection {
     pub fn validate(&self) -> Result<()> {
-        at_least("eigen.nev", self.nev, 1)?;
+        count_in("eigen.nev", self.nev, 1, 1_000)?;
+        count_in("eigen.max_dim", self.max_dim, 0, 100_000)?;
+        count_in("eigen.max_restarts", self.max_restarts, 0, 1_000_000)?;
         if self.shifts.is_empty() {
             return Err(VelumError::case("eigen.shifts", "needs at least one shift [re, im]"));
         }
@@ -557,7 +559,7 @@ impl NewtonSection {
         }
         non_negative("newton.atol", self.atol)?;
         positive("newton.step_tol", self.step_tol)?;
-        at_least("newton.max_iter", self.max_iter, 1)?;
+        count_in("newton.max_iter", self.max_iter, 1, 100_000)?;
         Ok(())
     }
 }
@@ -833,7 +835,7 @@ impl TrackSection {
     pub fn validate(&self, s: &str) -> Result<()> {
         positive(&format!("{s}.re_start"), self.re_start)?;
         positive(&format!("{s}.re_end"), self.re_end)?;
-        at_least(&format!("{s}.steps"), self.steps, 1)?;
+        count_in(&format!("{s}.steps"), self.steps, 1, 100_000)?;
         positive(&format!("{s}.re_tol"), self.re_tol)?;
         if let Some(a) = self.accuracy {
             if !(a.is_finite() && a > 0.0 && a < 1.0) {

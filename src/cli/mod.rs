@@ -238,12 +238,14 @@ fn dispatch_inner(cli: Cli) -> Result<i32> {
             if let Some(t) = accuracy {
                 a.set.push(format!("track.accuracy={t:e}"));
             }
-            let mut job = Job::claimed(&a, "track")?;
+            let mut job = Job::new(&a, "track")?;
             if one_level {
                 if let Some(t) = job.case.track.as_mut() {
                     t.accuracy = None;
                 }
             }
+            job.claim()?;
+            job.preflight("track", &[])?;
             track::run(&job)
         }
         Command::CheckJacobian { args, eps, tol, perturb } => check::run(&Job::claimed(&args, "check-jacobian")?, &eps, tol, perturb),
