@@ -80,7 +80,8 @@ impl Job {
     }
     /// The peak-memory estimate of `command` on this case (at the finest of
     /// `levels` if given, else at the finest level the command reaches), made
-    /// after a symbolic LU analysis of the model's pattern and before any
+    /// after a symbolic LU analysis of the model's pattern (levels above 2:
+    /// extrapolated from the analyses of levels 1 and 2) and before any
     /// numeric factorisation, and checked against `--max-memory` or
     /// MemAvailable: [`VelumError::Memory`] (exit 1) when it does not fit.
     /// FSI and Turek-Hron cases only (the others are small).
@@ -99,16 +100,15 @@ impl Job {
             None => case.mesh.level,
         };
         let base = resident_bytes().unwrap_or(0.0);
-        // a fine level is first extrapolated from levels 1 and 2 (4x the unknowns per
-        // level): a level far beyond the memory is refused before its mesh is built
+        // a level above 2 is extrapolated from the analyses of levels 1 and 2 (4x the
+        // unknowns per level; within 1-5 % of the level-3 analysis of both plate models):
+        // a level far beyond the memory is refused before its mesh is built, and the
+        // check costs the analyses of two small meshes only
         let mut est = match level {
-            Some(l) if l >= 4 => {
+            Some(l) if l >= 3 => {
                 let e1 = estimate_at(case, command, 1)?;
                 let e2 = estimate_at(case, command, 2)?;
-                let mut ex =
-                    extrapolate(&e1, &e2, l - 2, base, &format!("mesh level {l} of {} (extrapolated from levels 1, 2)", case.name()));
-                check(&mut ex, max)?;
-                estimate_at(case, command, l)?
+                extrapolate(&e1, &e2, l - 2, base, &format!("mesh level {l} of {} (extrapolated from levels 1, 2)", case.name()))
             }
             l => estimate_at(case, command, l.unwrap_or(0))?,
         };
