@@ -10,9 +10,13 @@ fn main() {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
     let cli = velum::cli::Cli::parse();
-    // SIGTERM / SIGINT: a flag the long loops poll (a second signal exits at once)
-    if let Err(e) = velum::cli::progress::install_signal_handlers() {
-        eprintln!("warning: no SIGTERM/SIGINT handling ({e})");
+    // SIGTERM / SIGINT: a flag the long loops poll (a second signal exits at once),
+    // for the commands that poll it; the others keep the default (they end at once;
+    // their files are written atomically, so nothing is left half written)
+    if velum::cli::polls_signals(&cli.command) {
+        if let Err(e) = velum::cli::progress::install_signal_handlers() {
+            eprintln!("warning: no SIGTERM/SIGINT handling ({e})");
+        }
     }
     match velum::cli::dispatch(cli) {
         Ok(0) => {}

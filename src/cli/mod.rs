@@ -185,6 +185,15 @@ fn estimate_at(case: &Case, command: &str, level: u32) -> Result<MemoryEstimate>
     Ok(estimate(&what, &sym, w))
 }
 
+/// Whether a command polls [`crate::io::Progress::interrupted`] between its
+/// steps (`track`, `boundary`, `validate`): only these get the SIGTERM/SIGINT
+/// flag; the others keep the default action of the signals (they end at
+/// once), so that a first Ctrl-C is never ignored until the end of a command
+/// that does not look at it. (`run` joins them once its loop polls the flag.)
+pub fn polls_signals(c: &Command) -> bool {
+    matches!(c, Command::Track { .. } | Command::Boundary(_) | Command::Validate { .. })
+}
+
 /// The output directory a command names on its command line (`--out`), if any.
 fn named_out(c: &Command) -> Option<PathBuf> {
     match c {
