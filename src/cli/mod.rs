@@ -93,7 +93,9 @@ impl Job {
         if !matches!(kind, crate::case::ProblemKind::Fsi | crate::case::ProblemKind::TurekHron) || command == "check-jacobian" {
             return Ok(());
         }
-        let accurate = command == "track" && case.track.as_ref().is_some_and(|t| t.accuracy.is_some());
+        // the accuracy-targeted onset (FSI only: Turek-Hron refuses track.accuracy itself) reaches track.max_level
+        let accurate =
+            command == "track" && kind == crate::case::ProblemKind::Fsi && case.track.as_ref().is_some_and(|t| t.accuracy.is_some());
         let level = match levels.iter().max() {
             Some(&l) => Some(l),
             None if accurate => case.track.as_ref().map(|t| t.max_level.unwrap_or(5)),
