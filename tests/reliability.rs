@@ -303,6 +303,9 @@ fn sigterm_stops_boundary_keeping_the_finished_points_and_a_rerun_completes_it()
     assert!(s.get("interrupted").is_none());
     assert_eq!(s["results"]["totals"]["resumed"].as_u64().unwrap() as usize, kept);
     assert_eq!(s["results"]["totals"]["points"], 4);
+    // the estimate of a boundary counts one model per rayon thread
+    assert!(s["memory"]["parallel_models"].as_u64().unwrap() >= 1, "{}", s["memory"]);
+    assert!(s["memory"]["estimate_mib"].as_f64().unwrap() > 0.0);
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -175,7 +175,16 @@ fn stem(params: &[ParamField]) -> String {
 }
 
 /// boundary.csv, summary.json and the figure; the exit code of the points.
-fn write_outputs(dir: &Path, b: &Boundary, meta: &Meta, hash: &str, command: &str, wall: f64, mut warnings: Vec<String>) -> Result<i32> {
+fn write_outputs(
+    dir: &Path,
+    b: &Boundary,
+    meta: &Meta,
+    hash: &str,
+    command: &str,
+    wall: f64,
+    mut warnings: Vec<String>,
+    memory: Option<&crate::solvers::memory::MemoryEstimate>,
+) -> Result<i32> {
     std::fs::create_dir_all(dir).map_err(|e| VelumError::io(dir, e))?;
     write_csv(dir, b)?;
     let count = |s: PointStatus| b.points.iter().filter(|p| p.status == s).count();
@@ -241,6 +250,7 @@ fn write_outputs(dir: &Path, b: &Boundary, meta: &Meta, hash: &str, command: &st
     );
     // a signal stopped the run: these are the finished points (all in the store)
     s.interrupted = super::progress::signal();
+    s.memory = memory.and_then(|m| serde_json::to_value(m).ok());
     write_json_atomic(&dir.join("summary.json"), &s)?;
     let name = meta.case.pointer("/problem/name").and_then(|v| v.as_str()).unwrap_or("case").to_string();
     let level = meta.case.pointer("/mesh/level").and_then(|v| v.as_u64()).map(|l| format!(", level {l}")).unwrap_or_default();
@@ -394,7 +404,7 @@ pub fn run(a: &BoundaryArgs) -> Result<i32> {
         Some(s) => format!("boundary --shard {s}"),
         None => "boundary".to_string(),
     };
-    write_outputs(&job.out, &b, &meta, &hash, &command, t0.elapsed().as_secs_f64(), Vec::new())
+    write_outputs(&job.out, &b, &meta, &hash, &command, t0.elapsed().as_secs_f64(), Vec::new(), job.memory.as_ref())
 }
 
 fn merge(a: &BoundaryArgs) -> Result<i32> {
@@ -458,5 +468,5 @@ fn merge(a: &BoundaryArgs) -> Result<i32> {
         resumed: 0,
     };
     let b = Boundary { resumed: b.points.len(), ..b };
-    write_outputs(&out, &b, &meta, &hash, "boundary --merge", t0.elapsed().as_secs_f64(), warnings)
+    write_outputs(&out, &b, &meta, &hash, "boundary --merge", t0.elapsed().as_secs_f64(), warnings, None)
 }
