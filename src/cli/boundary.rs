@@ -65,6 +65,9 @@ pub struct BoundaryArgs {
     /// No progress output
     #[arg(long)]
     pub quiet: bool,
+    /// Memory the run may use (512M, 3G; default: MemAvailable), see `velum eigen --help`
+    #[arg(long, value_name = "SIZE")]
+    pub max_memory: Option<String>,
 }
 
 /// What store.json records besides the hash (enough to merge without the case file).
@@ -172,7 +175,16 @@ fn stem(params: &[ParamField]) -> String {
 }
 
 /// boundary.csv, summary.json and the figure; the exit code of the points.
-fn write_outputs(dir: &Path, b: &Boundary, meta: &Meta, hash: &str, command: &str, wall: f64, mut warnings: Vec<String>) -> Result<i32> {
+fn write_outputs(
+    dir: &Path,
+    b: &Boundary,
+    meta: &Meta,
+    hash: &str,
+    command: &str,
+    wall: f64,
+    mut warnings: Vec<String>,
+    memory: Option<&crate::solvers::memory::MemoryEstimate>,
+) -> Result<i32> {
     std::fs::create_dir_all(dir).map_err(|e| VelumError::io(dir, e))?;
     write_csv(dir, b)?;
     let count = |s: PointStatus| b.points.iter().filter(|p| p.status == s).count();
@@ -226,7 +238,7 @@ fn write_outputs(dir: &Path, b: &Boundary, meta: &Meta, hash: &str, command: &st
     struct Timings {
         wall_seconds: f64,
     }
-    let s = Summary::new(
+    let mut s = Summary::new(
         command,
         &meta.case,
         Path::new(&meta.case_file),
@@ -236,6 +248,9 @@ fn write_outputs(dir: &Path, b: &Boundary, meta: &Meta, hash: &str, command: &st
         warnings,
         &res,
     );
+    // a signal stopped the run: these are the finished points (all in the store)
+    s.interrupted = super::progress::signal();
+    s.memory = memory.and_then(|m| serde_json::to_value(m).ok());
     write_json_atomic(&dir.join("summary.json"), &s)?;
     let name = meta.case.pointer("/problem/name").and_then(|v| v.as_str()).unwrap_or("case").to_string();
     let level = meta.case.pointer("/mesh/level").and_then(|v| v.as_u64()).map(|l| format!(", level {l}")).unwrap_or_default();
@@ -332,6 +347,7 @@ pub fn run(a: &BoundaryArgs) -> Result<i32> {
         figures: false,
         vtk: false,
         vtk_binary: false,
+        max_memory: a.max_memory.clone(),
     };
     let mut job = Job::new(&ca, "boundary")?;
     if job.case.problem.kind != ProblemKind::Fsi {
@@ -345,6 +361,8 @@ pub fn run(a: &BoundaryArgs) -> Result<i32> {
     if a.out.is_none() {
         job.out = PathBuf::from("out").join(job.case.name()).join(stem(&params));
     }
+    job.claim()?;
+    job.preflight("boundary", &[])?;
     let spec = BoundarySpec { params: params.clone(), values: values.clone(), chain: a.chain };
     let hash = boundary_hash(&job.case, &spec);
     let model = Fsi::from_case(&job.case)?.info();
@@ -386,7 +404,7 @@ pub fn run(a: &BoundaryArgs) -> Result<i32> {
         Some(s) => format!("boundary --shard {s}"),
         None => "boundary".to_string(),
     };
-    write_outputs(&job.out, &b, &meta, &hash, &command, t0.elapsed().as_secs_f64(), Vec::new())
+    write_outputs(&job.out, &b, &meta, &hash, &command, t0.elapsed().as_secs_f64(), Vec::new(), job.memory.as_ref())
 }
 
 fn merge(a: &BoundaryArgs) -> Result<i32> {
@@ -450,5 +468,5 @@ fn merge(a: &BoundaryArgs) -> Result<i32> {
         resumed: 0,
     };
     let b = Boundary { resumed: b.points.len(), ..b };
-    write_outputs(&out, &b, &meta, &hash, "boundary --merge", t0.elapsed().as_secs_f64(), warnings)
+    write_outputs(&out, &b, &meta, &hash, "boundary --merge", t0.elapsed().as_secs_f64(), warnings, None)
 }

@@ -4,7 +4,16 @@
 //!
 //! Exit codes: 0 a result; 1 a failure (Newton divergence, singular matrix,
 //! I/O); 2 bad input (case file, override, arguments; a command that does not
-//! apply to the case's kind); 3 a sweep without onset.
+//! apply to the case's kind); 3 a sweep without onset; 130 / 143 stopped by
+//! SIGINT / SIGTERM after writing what was finished.
+//!
+//! Faults (docs/reliability.md): the output folder is locked for the whole
+//! command ([`crate::io::lock`]: a second process on it exits 1 at once); every
+//! file is written under a temporary name and renamed; a first SIGTERM or
+//! SIGINT sets a flag that [`progress::Reporter`]'s `interrupted()` reports,
+//! the long loops (`track`, `boundary`, `validate`) stop between steps, write
+//! what they have with `"interrupted": "SIGTERM"` in summary.json, and the
+//! command exits 143 / 130; a second signal ends the process at once.
 
 pub mod args;
 pub mod boundary;
@@ -23,9 +32,11 @@ mod validate;
 pub use args::{CaseArgs, Cli, Command};
 
 use crate::case::Case;
-use crate::error::Result;
+use crate::error::{Result, VelumError};
+use crate::io::lock::{holds_no_output, OutLock};
 use crate::io::{OutDir, Summary};
 use crate::models::ModelInfo;
+use crate::solvers::memory::MemoryEstimate;
 use crate::studies::SolverInfo;
 use progress::Reporter;
 use serde::Serialize;
@@ -38,6 +49,11 @@ pub struct Job {
     pub args: CaseArgs,
     pub out: PathBuf,
     pub progress: Reporter,
+    /// The lock of a default output folder (a folder named by `--out` is
+    /// locked by [`dispatch`] before the case is read).
+    pub lock: Option<OutLock>,
+    /// The peak-memory estimate made before the command ran ([`Job::preflight`]).
+    pub memory: Option<MemoryEstimate>,
 }
 
 impl Job {
@@ -45,7 +61,62 @@ impl Job {
     pub fn new(args: &CaseArgs, command: &str) -> Result<Self> {
         let case = Case::load(&args.case, &args.set)?;
         let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(case.name()).join(command));
-        Ok(Job { case, args: args.clone(), out, progress: Reporter::new(args.quiet) })
+        Ok(Job { case, args: args.clone(), out, progress: Reporter::new(args.quiet), lock: None, memory: None })
+    }
+    /// Lock the output folder `self.out` (created now) unless `--out` named
+    /// it (then [`dispatch`] holds its lock): call once the folder is final.
+    pub fn claim(&mut self) -> Result<()> {
+        if self.args.out.is_none() && self.lock.is_none() {
+            self.lock = Some(OutLock::acquire(&self.out)?);
+        }
+        Ok(())
+    }
+    /// [`Job::new`], [`Job::claim`] and [`Job::preflight`].
+    pub fn claimed(args: &CaseArgs, command: &str) -> Result<Self> {
+        let mut j = Self::new(args, command)?;
+        j.claim()?;
+        j.preflight(command, &[])?;
+        Ok(j)
+    }
+    /// The peak-memory estimate of `command` on this case (at the finest of
+    /// `levels` if given, else at the finest level the command reaches), made
+    /// after a symbolic LU analysis of the model's pattern (levels above 2:
+    /// extrapolated from the analyses of levels 1 and 2) and before any
+    /// numeric factorisation, and checked against `--max-memory` or
+    /// MemAvailable: [`VelumError::Memory`] (exit 1) when it does not fit.
+    /// FSI and Turek-Hron cases only (the others are small).
+    pub fn preflight(&mut self, command: &str, levels: &[u32]) -> Result<()> {
+        use crate::solvers::memory::{check, extrapolate, parse_size, resident_bytes};
+        let max = self.args.max_memory.as_deref().map(parse_size).transpose()?;
+        let case = &self.case;
+        let kind = case.problem.kind;
+        if !matches!(kind, crate::case::ProblemKind::Fsi | crate::case::ProblemKind::TurekHron) || command == "check-jacobian" {
+            return Ok(());
+        }
+        // the accuracy-targeted onset (FSI only: Turek-Hron refuses track.accuracy itself) reaches track.max_level
+        let accurate =
+            command == "track" && kind == crate::case::ProblemKind::Fsi && case.track.as_ref().is_some_and(|t| t.accuracy.is_some());
+        let level = match levels.iter().max() {
+            Some(&l) => Some(l),
+            None if accurate => case.track.as_ref().map(|t| t.max_level.unwrap_or(5)),
+            None => case.mesh.level,
+        };
+        let base = resident_bytes().unwrap_or(0.0);
+        // a level above 2 is extrapolated from the analyses of levels 1 and 2 (4x the
+        // unknowns per level; within 1-5 % of the level-3 analysis of both plate models):
+        // a level far beyond the memory is refused before its mesh is built, and the
+        // check costs the analyses of two small meshes only
+        let mut est = match level {
+            Some(l) if l >= 3 => {
+                let e1 = estimate_at(case, command, 1)?;
+                let e2 = estimate_at(case, command, 2)?;
+                extrapolate(&e1, &e2, l - 2, base, &format!("mesh level {l} of {} (extrapolated from levels 1, 2)", case.name()))
+            }
+            l => estimate_at(case, command, l.unwrap_or(0))?,
+        };
+        let r = check(&mut est, max);
+        self.memory = Some(est);
+        r
     }
     /// Whether VTK files are asked for (--vtk or --vtk-binary).
     pub fn vtk(&self) -> bool {
@@ -69,8 +140,60 @@ impl Job {
         warnings: Vec<String>,
         results: R,
     ) -> Summary<ModelInfo, SolverInfo, T, R> {
-        Summary::new(command, &self.case, &self.args.case, model, SolverInfo::of(&self.case), timings, warnings, results)
+        let mut s = Summary::new(command, &self.case, &self.args.case, model, SolverInfo::of(&self.case), timings, warnings, results);
+        s.interrupted = crate::io::Progress::interrupted(&self.progress);
+        s.memory = self.memory.as_ref().and_then(|m| serde_json::to_value(m).ok());
+        s
     }
+}
+
+/// The memory estimate of `command` on `case` at mesh `level`: the model
+/// built, its pattern analysed (symbolic LU), no numeric factorisation.
+fn estimate_at(case: &Case, command: &str, level: u32) -> Result<MemoryEstimate> {
+    use crate::solvers::memory::{estimate, Workload};
+    let mut c = case.clone();
+    if c.mesh.level.is_some() || level > 0 {
+        c.mesh.level = Some(level);
+    }
+    c.validate()?;
+    let threads = rayon::current_num_threads().max(1);
+    let es = crate::solvers::eigen::EigenSettings::of(&c);
+    let nev = if matches!(command, "track" | "boundary" | "validate") { es.nev.clamp(3, 6) } else { es.nev };
+    let krylov_dim = if es.max_dim == 0 { (2 * nev + 16).max(28) } else { es.max_dim };
+    let eigen = matches!(command, "eigen" | "track" | "boundary" | "validate");
+    let what = format!("mesh level {level} of {}", c.name());
+    let (sym, shifts) = match c.problem.kind {
+        crate::case::ProblemKind::Fsi => {
+            let m = crate::models::fsi::Fsi::from_case(&c)?;
+            let shifts = crate::studies::fsi::eigen::fsi_shifts(&m, &c).len();
+            (crate::solvers::linear::SymbolicFactor::with_kind(crate::solvers::System::pattern(&m), c.linear.lu)?, shifts)
+        }
+        _ => {
+            use crate::models::turek_hron::TurekHronScene as S;
+            let scene = S::from_case(&c)?;
+            let pat = match &scene {
+                S::Csm(m) => crate::solvers::System::pattern(m).clone(),
+                S::Cfd(m) => crate::solvers::System::pattern(m).clone(),
+                S::Fsi(m) => crate::solvers::System::pattern(m).clone(),
+            };
+            (crate::solvers::linear::SymbolicFactor::with_kind(&pat, c.linear.lu)?, threads)
+        }
+    };
+    let w = if command == "boundary" {
+        Workload { concurrent_complex: 1, krylov_dim, parallel: threads }
+    } else {
+        Workload { concurrent_complex: if eigen { shifts.clamp(1, threads) } else { 0 }, krylov_dim, parallel: 1 }
+    };
+    Ok(estimate(&what, &sym, w))
+}
+
+/// Whether a command polls [`crate::io::Progress::interrupted`] between its
+/// steps (`track`, `boundary`, `validate`, `run`): only these get the
+/// SIGTERM/SIGINT flag; the others keep the default action of the signals
+/// (they end at once), so that a first Ctrl-C is never ignored until the end
+/// of a command that does not look at it.
+pub fn polls_signals(c: &Command) -> bool {
+    matches!(c, Command::Track { .. } | Command::Boundary(_) | Command::Validate { .. } | Command::Run { .. })
 }
 
 /// The output directory a command names on its command line (`--out`), if any.
@@ -84,31 +207,43 @@ fn named_out(c: &Command) -> Option<PathBuf> {
     }
 }
 
-/// Whether a directory holds no file at any depth.
-fn holds_no_file(d: &std::path::Path) -> bool {
-    std::fs::read_dir(d).map(|it| it.flatten().all(|e| e.path().is_dir() && holds_no_file(&e.path()))).unwrap_or(false)
-}
-
 /// Run a parsed command line; returns the exit code of a result (0, or 3 for
-/// a sweep without onset). A command that fails leaves no empty output folder
-/// behind (one it created and wrote nothing into is removed).
+/// a sweep without onset). The folder `--out` names is locked first (a second
+/// process on it fails at once, [`VelumError::Busy`]). A command that fails
+/// leaves no empty output folder behind (one it created and wrote nothing into
+/// is removed). After a SIGTERM or SIGINT the command has written what it
+/// finished and the result becomes [`VelumError::Interrupted`] (exit 143 / 130).
 pub fn dispatch(cli: Cli) -> Result<i32> {
     let out = named_out(&cli.command);
     let existed = out.as_ref().is_some_and(|d| d.exists());
+    let lock = match &out {
+        Some(d) => Some(OutLock::acquire(d)?),
+        None => None,
+    };
     let r = dispatch_inner(cli);
     if let (Err(_), Some(d), false) = (&r, &out, existed) {
-        if d.is_dir() && holds_no_file(d) {
+        if d.is_dir() && holds_no_output(d) {
             let _ = std::fs::remove_dir_all(d);
         }
     }
-    r
+    drop(lock);
+    match (progress::signal(), r) {
+        (Some(signal), Ok(_)) | (Some(signal), Err(VelumError::NoOnset { .. })) => Err(VelumError::Interrupted {
+            signal,
+            detail: match &out {
+                Some(d) => format!("what was finished is written in {}", d.display()),
+                None => "what was finished is written in the output folder".into(),
+            },
+        }),
+        (_, r) => r,
+    }
 }
 
 fn dispatch_inner(cli: Cli) -> Result<i32> {
     match cli.command {
-        Command::Steady(a) => steady::run(&Job::new(&a, "steady")?).map(|_| 0),
-        Command::Run { args, resume } => run::run(&Job::new(&args, "run")?, resume),
-        Command::Eigen { args, export_matrices } => eigen::run(&Job::new(&args, "eigen")?, export_matrices.as_deref()).map(|_| 0),
+        Command::Steady(a) => steady::run(&Job::claimed(&a, "steady")?).map(|_| 0),
+        Command::Run { args, resume } => run::run(&Job::claimed(&args, "run")?, resume),
+        Command::Eigen { args, export_matrices } => eigen::run(&Job::claimed(&args, "eigen")?, export_matrices.as_deref()).map(|_| 0),
         Command::Track { args, accuracy, one_level } => {
             let mut a = args.clone();
             if let Some(t) = accuracy {
@@ -120,9 +255,11 @@ fn dispatch_inner(cli: Cli) -> Result<i32> {
                     t.accuracy = None;
                 }
             }
+            job.claim()?;
+            job.preflight("track", &[])?;
             track::run(&job)
         }
-        Command::CheckJacobian { args, eps, tol, perturb } => check::run(&Job::new(&args, "check-jacobian")?, &eps, tol, perturb),
+        Command::CheckJacobian { args, eps, tol, perturb } => check::run(&Job::claimed(&args, "check-jacobian")?, &eps, tol, perturb),
         Command::Plot { figure, out, quiet, level, set } => plot::run(&figure, &out, quiet, level, &set).map(|_| 0),
         Command::Boundary(a) => boundary::run(&a),
         Command::Validate { study, args, levels, re_values, periods } => {
