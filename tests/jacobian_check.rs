@@ -3,11 +3,11 @@
 //! independent of the step), on a small nonlinear kernel with an optional
 //! deliberate error in one entry; and the CLI's verdict and exit code.
 
-use faer::sparse::SymbolicSparseColMat;
-use velum::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
+mod common;
+
+use common::Toy;
 use velum::physics::{ElemOut, Kernel};
 use velum::solvers::jacobian_check::{check_scan, ErrorBehaviour};
-use velum::solvers::System;
 
 /// r = qdot - f(q), f = (sin(q0) q1, q0^2 - exp(q1)); K optionally wrong in (1, 0).
 struct K2 {
@@ -34,32 +34,8 @@ impl Kernel for K2 {
     }
 }
 
-struct S {
-    k: K2,
-    asm: Assembler,
-    off: Offsets,
-}
-
-impl System for S {
-    fn n_dofs(&self) -> usize {
-        self.asm.n()
-    }
-    fn pattern(&self) -> &SymbolicSparseColMat<usize> {
-        self.asm.pattern()
-    }
-    fn assemble(&self, _t: f64, q: &[f64], qd: &[f64], w: Want, out: &mut Assembled) -> velum::Result<()> {
-        self.asm.assemble(&[&self.k], &self.off, q, qd, w, out)
-    }
-    fn algebraic(&self) -> &[bool] {
-        self.asm.map.algebraic()
-    }
-}
-
-fn sys(wrong: f64) -> S {
-    let map = DofMapBuilder::new(2).build().unwrap();
-    let asm = Assembler::new(map, vec![BlockConn { n_local: 2, raw: vec![0, 1] }]).unwrap();
-    let off = Offsets::from_map(&asm.map);
-    S { k: K2 { wrong }, asm, off }
+fn sys(wrong: f64) -> Toy<K2> {
+    Toy::new(K2 { wrong }, 2)
 }
 
 #[test]

@@ -12,10 +12,12 @@
 //! step overshoots, which the bracket safeguard has to catch.
 
 use faer::c64;
-use faer::sparse::SymbolicSparseColMat;
-use velum::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
+mod common;
+
+use common::{ParamKernel, Toy};
+use velum::assembly::{Assembled, Want};
 use velum::physics::{ElemOut, Kernel};
-use velum::solvers::continuation::{ContinuationSettings, Parametric};
+use velum::solvers::continuation::ContinuationSettings;
 use velum::solvers::eigen::{tracked_pair, EigenSettings};
 use velum::solvers::linear::{SparseLu, SymbolicFactor};
 use velum::solvers::newton::NewtonSettings;
@@ -66,41 +68,19 @@ impl Kernel for Osc {
     }
 }
 
-struct Sys {
-    k: Osc,
-    asm: Assembler,
-    off: Offsets,
-}
-
-impl System for Sys {
-    fn n_dofs(&self) -> usize {
-        self.asm.n()
+impl ParamKernel for Osc {
+    fn p(&self) -> f64 {
+        self.p
     }
-    fn pattern(&self) -> &SymbolicSparseColMat<usize> {
-        self.asm.pattern()
-    }
-    fn assemble(&self, _t: f64, q: &[f64], qd: &[f64], w: Want, out: &mut Assembled) -> velum::Result<()> {
-        self.asm.assemble(&[&self.k], &self.off, q, qd, w, out)
-    }
-    fn algebraic(&self) -> &[bool] {
-        self.asm.map.algebraic()
+    fn set_p(&mut self, p: f64) {
+        self.p = p;
     }
 }
 
-impl Parametric for Sys {
-    fn parameter(&self) -> f64 {
-        self.k.p
-    }
-    fn set_parameter(&mut self, p: f64) {
-        self.k.p = p;
-    }
-}
+type Sys = Toy<Osc>;
 
 fn system(p: f64) -> (Sys, Vec<f64>) {
-    let map = DofMapBuilder::new(3).build().unwrap();
-    let asm = Assembler::new(map, vec![BlockConn { n_local: 3, raw: vec![0, 1, 2] }]).unwrap();
-    let off = Offsets::from_map(&asm.map);
-    (Sys { k: Osc { p }, asm, off }, vec![p, 0.0, 0.0])
+    (Toy::new(Osc { p }, 3), vec![p, 0.0, 0.0])
 }
 
 fn settings() -> OnsetSettings {

@@ -5,10 +5,11 @@
 //! a_k(p) +- i w_k. Mode 0 crosses at a_0(p) = p - 0.37 = 0, with omega = 1.3.
 
 use faer::c64;
-use faer::sparse::SymbolicSparseColMat;
-use velum::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
+mod common;
+
+use common::{ParamKernel, Toy};
 use velum::physics::{ElemOut, Kernel};
-use velum::solvers::continuation::{ContinuationSettings, Parametric};
+use velum::solvers::continuation::ContinuationSettings;
 use velum::solvers::eigen::EigenSettings;
 use velum::solvers::linear::SymbolicFactor;
 use velum::solvers::newton::NewtonSettings;
@@ -57,35 +58,14 @@ impl Kernel for Osc {
     }
 }
 
-struct Sys {
-    k: Osc,
-    asm: Assembler,
-    off: Offsets,
-}
-
-impl System for Sys {
-    fn n_dofs(&self) -> usize {
-        self.asm.n()
+impl ParamKernel for Osc {
+    fn p(&self) -> f64 {
+        self.p
     }
-    fn pattern(&self) -> &SymbolicSparseColMat<usize> {
-        self.asm.pattern()
+    fn set_p(&mut self, p: f64) {
+        self.p = p;
     }
-    fn assemble(&self, _t: f64, q: &[f64], qd: &[f64], w: Want, out: &mut Assembled) -> velum::Result<()> {
-        self.asm.assemble(&[&self.k], &self.off, q, qd, w, out)
-    }
-    fn algebraic(&self) -> &[bool] {
-        self.asm.map.algebraic()
-    }
-}
-
-impl Parametric for Sys {
-    fn parameter(&self) -> f64 {
-        self.k.p
-    }
-    fn set_parameter(&mut self, p: f64) {
-        self.k.p = p;
-    }
-    fn parameter_name(&self) -> &'static str {
+    fn p_name(&self) -> &'static str {
         "p"
     }
 }
@@ -103,10 +83,7 @@ fn onset_of_the_crossing_mode_is_found_to_1e_6() {
 
 /// The sweep and the refinement by `refine`; returns the refinement's eigen solves.
 fn onset_case(refine: Refine) -> usize {
-    let map = DofMapBuilder::new(6).build().unwrap();
-    let asm = Assembler::new(map, vec![BlockConn { n_local: 2, raw: (0..6).collect() }]).unwrap();
-    let off = Offsets::from_map(&asm.map);
-    let mut sys = Sys { k: Osc { p: 0.0 }, asm, off };
+    let mut sys = Toy::new(Osc { p: 0.0 }, 6);
     let mut q = vec![0.0; 6];
     let sym = SymbolicFactor::new(sys.pattern()).unwrap();
     let es = EigenSettings { nev: 2, tol: 1e-12, ..Default::default() };
