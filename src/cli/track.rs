@@ -12,7 +12,7 @@ use crate::error::{Result, VelumError};
 use crate::io::{OutDir, Progress};
 use crate::models::fsi::Fsi;
 use crate::solvers::System;
-use crate::studies::fsi::{accurate_onset, onset, AccurateOnset, FsiTrack};
+use crate::studies::fsi::{accurate_onset_or_sweep, onset, AccurateOnset, AccurateOutcome, FsiTrack};
 use serde::Serialize;
 
 #[derive(Serialize)]
@@ -127,16 +127,10 @@ pub fn run(job: &Job) -> Result<i32> {
         .ok_or_else(|| VelumError::case("track", "section [track] (re_start, re_end, steps) is required for velum track"))?;
     job.progress.start("track", 0);
     let (m, res, acc): (Fsi, FsiTrack, Option<AccurateOnset>) = match tr.accuracy {
-        Some(tol) => match accurate_onset(case, tol, &job.progress) {
-            Ok((m, a)) => (m, a.sweep.clone(), Some(a)),
+        Some(tol) => match accurate_onset_or_sweep(case, tol, &job.progress)? {
+            (m, AccurateOutcome::Onset(a)) => (m, a.sweep.clone(), Some(*a)),
             // the coarse sweep had no sign change: report the sweep's verdict
-            Err(VelumError::NoOnset { .. }) => {
-                let mut c = case.clone();
-                c.mesh.level = tr.coarse_level.or(Some(1));
-                let (m, r) = onset(&c, &job.progress)?;
-                (m, r, None)
-            }
-            Err(e) => return Err(e),
+            (m, AccurateOutcome::NoOnset { sweep, .. }) => (m, *sweep, None),
         },
         None => {
             let (m, r) = onset(case, &job.progress)?;

@@ -20,5 +20,5 @@ pub use eigen::{
     eigen, fsi_eigen, fsi_shifts, label_pair, label_pair_tol, label_warning, mode_shape, neutral_tolerance, stability, EigenStudy,
     FsiEigen, FsiPair, PairLabel, ShiftSummary, Stability, STRUCTURAL_SHARE,
 };
-pub use onset::{accurate_onset, onset, track_fsi, AccurateOnset, FsiTrack, LevelOnset};
+pub use onset::{accurate_onset, accurate_onset_or_sweep, onset, track_fsi, AccurateOnset, AccurateOutcome, FsiTrack, LevelOnset};
 pub use transient::{initial_state, run_fsi, run_fsi_with, FsiRun, SnapshotPlan, StartState, Trace, TraceRow, FIT_SKIP_PERIODS};

@@ -180,7 +180,27 @@ fn richardson_last3(v: &[f64]) -> Option<(f64, f64)> {
 /// near the coarser eigenvalue, and Newton on sigma = 0 (a handful of eigen
 /// solves); after three levels the Richardson error estimate of the finest,
 /// until it is below `tol` or `track.max_level` is reached (flagged).
+/// A coarse sweep without a sign change is `VelumError::NoOnset`; use
+/// [`accurate_onset_or_sweep`] to keep that sweep.
 pub fn accurate_onset(case: &Case, tol: f64, progress: &dyn Progress) -> Result<(Fsi, AccurateOnset)> {
+    match accurate_onset_or_sweep(case, tol, progress)? {
+        (m, AccurateOutcome::Onset(a)) => Ok((m, *a)),
+        (_, AccurateOutcome::NoOnset { what, .. }) => Err(VelumError::NoOnset { what }),
+    }
+}
+
+/// What the accuracy-targeted onset ends with.
+#[derive(Debug, Clone)]
+pub enum AccurateOutcome {
+    /// The onset over the levels.
+    Onset(Box<AccurateOnset>),
+    /// The coarse sweep had no sign change (`what` names it): the sweep, for its verdict.
+    NoOnset { what: String, sweep: Box<FsiTrack> },
+}
+
+/// [`accurate_onset`], but a coarse sweep without a sign change is a result
+/// (with the coarse level's model) instead of an error, so it need not be run again.
+pub fn accurate_onset_or_sweep(case: &Case, tol: f64, progress: &dyn Progress) -> Result<(Fsi, AccurateOutcome)> {
     let t0 = Instant::now();
     let tr = case.track.clone().ok_or_else(|| VelumError::case("track", "section [track] is required for velum track"))?;
     if !(tol.is_finite() && tol > 0.0 && tol < 1.0) {
@@ -193,11 +213,10 @@ pub fn accurate_onset(case: &Case, tol: f64, progress: &dyn Progress) -> Result<
     let tl = Instant::now();
     let mut m = Fsi::from_case(&c0)?;
     let sweep = track_fsi(&mut m, &c0, progress)?;
-    let on = sweep
-        .track
-        .onset
-        .clone()
-        .ok_or_else(|| VelumError::NoOnset { what: format!("the sweep Re in [{}, {}] on level {l0}", tr.re_start, tr.re_end) })?;
+    let Some(on) = sweep.track.onset.clone() else {
+        let what = format!("the sweep Re in [{}, {}] on level {l0}", tr.re_start, tr.re_end);
+        return Ok((m, AccurateOutcome::NoOnset { what, sweep: Box::new(sweep) }));
+    };
     let branch = sweep.track.branches[on.branch].label.clone();
     let shape_mode = {
         let pair = EigenPair {
@@ -354,5 +373,5 @@ pub fn accurate_onset(case: &Case, tol: f64, progress: &dyn Progress) -> Result<
         total_seconds: t0.elapsed().as_secs_f64(),
         sweep,
     };
-    Ok((m, res))
+    Ok((m, AccurateOutcome::Onset(Box::new(res))))
 }
