@@ -53,8 +53,8 @@ use crate::physics::loads::cantilever_mode;
 use crate::physics::shape::q9_shape;
 use crate::physics::solid2d::SolidKernel;
 use crate::physics::Kernel;
-use crate::solvers::continuation::{continue_to, solve_here, ContinuationReport, ContinuationSettings, Parametric};
-use crate::solvers::linear::{SparseLu, SymbolicFactor};
+use crate::solvers::continuation::{solve_and_continue, ContinuationReport, ContinuationSettings, Parametric};
+use crate::solvers::linear::SymbolicFactor;
 use crate::solvers::newton::NewtonSettings;
 use crate::solvers::{max_norm, System};
 use faer::sparse::SymbolicSparseColMat;
@@ -1049,14 +1049,8 @@ pub fn steady_by_continuation<S: Parametric>(
 ) -> Result<SteadyOutcome> {
     let t0 = std::time::Instant::now();
     let sym = SymbolicFactor::new(sys.pattern())?;
-    let mut lu = SparseLu::new(&sym);
-    sys.set_parameter(start);
-    let first = solve_here(&*sys, q, ns, &sym, &mut lu)?;
-    let continuation = if (target - start).abs() > 0.0 {
-        continue_to(sys as &mut dyn Parametric, q, target, cs, ns, &sym, &mut lu, |_| {})?
-    } else {
-        ContinuationReport::default()
-    };
+    let done = solve_and_continue(sys, q, start, target, cs, ns, &sym, |_| {})?;
+    let (first, continuation) = (done.first_newton_iterations, done.continuation);
     let mut a = Assembled::default();
     sys.assemble(0.0, q, &vec![0.0; q.len()], Want::RESIDUAL, &mut a)?;
     Ok(SteadyOutcome { first_newton_iterations: first, continuation, residual: max_norm(&a.r), seconds: t0.elapsed().as_secs_f64() })

@@ -130,3 +130,51 @@ pub fn continue_to(
     rep.seconds = t0.elapsed().as_secs_f64();
     Ok(rep)
 }
+
+/// What [`solve_and_continue`] did: the first Newton solve at the start and the continuation after it.
+#[derive(Debug, Clone, Default)]
+pub struct SolveAndContinue {
+    /// Newton iterations of the first solve (at the start value).
+    pub first_newton_iterations: usize,
+    /// The continuation from the start to the target (empty when they are equal).
+    pub continuation: ContinuationReport,
+}
+
+impl SolveAndContinue {
+    /// One report: the first solve as a step at `start` labelled `note`, then the continuation's steps
+    /// (iterations of both; halvings, LU and wall time of the continuation).
+    pub fn merged(&self, start: f64, note: &str) -> ContinuationReport {
+        let c = &self.continuation;
+        let mut steps = vec![ContinuationStep { parameter: start, accepted: true, newton_iterations: self.first_newton_iterations, note: note.into() }];
+        steps.extend(c.steps.iter().cloned());
+        ContinuationReport {
+            steps,
+            halvings: c.halvings,
+            newton_iterations: self.first_newton_iterations + c.newton_iterations,
+            lu_seconds: c.lu_seconds,
+            seconds: c.seconds,
+        }
+    }
+}
+
+/// The steady state at `target`: Newton at p = `start` from the guess in `q`,
+/// then [`continue_to`] `target` (skipped when `target == start`). Every steady
+/// solve of velum that starts away from its target (Stokes flow, the flow at
+/// rest, no load) goes through here.
+#[allow(clippy::too_many_arguments)]
+pub fn solve_and_continue(
+    sys: &mut dyn Parametric,
+    q: &mut Vec<f64>,
+    start: f64,
+    target: f64,
+    s: &ContinuationSettings,
+    ns: &NewtonSettings,
+    sym: &SymbolicFactor,
+    on_step: impl FnMut(&ContinuationStep),
+) -> Result<SolveAndContinue> {
+    let mut lu = SparseLu::new(sym);
+    sys.set_parameter(start);
+    let first_newton_iterations = solve_here(&*sys, q, ns, sym, &mut lu)?;
+    let continuation = if target != start { continue_to(sys, q, target, s, ns, sym, &mut lu, on_step)? } else { ContinuationReport::default() };
+    Ok(SolveAndContinue { first_newton_iterations, continuation })
+}

@@ -24,8 +24,9 @@ use crate::error::{Result, VelumError};
 use crate::io::Progress;
 use crate::mesh::channel::{Boundary, ChannelMesh};
 use crate::models::channel::{mesh_opts, ChannelFlow, ChannelFlowParams, PeriodicChannel, PlateMotion};
-use crate::solvers::continuation::{continue_to, solve_here, ContinuationReport, ContinuationSettings, ContinuationStep};
-use crate::solvers::eigen::{multi_shift, EigenPair, EigenSettings};
+use crate::solvers::continuation::{solve_and_continue, solve_here, ContinuationReport, ContinuationSettings};
+use crate::studies::pipeline::{continuation_message, factor_and_scan, assemble_at, scan_assembled};
+use crate::solvers::eigen::{EigenPair, EigenSettings};
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::NewtonSettings;
 use crate::solvers::time::Stepper;
@@ -89,24 +90,10 @@ pub fn steady_channel(ch: &mut ChannelFlow, ns: &NewtonSettings, progress: &dyn 
     let t0 = Instant::now();
     let target = ch.params.re;
     let sym = SymbolicFactor::with_kind(ch.pattern(), ns.lu)?;
-    let mut lu = SparseLu::new(&sym);
     let mut q = ch.initial_guess();
-    ch.set_re(0.0);
-    let tl = Instant::now();
-    let its = solve_here(&*ch, &mut q, ns, &sym, &mut lu)?;
-    let stokes_lu = tl.elapsed().as_secs_f64();
-    let mut rep = ContinuationReport::default();
-    rep.steps.push(ContinuationStep { parameter: 0.0, accepted: true, newton_iterations: its, note: "Stokes".into() });
-    rep.newton_iterations = its;
-    if target > 0.0 {
-        let r2 = continue_to(ch, &mut q, target, &channel_continuation(target), ns, &sym, &mut lu, |s| {
-            progress.message(&format!("Re {:.3}{}", s.parameter, if s.accepted { "" } else { " (halved)" }));
-        })?;
-        rep.steps.extend(r2.steps);
-        rep.halvings = r2.halvings;
-        rep.newton_iterations += r2.newton_iterations;
-        rep.lu_seconds = r2.lu_seconds;
-    }
+    let done = solve_and_continue(ch, &mut q, 0.0, target, &channel_continuation(target), ns, &sym, continuation_message(progress))?;
+    let its = done.first_newton_iterations;
+    let mut rep = done.merged(0.0, "Stokes");
     ch.set_re(target);
     let z = vec![0.0; q.len()];
     let ta = Instant::now();
@@ -116,7 +103,6 @@ pub fn steady_channel(ch: &mut ChannelFlow, ns: &NewtonSettings, progress: &dyn 
     let f = ch.plate_force(0.0, &q, &z);
     let lu_count = rep.newton_iterations.saturating_sub(its);
     rep.seconds = t0.elapsed().as_secs_f64();
-    let _ = stokes_lu;
     Ok(SteadyChannel {
         re: target,
         unknowns: ch.n_dofs(),
@@ -265,13 +251,9 @@ pub fn eigen(case: &Case) -> Result<(ChannelFlow, ChannelEigen)> {
     let mut ch = build_channel(case, PlateMotion::Rigid, 0.0)?;
     let st = steady_channel(&mut ch, &ns, &crate::io::Silent)?;
     let q = &st.state;
-    let ta = Instant::now();
-    let mut a = Assembled::default();
-    ch.assemble(0.0, q, &vec![0.0; q.len()], Want::MATRICES, &mut a)?;
-    let assembly_seconds = ta.elapsed().as_secs_f64();
-    let sym = SymbolicFactor::with_kind(ch.pattern(), es.lu)?;
     let shifts: Vec<c64> = case.eigen.shifts.iter().map(|s| c64::new(s[0], s[1])).collect();
-    let ms = multi_shift(&sym, &a.k, &a.c, &shifts, &es, false)?;
+    let sc = factor_and_scan(&ch, q, &shifts, &es, false)?;
+    let (ms, assembly_seconds) = (sc.ms, sc.assembly_seconds);
     let res = ChannelEigen {
         lu_seconds: ms.lu_seconds(),
         arnoldi_seconds: ms.arnoldi_seconds(),
@@ -280,6 +262,31 @@ pub fn eigen(case: &Case) -> Result<(ChannelFlow, ChannelEigen)> {
         assembly_seconds,
     };
     Ok((ch, res))
+}
+
+/// The steady plane Poiseuille flow of an `orr_sommerfeld` case, by Newton
+/// from the analytic base flow (a check that it is the discrete steady state).
+#[derive(Debug, Clone, Serialize)]
+pub struct PoiseuilleSteady {
+    pub newton: crate::solvers::newton::NewtonReport,
+    pub max_axial_velocity: f64,
+    #[serde(skip)]
+    pub seconds: f64,
+}
+
+/// `velum steady` of an `orr_sommerfeld` case: Newton from the analytic base flow.
+pub fn poiseuille(case: &Case) -> Result<(PeriodicChannel, PoiseuilleSteady)> {
+    let ns = NewtonSettings::of(case);
+    let pc = periodic_channel(case)?;
+    let mut q = pc.base_flow();
+    let sym = SymbolicFactor::with_kind(pc.pattern(), ns.lu)?;
+    let mut lu = SparseLu::new(&sym);
+    let t0 = Instant::now();
+    let rep = crate::solvers::newton::solve(&crate::solvers::time::SteadyProblem { sys: &pc, t: 0.0 }, &mut q, &sym, &mut lu, &ns)?;
+    let (raw, _) = pc.model.raw_state(0.0, &q, &vec![0.0; q.len()]);
+    let umax = (0..pc.rect.fluid.n_nodes()).map(|n| raw[pc.model.layout.vel(n, 0)]).fold(0.0f64, f64::max);
+    let seconds = t0.elapsed().as_secs_f64();
+    Ok((pc, PoiseuilleSteady { newton: rep, max_axial_velocity: umax, seconds }))
 }
 
 /// The periodic channel of an orr_sommerfeld case (mesh.nx, mesh.ny, mesh.grading).
@@ -326,20 +333,14 @@ pub fn dominant_harmonic(pc: &PeriodicChannel, v: &[c64]) -> (i32, f64) {
 /// Least stable k = +1 eigenvalue of the periodic channel at its Re, shifts `shifts`.
 pub fn os_least_stable(pc: &PeriodicChannel, shifts: &[[f64; 2]], es: &EigenSettings) -> Result<(OsMode, Vec<EigenPair>)> {
     let q = pc.base_flow();
-    let z = vec![0.0; q.len()];
-    let ta = Instant::now();
-    let mut a = Assembled::default();
-    pc.assemble(0.0, &q, &z, Want::ALL, &mut a)?;
-    let assembly_seconds = ta.elapsed().as_secs_f64();
-    let rmax = a.r.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let at = assemble_at(pc, &q, Want::ALL)?;
+    let rmax = at.assembled.r.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     if rmax > 1e-8 {
         return Err(VelumError::solver("orr_sommerfeld", format!("the Poiseuille base flow has residual {rmax:.2e}")));
     }
-    let sym = SymbolicFactor::with_kind(pc.pattern(), es.lu)?;
-    let te = Instant::now();
     let shifts: Vec<c64> = shifts.iter().map(|s| c64::new(s[0], s[1])).collect();
-    let ms = multi_shift(&sym, &a.k, &a.c, &shifts, es, false)?;
-    let eigen_seconds = te.elapsed().as_secs_f64();
+    let sc = scan_assembled(pc, &at, &shifts, es, false)?;
+    let (ms, assembly_seconds, eigen_seconds) = (sc.ms, sc.assembly_seconds, sc.eigen_seconds);
     let pairs = ms.pairs.clone();
     let mut best: Option<(usize, i32, f64)> = None;
     for (i, p) in pairs.iter().enumerate() {

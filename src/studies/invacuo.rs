@@ -6,13 +6,12 @@
 
 use crate::analysis::fit::{fit_damped_sinusoid, Fit};
 use crate::analysis::reference::euler_bernoulli_omega;
-use crate::assembly::{Assembled, Want};
 use crate::case::{Case, LoadKind, ProblemKind, TimeScheme};
 use crate::error::{Result, VelumError};
 use crate::io::Progress;
 use crate::models::beam1d::Beam1d;
 use crate::models::{InVacuoModel, ModeKind};
-use crate::solvers::eigen::{multi_shift, EigenPair, EigenSettings};
+use crate::solvers::eigen::{EigenPair, EigenSettings};
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::{self, NewtonSettings};
 use crate::solvers::time::{SteadyProblem, Stepper};
@@ -265,15 +264,10 @@ pub fn eigen(model: &mut dyn InVacuoModel, case: &Case) -> Result<EigenResult> {
     let t0 = Instant::now();
     let st = steady(model, case, &crate::io::Silent)?;
     let q = st.state;
-    let z = vec![0.0; q.len()];
-    let ta = Instant::now();
-    let mut a = Assembled::default();
-    model.assemble(0.0, &q, &z, Want::MATRICES, &mut a)?;
-    let assembly_seconds = ta.elapsed().as_secs_f64();
-    let sym = SymbolicFactor::with_kind(model.pattern(), case.linear.lu)?;
     let es = EigenSettings::of(case);
     let shifts: Vec<c64> = case.eigen.shifts.iter().map(|s| c64::new(s[0], s[1])).collect();
-    let ms = multi_shift(&sym, &a.k, &a.c, &shifts, &es, false)?;
+    let sc = crate::studies::pipeline::factor_and_scan(&*model, &q, &shifts, &es, false)?;
+    let (ms, assembly_seconds) = (sc.ms, sc.assembly_seconds);
     let (l, h, lam, fac) = model.beam_theory();
     // label, then number bending modes with omega > 0 in order of frequency
     let mut lab: Vec<LabelledPair> = ms

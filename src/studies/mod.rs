@@ -36,8 +36,12 @@ pub mod channel;
 pub mod check;
 pub mod fsi;
 pub mod invacuo;
+mod kinds;
+pub mod pipeline;
 pub mod turek_hron;
 pub mod validation;
+
+pub use kinds::{eigen, steady, track, Eigen, Steady, Track};
 
 use crate::case::{Case, KrylovMethod, LuKind};
 use serde::Serialize;

@@ -55,7 +55,8 @@ use crate::models::turek_hron::{
 };
 use crate::models::ModelInfo;
 use crate::solvers::continuation::{solve_here, ContinuationSettings};
-use crate::solvers::eigen::{multi_shift, tracked_pair, EigenPair, EigenSettings};
+use crate::solvers::eigen::{tracked_pair, EigenPair, EigenSettings};
+use crate::studies::pipeline::{factor_and_scan, labelled_scan};
 use crate::solvers::jacobian_check::wiggle;
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::NewtonSettings;
@@ -159,11 +160,8 @@ pub fn invacuo_flag_modes(params: &TurekHronParams, level: u32, n: usize) -> Res
     let mut csm = TurekHronCsm::new(p, setup_geom, level, &crate::mesh::turek_hron::TurekHronMeshOpts::default())?;
     csm.set_load_factor(0.0);
     let q = csm.initial_state();
-    let mut a = Assembled::default();
-    csm.assemble(0.0, &q, &vec![0.0; q.len()], Want::MATRICES, &mut a)?;
-    let sym = SymbolicFactor::new(csm.pattern())?;
     let es = EigenSettings { nev: (2 * n).max(4), tol: 1e-11, ..Default::default() };
-    let ms = multi_shift(&sym, &a.k, &a.c, &[c64::new(0.0, 0.0)], &es, true)?;
+    let ms = factor_and_scan(&csm, &q, &[c64::new(0.0, 0.0)], &es, true)?.ms;
     let t_s = LENGTH_SCALE * (params.rho_s / params.young()).sqrt();
     let mut modes: Vec<(f64, Vec<c64>)> = ms.pairs.iter().filter(|p| p.converged && p.im > 0.0).map(|p| (p.im, p.vector.clone())).collect();
     modes.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -264,14 +262,13 @@ pub fn label_pair(m: &TurekHronFsi, q: &[f64], p: &EigenPair) -> ThPair {
     }
 }
 
-/// What one shift found.
+/// What one shift found (`radius`: every eigenvalue with |lambda - shift| < radius was found).
 #[derive(Debug, Clone, Serialize)]
 pub struct ShiftSummary {
     pub shift: [f64; 2],
     pub shift_hz: f64,
     pub found: usize,
     pub converged: usize,
-    /// Every eigenvalue with |lambda - shift| < radius was found.
     pub radius: f64,
     pub lu_seconds: f64,
     pub arnoldi_seconds: f64,
@@ -293,32 +290,22 @@ pub struct Scan {
 
 /// Eigenpairs of the FSI model about q at `shifts` (U/D), labelled.
 pub fn scan(m: &TurekHronFsi, q: &[f64], shifts: &[c64], es: &EigenSettings) -> Result<Scan> {
-    let ta = Instant::now();
-    let mut a = Assembled::default();
-    m.assemble(0.0, q, &vec![0.0; q.len()], Want::MATRICES, &mut a)?;
-    let assembly_seconds = ta.elapsed().as_secs_f64();
-    let sym = SymbolicFactor::with_kind(m.pattern(), es.lu)?;
-    let te = Instant::now();
-    let ms = multi_shift(&sym, &a.k, &a.c, shifts, es, true)?;
-    let eigen_seconds = te.elapsed().as_secs_f64();
     let ts = m.groups.time_scale;
-    let per_shift = ms
+    let sc = labelled_scan(m, q, shifts, es, |p| label_pair(m, q, p))?;
+    let (eigenvalues, assembly_seconds, eigen_seconds) = (sc.pairs, sc.assembly_seconds, sc.eigen_seconds);
+    let per_shift = sc
         .per_shift
-        .iter()
-        .map(|r| {
-            let s = c64::new(r.shift[0], r.shift[1]);
-            ShiftSummary {
-                shift: r.shift,
-                shift_hz: hertz(r.shift[1], ts),
-                found: r.pairs.len(),
-                converged: r.pairs.iter().filter(|p| p.converged).count(),
-                radius: r.pairs.iter().filter(|p| p.converged).map(|p| (p.lambda() - s).norm()).fold(0.0, f64::max),
-                lu_seconds: r.lu_seconds,
-                arnoldi_seconds: r.arnoldi_seconds,
-            }
+        .into_iter()
+        .map(|s| ShiftSummary {
+            shift: s.shift,
+            shift_hz: hertz(s.shift[1], ts),
+            found: s.found,
+            converged: s.converged,
+            radius: s.radius,
+            lu_seconds: s.lu_seconds,
+            arnoldi_seconds: s.arnoldi_seconds,
         })
         .collect();
-    let eigenvalues: Vec<ThPair> = ms.pairs.iter().map(|p| label_pair(m, q, p)).collect();
     let leading = eigenvalues.iter().filter(|p| p.converged && p.im >= 0.0).max_by(|a, b| a.re.total_cmp(&b.re)).cloned();
     let flutter =
         eigenvalues.iter().filter(|p| p.converged && p.kind == ModeKind::Flag && p.im > 0.0).max_by(|a, b| a.re.total_cmp(&b.re)).cloned();
@@ -376,10 +363,7 @@ pub fn rigid_obstacle(
     let mut cfd = TurekHronCfd::new(*p, TurekHronMesh::benchmark(level)?)?;
     let (q, _) = solve_cfd(&mut cfd, ns)?;
     let f = cfd.steady_forces(&q);
-    let mut a = Assembled::default();
-    cfd.assemble(0.0, &q, &vec![0.0; q.len()], Want::MATRICES, &mut a)?;
-    let sym = SymbolicFactor::with_kind(cfd.pattern(), es.lu)?;
-    let ms = multi_shift(&sym, &a.k, &a.c, shifts, es, true)?;
+    let ms = factor_and_scan(&cfd, &q, shifts, es, true)?.ms;
     let ts = cfd.groups.time_scale;
     Ok(ms.pairs.iter().filter(|x| x.converged && x.im > 1e-9).max_by(|a, b| a.re.total_cmp(&b.re)).map(|x| RigidPair {
         sigma: x.re,

@@ -11,8 +11,9 @@ use crate::error::Result;
 use crate::io::Progress;
 use crate::models::channel::pressure_drop as channel_pressure_drop;
 use crate::models::fsi::Fsi;
-use crate::solvers::continuation::{continue_to, solve_here, ContinuationReport, ContinuationSettings, ContinuationStep};
-use crate::solvers::linear::{SparseLu, SymbolicFactor};
+use crate::solvers::continuation::{solve_and_continue, ContinuationReport, ContinuationSettings};
+use crate::studies::pipeline::continuation_message;
+use crate::solvers::linear::SymbolicFactor;
 use crate::solvers::newton::NewtonSettings;
 use crate::solvers::System;
 use serde::Serialize;
@@ -35,24 +36,12 @@ pub fn continuation_settings(target: f64) -> ContinuationSettings {
 /// Steady base state at `re` by natural continuation from Re = min(1, re).
 pub fn steady_base(m: &mut Fsi, re: f64, ns: &NewtonSettings, progress: &dyn Progress) -> Result<(Vec<f64>, ContinuationReport)> {
     let sym = SymbolicFactor::with_kind(m.pattern(), ns.lu)?;
-    let mut lu = SparseLu::new(&sym);
     let re0 = RE_START.min(re);
     m.set_re(re0);
     let mut q = m.initial_state();
     let t0 = Instant::now();
-    let its = solve_here(&*m, &mut q, ns, &sym, &mut lu)?;
-    let mut rep = ContinuationReport::default();
-    rep.steps.push(ContinuationStep { parameter: re0, accepted: true, newton_iterations: its, note: "start".into() });
-    rep.newton_iterations += its;
-    if re > re0 {
-        let r2 = continue_to(m, &mut q, re, &continuation_settings(re), ns, &sym, &mut lu, |s| {
-            progress.message(&format!("Re {:.3}{}", s.parameter, if s.accepted { "" } else { " (halved)" }));
-        })?;
-        rep.steps.extend(r2.steps);
-        rep.halvings += r2.halvings;
-        rep.newton_iterations += r2.newton_iterations;
-        rep.lu_seconds += r2.lu_seconds;
-    }
+    let done = solve_and_continue(m, &mut q, re0, re, &continuation_settings(re), ns, &sym, continuation_message(progress))?;
+    let mut rep = done.merged(re0, "start");
     rep.seconds = t0.elapsed().as_secs_f64();
     Ok((q, rep))
 }

@@ -8,21 +8,19 @@
 //! (structural when >= [`STRUCTURAL_SHARE`]), the in-vacuo mode nearest in
 //! frequency and the in-vacuo mode nearest in shape ([`Fsi::shape_mode`]).
 
-use crate::assembly::{Assembled, Want};
 use crate::case::Case;
 use crate::error::Result;
 use crate::io::Progress;
 use crate::models::fsi::Fsi;
 use crate::solvers::continuation::ContinuationReport;
-use crate::solvers::eigen::{multi_shift, EigenPair, EigenSettings};
-use crate::solvers::linear::SymbolicFactor;
+use crate::solvers::eigen::{EigenPair, EigenSettings};
 use crate::solvers::newton::NewtonSettings;
-use crate::solvers::System;
 use faer::c64;
 use serde::{Serialize, Serializer};
 use std::time::Instant;
 
 use super::base::steady_base;
+use crate::studies::pipeline::labelled_scan;
 
 /// A pair is labelled structural when the structure holds at least this share
 /// of its kinetic energy (fluid modes of the coupled system move the plate by
@@ -204,47 +202,12 @@ pub struct FsiEigen {
     pub eigen_seconds: f64,
 }
 
-/// What one shift found.
-#[derive(Debug, Clone, Serialize)]
-pub struct ShiftSummary {
-    pub shift: [f64; 2],
-    pub found: usize,
-    pub converged: usize,
-    /// Shift-invert returns the eigenvalues nearest the shift: every eigenvalue
-    /// with |lambda - shift| < radius was found (radius = distance of the
-    /// farthest converged one). The union of these discs is what the scan covers.
-    pub radius: f64,
-    pub lu_seconds: f64,
-    pub arnoldi_seconds: f64,
-}
+pub use crate::studies::pipeline::ShiftSummary;
 
 /// Multi-shift eigen analysis about the state q of m.
 pub fn fsi_eigen(m: &Fsi, q: &[f64], shifts: &[c64], es: &EigenSettings) -> Result<FsiEigen> {
-    let ta = Instant::now();
-    let mut a = Assembled::default();
-    m.assemble(0.0, q, &vec![0.0; q.len()], Want::MATRICES, &mut a)?;
-    let assembly_seconds = ta.elapsed().as_secs_f64();
-    let sym = SymbolicFactor::with_kind(m.pattern(), es.lu)?;
-    let te = Instant::now();
-    let ms = multi_shift(&sym, &a.k, &a.c, shifts, es, true)?;
-    let eigen_seconds = te.elapsed().as_secs_f64();
-    let per_shift = ms
-        .per_shift
-        .iter()
-        .map(|r| {
-            let s = c64::new(r.shift[0], r.shift[1]);
-            let radius = r.pairs.iter().filter(|p| p.converged).map(|p| (p.lambda() - s).norm()).fold(0.0, f64::max);
-            ShiftSummary {
-                shift: r.shift,
-                found: r.pairs.len(),
-                converged: r.pairs.iter().filter(|p| p.converged).count(),
-                radius,
-                lu_seconds: r.lu_seconds,
-                arnoldi_seconds: r.arnoldi_seconds,
-            }
-        })
-        .collect();
-    let eigenvalues: Vec<FsiPair> = ms.pairs.iter().map(|p| label_pair_tol(m, q, p, es.tol)).collect();
+    let sc = labelled_scan(m, q, shifts, es, |p| label_pair_tol(m, q, p, es.tol))?;
+    let (eigenvalues, per_shift, assembly_seconds, eigen_seconds) = (sc.pairs, sc.per_shift, sc.assembly_seconds, sc.eigen_seconds);
     let leading = eigenvalues.iter().filter(|p| p.converged).max_by(|a, b| a.re.total_cmp(&b.re)).cloned();
     let structural: Vec<&FsiPair> = eigenvalues.iter().filter(|p| p.converged && p.is_structural() && p.im > 0.0).collect();
     let smax = structural.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max);
