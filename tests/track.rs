@@ -127,3 +127,44 @@ fn onset_case(refine: Refine) -> usize {
     }
     on.solves
 }
+
+/// Counts the progress messages of a study.
+#[derive(Default)]
+struct Count(std::sync::atomic::AtomicUsize);
+
+impl velum::io::Progress for Count {
+    fn message(&self, _msg: &str) {
+        self.0.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    }
+}
+
+impl Count {
+    fn get(&self) -> usize {
+        self.0.load(std::sync::atomic::Ordering::Relaxed)
+    }
+}
+
+#[test]
+fn accuracy_target_without_onset_runs_the_coarse_sweep_once_and_keeps_it() {
+    use velum::studies::{fsi, track as track_study, Track};
+    let set: Vec<String> = ["mesh.level=0", "track.coarse_level=0", "track.accuracy=1e-3", "track.re_start=22", "track.re_end=30", "track.steps=2"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let case = velum::case::Case::load(std::path::Path::new("cases/fsi_beam1d.toml"), &set).unwrap();
+    let with_target = Count::default();
+    let Track::Fsi { sweep, accuracy, .. } = track_study(&case, &with_target).unwrap() else { panic!("an fsi case tracks as Fsi") };
+    assert!(accuracy.is_none() && sweep.track.onset.is_none(), "no sign change in [22, 30] on level 0");
+    // the same sweep on its own: the accuracy-targeted study adds only its "level 0: sweep" line
+    let alone = Count::default();
+    let (_, one) = fsi::onset(&case, &alone).unwrap();
+    assert!(alone.get() > 0);
+    assert_eq!(with_target.get(), alone.get() + 1, "the coarse sweep ran more than once");
+    assert_eq!(one.re_values, sweep.re_values);
+    assert_eq!(one.track.eigen_solves, sweep.track.eigen_solves);
+    // the error form keeps exit code 3
+    match fsi::accurate_onset(&case, 1e-3, &velum::io::Silent) {
+        Err(e) => assert!(matches!(e, velum::VelumError::NoOnset { .. }) && e.exit_code() == 3, "{e}"),
+        Ok(_) => panic!("an onset where the sweep has none"),
+    }
+}

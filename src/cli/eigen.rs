@@ -10,7 +10,7 @@ use crate::models::fsi::Fsi;
 use crate::models::DofLabel;
 use crate::solvers::System;
 use crate::studies::fsi::{label_warning, mode_shape, EigenStudy};
-use crate::studies::{channel, fsi, invacuo};
+use crate::studies::{self, channel, invacuo, Eigen};
 use serde::Serialize;
 use std::path::Path;
 
@@ -181,10 +181,8 @@ struct PairRow {
 
 pub fn run(job: &Job, export_dir: Option<&Path>) -> Result<()> {
     let (case, args) = (&job.case, &job.args);
-    match case.problem.kind {
-        ProblemKind::InvacuoBeam1d | ProblemKind::InvacuoSolid2d => {
-            let mut model = invacuo::build(case)?;
-            let res = invacuo::eigen(&mut *model, case)?;
+    match studies::eigen(case, &job.progress)? {
+        Eigen::InVacuo { model, result: res } => {
             if let Some(dir) = export_dir {
                 let ev = converged(res.eigenvalues.iter().map(|p| (p.re, p.im, p.converged)));
                 export(job, dir, &*model, &res.base_state, None, model.dof_labels(), ev)?;
@@ -262,8 +260,7 @@ pub fn run(job: &Job, export_dir: Option<&Path>) -> Result<()> {
             );
             Ok(())
         }
-        ProblemKind::OrrSommerfeld => {
-            let (pc, st) = channel::orr_sommerfeld(case, &job.progress)?;
+        Eigen::OrrSommerfeld { model: pc, result: st } => {
             if let Some(dir) = export_dir {
                 let ev = converged(st.pairs.iter().map(|p| (p.re, p.im, p.converged)));
                 export(job, dir, &pc, &pc.base_flow(), Some(pc.model.kernel.re), pc.model.dof_labels(), ev)?;
@@ -322,8 +319,7 @@ pub fn run(job: &Job, export_dir: Option<&Path>) -> Result<()> {
             );
             Ok(())
         }
-        ProblemKind::Channel => {
-            let (ch, res) = channel::eigen(case)?;
+        Eigen::Channel { model: ch, result: res } => {
             if let Some(dir) = export_dir {
                 let ev = converged(res.eigenvalues.iter().map(|p| (p.re, p.im, p.converged)));
                 export(job, dir, &ch, &res.steady.state, Some(res.steady.re), ch.model.dof_labels(), ev)?;
@@ -354,9 +350,8 @@ pub fn run(job: &Job, export_dir: Option<&Path>) -> Result<()> {
             }
             Ok(())
         }
-        ProblemKind::TurekHron => super::turek_hron::eigen(job, export_dir),
-        ProblemKind::Fsi => {
-            let (m, st) = fsi::eigen(case, &job.progress)?;
+        Eigen::TurekHron { model, result } => super::turek_hron::eigen(job, export_dir, model, result),
+        Eigen::Fsi { model: m, result: st } => {
             if let Some(dir) = export_dir {
                 let ev = converged(st.eigen.eigenvalues.iter().map(|p| (p.re, p.im, p.converged)));
                 export(job, dir, &m, &st.state, Some(m.params.re), m.dof_labels(), ev)?;

@@ -1,13 +1,9 @@
 //! `velum steady <case>`: the steady state of any kind.
 
 use super::Job;
-use crate::case::ProblemKind;
 use crate::error::Result;
-use crate::io::Progress;
-use crate::solvers::newton::{self, NewtonSettings};
-use crate::solvers::time::SteadyProblem;
 use crate::solvers::System;
-use crate::studies::{channel, fsi, invacuo};
+use crate::studies::{self, channel, Steady};
 use serde::Serialize;
 
 #[derive(Serialize)]
@@ -41,20 +37,10 @@ struct ContinuationRow {
     newton_iterations: usize,
 }
 
-#[derive(Serialize)]
-struct PoiseuilleResults {
-    newton: newton::NewtonReport,
-    max_axial_velocity: f64,
-}
-
 pub fn run(job: &Job) -> Result<()> {
     let (case, args) = (&job.case, &job.args);
-    match case.problem.kind {
-        ProblemKind::InvacuoBeam1d | ProblemKind::InvacuoSolid2d => {
-            let mut model = invacuo::build(case)?;
-            job.progress.start("steady", case.load.increments as u64);
-            let res = invacuo::steady(&mut *model, case, &job.progress)?;
-            job.progress.finish();
+    match studies::steady(case, &job.progress)? {
+        Steady::InVacuo { model, result: res } => {
             let out = job.dir()?;
             let shape = model.centreline(&res.state);
             out.write_csv("shape.csv", &["xi", "x", "y"], &shape.iter().map(|p| p.to_vec()).collect::<Vec<_>>())?;
@@ -95,10 +81,7 @@ pub fn run(job: &Job) -> Result<()> {
             );
             Ok(())
         }
-        ProblemKind::Channel => {
-            job.progress.start("steady", 0);
-            let (ch, res) = channel::steady(case, &job.progress)?;
-            job.progress.finish();
+        Steady::Channel { model: ch, result: res } => {
             let out = job.dir()?;
             let mut warnings = Vec::new();
             if job.vtk() {
@@ -142,31 +125,15 @@ pub fn run(job: &Job) -> Result<()> {
             );
             Ok(())
         }
-        ProblemKind::OrrSommerfeld => {
-            let ns = NewtonSettings::of(case);
-            let pc = channel::periodic_channel(case)?;
-            let mut q = pc.base_flow();
-            let sym = crate::solvers::linear::SymbolicFactor::with_kind(pc.pattern(), ns.lu)?;
-            let mut lu = crate::solvers::linear::SparseLu::new(&sym);
-            let t0 = std::time::Instant::now();
-            let rep = newton::solve(&SteadyProblem { sys: &pc, t: 0.0 }, &mut q, &sym, &mut lu, &ns)?;
-            let (raw, _) = pc.model.raw_state(0.0, &q, &vec![0.0; q.len()]);
-            let umax = (0..pc.rect.fluid.n_nodes()).map(|n| raw[pc.model.layout.vel(n, 0)]).fold(0.0f64, f64::max);
+        Steady::Poiseuille { model: pc, result } => {
             let out = job.dir()?;
-            let (its, res) = (rep.iterations, *rep.residual_history.last().unwrap_or(&0.0));
-            let results = PoiseuilleResults { newton: rep, max_axial_velocity: umax };
-            out.write_json(
-                "summary.json",
-                &job.summary("steady", pc.info(), Seconds { total_seconds: t0.elapsed().as_secs_f64() }, vec![], results),
-            )?;
+            let (its, res, umax) = (result.newton.iterations, *result.newton.residual_history.last().unwrap_or(&0.0), result.max_axial_velocity);
+            out.write_json("summary.json", &job.summary("steady", pc.info(), Seconds { total_seconds: result.seconds }, vec![], &result))?;
             println!("plane Poiseuille base flow: {its} Newton iterations, residual {res:.2e}, max u {umax:.12}");
             Ok(())
         }
-        ProblemKind::TurekHron => super::turek_hron::steady(job),
-        ProblemKind::Fsi => {
-            job.progress.start("steady", 0);
-            let (m, res) = fsi::steady(case, &job.progress)?;
-            job.progress.finish();
+        Steady::TurekHron { scene, result } => super::turek_hron::steady(job, scene, result),
+        Steady::Fsi { model: m, result: res } => {
             let out = job.dir()?;
             let rep = &res.continuation;
             out.write_csv("shape.csv", &["xi", "x", "y"], &m.centreline(&res.state).iter().map(|p| p.to_vec()).collect::<Vec<_>>())?;

@@ -7,12 +7,11 @@
 //! (no sign change of sigma on any tracked branch in the sweep: exit 3).
 
 use super::Job;
-use crate::case::ProblemKind;
-use crate::error::{Result, VelumError};
-use crate::io::{OutDir, Progress};
-use crate::models::fsi::Fsi;
+use crate::error::Result;
+use crate::io::OutDir;
 use crate::solvers::System;
-use crate::studies::fsi::{accurate_onset_or_sweep, onset, AccurateOnset, AccurateOutcome, FsiTrack};
+use crate::studies::fsi::{AccurateOnset, FsiTrack};
+use crate::studies::{self, Track};
 use serde::Serialize;
 
 #[derive(Serialize)]
@@ -115,29 +114,10 @@ fn write_loci(out: &OutDir, t: &FsiTrack) -> Result<()> {
 
 pub fn run(job: &Job) -> Result<i32> {
     let (case, args) = (&job.case, &job.args);
-    if case.problem.kind == ProblemKind::TurekHron {
-        return super::turek_hron::track(job);
-    }
-    if case.problem.kind != ProblemKind::Fsi {
-        return Err(VelumError::unsupported("track", case.problem.kind.as_str()));
-    }
-    let tr = case
-        .track
-        .as_ref()
-        .ok_or_else(|| VelumError::case("track", "section [track] (re_start, re_end, steps) is required for velum track"))?;
-    job.progress.start("track", 0);
-    let (m, res, acc): (Fsi, FsiTrack, Option<AccurateOnset>) = match tr.accuracy {
-        Some(tol) => match accurate_onset_or_sweep(case, tol, &job.progress)? {
-            (m, AccurateOutcome::Onset(a)) => (m, a.sweep.clone(), Some(*a)),
-            // the coarse sweep had no sign change: report the sweep's verdict
-            (m, AccurateOutcome::NoOnset { sweep, .. }) => (m, *sweep, None),
-        },
-        None => {
-            let (m, r) = onset(case, &job.progress)?;
-            (m, r, None)
-        }
+    let (m, res, acc) = match studies::track(case, &job.progress)? {
+        Track::TurekHron { model, result } => return super::turek_hron::track(job, model, result),
+        Track::Fsi { model, sweep, accuracy } => (model, sweep, accuracy),
     };
-    job.progress.finish();
     let out = job.dir()?;
     write_loci(&out, &res)?;
     if args.figures {
@@ -193,7 +173,7 @@ pub fn run(job: &Job) -> Result<i32> {
             m.info(),
             timings,
             warnings,
-            TrackResults { verdict: v, onset: onset_summary, track: &res, accuracy: acc.as_ref() },
+            TrackResults { verdict: v, onset: onset_summary, track: &res, accuracy: acc.as_deref() },
         ),
     )?;
     match (&acc, &res.track.onset) {

@@ -20,7 +20,7 @@ use crate::assembly::{Assembled, Want};
 use crate::error::Result;
 use crate::io::matrix_market::export_eigenproblem;
 use crate::io::Progress;
-use crate::models::turek_hron::{TurekHronScene, LENGTH_SCALE};
+use crate::models::turek_hron::{TurekHronFsi, TurekHronScene, LENGTH_SCALE};
 use crate::solvers::System;
 use crate::studies::turek_hron::{self as th, hertz, phase_aligned, ModeKind};
 use serde::Serialize;
@@ -40,8 +40,7 @@ fn test_name(case: &crate::case::Case) -> String {
 }
 
 /// `velum steady`.
-pub fn steady(job: &Job) -> Result<()> {
-    let (scene, st) = th::steady(&job.case, &job.progress)?;
+pub fn steady(job: &Job, scene: TurekHronScene, st: th::SteadyStudy) -> Result<()> {
     let out = job.dir()?;
     out.write_records("quantities.csv", &st.quantities)?;
     let mut warnings = Vec::new();
@@ -132,8 +131,7 @@ struct ShapeRow {
 }
 
 /// `velum eigen`.
-pub fn eigen(job: &Job, export_dir: Option<&Path>) -> Result<()> {
-    let (m, st) = th::eigen(&job.case, &job.progress)?;
+pub fn eigen(job: &Job, export_dir: Option<&Path>, m: TurekHronFsi, st: th::EigenStudy) -> Result<()> {
     if let Some(dir) = export_dir {
         let mut a = Assembled::default();
         m.assemble(0.0, &st.state, &vec![0.0; st.state.len()], Want::MATRICES, &mut a)?;
@@ -265,10 +263,7 @@ struct LocusRow<'a> {
 }
 
 /// `velum track`.
-pub fn track(job: &Job) -> Result<i32> {
-    job.progress.start("track", 0);
-    let (m, st) = th::track(&job.case, &job.progress)?;
-    job.progress.finish();
+pub fn track(job: &Job, m: TurekHronFsi, st: th::TrackStudy) -> Result<i32> {
     let out = job.dir()?;
     let nu = st.materials.nu_f;
     let rows: Vec<LocusRow> = st
