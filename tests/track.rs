@@ -147,10 +147,11 @@ impl Count {
 #[test]
 fn accuracy_target_without_onset_runs_the_coarse_sweep_once_and_keeps_it() {
     use velum::studies::{fsi, track as track_study, Track};
-    let set: Vec<String> = ["mesh.level=0", "track.coarse_level=0", "track.accuracy=1e-3", "track.re_start=22", "track.re_end=30", "track.steps=2"]
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
+    let set: Vec<String> =
+        ["mesh.level=0", "track.coarse_level=0", "track.accuracy=1e-3", "track.re_start=22", "track.re_end=30", "track.steps=2"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
     let case = velum::case::Case::load(std::path::Path::new("cases/fsi_beam1d.toml"), &set).unwrap();
     let with_target = Count::default();
     let Track::Fsi { sweep, accuracy, .. } = track_study(&case, &with_target).unwrap() else { panic!("an fsi case tracks as Fsi") };

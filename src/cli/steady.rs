@@ -127,7 +127,8 @@ pub fn run(job: &Job) -> Result<()> {
         }
         Steady::Poiseuille { model: pc, result } => {
             let out = job.dir()?;
-            let (its, res, umax) = (result.newton.iterations, *result.newton.residual_history.last().unwrap_or(&0.0), result.max_axial_velocity);
+            let (its, res, umax) =
+                (result.newton.iterations, *result.newton.residual_history.last().unwrap_or(&0.0), result.max_axial_velocity);
             out.write_json("summary.json", &job.summary("steady", pc.info(), Seconds { total_seconds: result.seconds }, vec![], &result))?;
             println!("plane Poiseuille base flow: {its} Newton iterations, residual {res:.2e}, max u {umax:.12}");
             Ok(())

@@ -145,7 +145,8 @@ impl SolveAndContinue {
     /// (iterations of both; halvings, LU and wall time of the continuation).
     pub fn merged(&self, start: f64, note: &str) -> ContinuationReport {
         let c = &self.continuation;
-        let mut steps = vec![ContinuationStep { parameter: start, accepted: true, newton_iterations: self.first_newton_iterations, note: note.into() }];
+        let mut steps =
+            vec![ContinuationStep { parameter: start, accepted: true, newton_iterations: self.first_newton_iterations, note: note.into() }];
         steps.extend(c.steps.iter().cloned());
         ContinuationReport {
             steps,
@@ -175,6 +176,7 @@ pub fn solve_and_continue(
     let mut lu = SparseLu::new(sym);
     sys.set_parameter(start);
     let first_newton_iterations = solve_here(&*sys, q, ns, sym, &mut lu)?;
-    let continuation = if target != start { continue_to(sys, q, target, s, ns, sym, &mut lu, on_step)? } else { ContinuationReport::default() };
+    let continuation =
+        if target != start { continue_to(sys, q, target, s, ns, sym, &mut lu, on_step)? } else { ContinuationReport::default() };
     Ok(SolveAndContinue { first_newton_iterations, continuation })
 }

@@ -324,7 +324,7 @@ pub fn onset_newton(
             newton_iterations_base: base_its,
             seconds: t0.elapsed().as_secs_f64(),
         });
-        progress(&format!("p = {p:.10}, sigma = {sigma:.3e}, step {:?}", step_kind));
+        progress(&format!("onset Newton {}: p = {p:.10}, sigma = {sigma:.3e}, step {:?}", history.len(), step_kind));
         if !lost {
             last_good = Some((p, q.clone(), tp.pair.vector.clone(), lambda));
         }

@@ -207,7 +207,7 @@ pub fn track(
         });
     }
     let mut bases: Vec<(f64, Vec<f64>)> = vec![(p0, q.clone())];
-    for &p in ps {
+    for (step, &p) in ps.iter().enumerate() {
         if (p - sys.parameter()).abs() < 1e-14 * p.abs().max(1.0) {
             continue;
         }
@@ -254,7 +254,7 @@ pub fn track(
         }
         res.seconds_eigen += te.elapsed().as_secs_f64();
         bases.push((p, q.clone()));
-        progress(&format!("{} = {p:.6}", sys.parameter_name()));
+        progress(&format!("sweep {}/{}: {} = {p:.6}", step + 1, ps.len(), sys.parameter_name()));
     }
     let p_end = sys.parameter();
     // onset: first sign change of sigma on any branch (earliest in p)

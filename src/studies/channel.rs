@@ -25,12 +25,12 @@ use crate::io::Progress;
 use crate::mesh::channel::{Boundary, ChannelMesh};
 use crate::models::channel::{mesh_opts, ChannelFlow, ChannelFlowParams, PeriodicChannel, PlateMotion};
 use crate::solvers::continuation::{solve_and_continue, solve_here, ContinuationReport, ContinuationSettings};
-use crate::studies::pipeline::{continuation_message, factor_and_scan, assemble_at, scan_assembled};
 use crate::solvers::eigen::{EigenPair, EigenSettings};
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::NewtonSettings;
 use crate::solvers::time::Stepper;
 use crate::solvers::System;
+use crate::studies::pipeline::{assemble_at, continuation_message, factor_and_scan, scan_assembled};
 use faer::c64;
 use serde::Serialize;
 use std::time::Instant;
@@ -91,7 +91,8 @@ pub fn steady_channel(ch: &mut ChannelFlow, ns: &NewtonSettings, progress: &dyn 
     let target = ch.params.re;
     let sym = SymbolicFactor::with_kind(ch.pattern(), ns.lu)?;
     let mut q = ch.initial_guess();
-    let done = solve_and_continue(ch, &mut q, 0.0, target, &channel_continuation(target), ns, &sym, continuation_message(progress))?;
+    let done =
+        solve_and_continue(ch, &mut q, 0.0, target, &channel_continuation(target), ns, &sym, continuation_message(progress, target))?;
     let its = done.first_newton_iterations;
     let mut rep = done.merged(0.0, "Stokes");
     ch.set_re(target);

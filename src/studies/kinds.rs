@@ -20,6 +20,8 @@ use crate::models::turek_hron::{TurekHronFsi, TurekHronScene};
 use crate::models::InVacuoModel;
 
 /// What [`steady`] computed, by kind.
+// one value per command, moved once: boxing the larger scenes would buy nothing
+#[allow(clippy::large_enum_variant)]
 pub enum Steady {
     InVacuo { model: Box<dyn InVacuoModel>, result: invacuo::SteadyResult },
     Channel { model: ChannelFlow, result: channel::SteadyChannel },
@@ -62,6 +64,8 @@ pub fn steady(case: &Case, progress: &dyn Progress) -> Result<Steady> {
 }
 
 /// What [`eigen`] computed, by kind.
+// one value per command, moved once: boxing the larger scenes would buy nothing
+#[allow(clippy::large_enum_variant)]
 pub enum Eigen {
     InVacuo { model: Box<dyn InVacuoModel>, result: invacuo::EigenResult },
     Channel { model: ChannelFlow, result: channel::ChannelEigen },
@@ -98,12 +102,21 @@ pub fn eigen(case: &Case, progress: &dyn Progress) -> Result<Eigen> {
 }
 
 /// What [`track`] computed, by kind.
+// one value per command, moved once: boxing the larger scenes would buy nothing
+#[allow(clippy::large_enum_variant)]
 pub enum Track {
     /// The sweep (on `mesh.level`, or the coarse level of an accuracy-targeted
     /// onset) and, with `track.accuracy`, the onset over the levels (None when
     /// the sweep had no sign change: the sweep carries the verdict).
-    Fsi { model: Fsi, sweep: fsi::FsiTrack, accuracy: Option<Box<fsi::AccurateOnset>> },
-    TurekHron { model: TurekHronFsi, result: turek_hron::TrackStudy },
+    Fsi {
+        model: Fsi,
+        sweep: fsi::FsiTrack,
+        accuracy: Option<Box<fsi::AccurateOnset>>,
+    },
+    TurekHron {
+        model: TurekHronFsi,
+        result: turek_hron::TrackStudy,
+    },
 }
 
 /// The onset of flutter of a case (`[track]`); with `track.accuracy` over mesh

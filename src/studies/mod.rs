@@ -4,6 +4,9 @@
 //! preset: [`crate::case::Case::preset`]) and a [`crate::io::Progress`] sink
 //! and returns the model it built together with a serialisable result;
 //! nothing here parses arguments or writes files (the CLI verbs do that).
+//! [`steady`], [`eigen`] and [`track`] pick the study of the case's kind and
+//! return one enum per verb ([`Steady`], [`Eigen`], [`Track`]); the steps the
+//! scenes share are in [`pipeline`].
 //!
 //! | study | kind | function |
 //! |---|---|---|

@@ -86,7 +86,13 @@ pub struct LabelledScan<P> {
 
 /// [`factor_and_scan`] with conjugates, each shift's cover and every merged
 /// pair labelled by `label`.
-pub fn labelled_scan<P>(m: &dyn System, q: &[f64], shifts: &[c64], es: &EigenSettings, label: impl Fn(&EigenPair) -> P) -> Result<LabelledScan<P>> {
+pub fn labelled_scan<P>(
+    m: &dyn System,
+    q: &[f64],
+    shifts: &[c64],
+    es: &EigenSettings,
+    label: impl Fn(&EigenPair) -> P,
+) -> Result<LabelledScan<P>> {
     let sc = factor_and_scan(m, q, shifts, es, true)?;
     let per_shift = sc
         .ms
@@ -108,7 +114,40 @@ pub fn labelled_scan<P>(m: &dyn System, q: &[f64], shifts: &[c64], es: &EigenSet
     Ok(LabelledScan { pairs, per_shift, assembly_seconds: sc.assembly_seconds, eigen_seconds: sc.eigen_seconds })
 }
 
-/// The progress line of a continuation step: "Re 12.500" (" (halved)" for a rejected step).
-pub fn continuation_message(progress: &dyn Progress) -> impl FnMut(&ContinuationStep) + '_ {
-    move |s| progress.message(&format!("Re {:.3}{}", s.parameter, if s.accepted { "" } else { " (halved)" }))
+/// The progress line of a continuation step towards `target`: "base state Re 12.500 of 25.200"
+/// (" (halved)" for a rejected step).
+pub fn continuation_message(progress: &dyn Progress, target: f64) -> impl FnMut(&ContinuationStep) + '_ {
+    move |s| progress.message(&format!("base state Re {:.3} of {target:.3}{}", s.parameter, if s.accepted { "" } else { " (halved)" }))
+}
+
+/// A progress sink that puts `prefix` before every message of `inner` (a
+/// study's stage, e.g. "level 2 of at most 4: "), so a log line says where in
+/// the plan a step is.
+pub struct Prefixed<'a> {
+    inner: &'a dyn Progress,
+    prefix: String,
+}
+
+impl<'a> Prefixed<'a> {
+    pub fn new(inner: &'a dyn Progress, prefix: impl Into<String>) -> Self {
+        Prefixed { inner, prefix: prefix.into() }
+    }
+}
+
+impl Progress for Prefixed<'_> {
+    fn start(&self, stage: &str, len: u64) {
+        self.inner.start(stage, len)
+    }
+    fn inc(&self, n: u64) {
+        self.inner.inc(n)
+    }
+    fn message(&self, msg: &str) {
+        self.inner.message(&format!("{}{msg}", self.prefix))
+    }
+    fn finish(&self) {
+        self.inner.finish()
+    }
+    fn interrupted(&self) -> Option<&'static str> {
+        self.inner.interrupted()
+    }
 }

@@ -56,7 +56,6 @@ use crate::models::turek_hron::{
 use crate::models::ModelInfo;
 use crate::solvers::continuation::{solve_here, ContinuationSettings};
 use crate::solvers::eigen::{tracked_pair, EigenPair, EigenSettings};
-use crate::studies::pipeline::{factor_and_scan, labelled_scan};
 use crate::solvers::jacobian_check::wiggle;
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::NewtonSettings;
@@ -65,6 +64,7 @@ use crate::solvers::time::{discrete_eigenvalue, Stepper};
 use crate::solvers::track::{track as track_branches, TrackResult, TrackSettings};
 use crate::solvers::System;
 use crate::studies::check::CheckSettings;
+use crate::studies::pipeline::{factor_and_scan, labelled_scan};
 use faer::c64;
 use serde::Serialize;
 use std::f64::consts::PI;

@@ -12,10 +12,10 @@ use crate::io::Progress;
 use crate::models::channel::pressure_drop as channel_pressure_drop;
 use crate::models::fsi::Fsi;
 use crate::solvers::continuation::{solve_and_continue, ContinuationReport, ContinuationSettings};
-use crate::studies::pipeline::continuation_message;
 use crate::solvers::linear::SymbolicFactor;
 use crate::solvers::newton::NewtonSettings;
 use crate::solvers::System;
+use crate::studies::pipeline::continuation_message;
 use serde::Serialize;
 use std::time::Instant;
 
@@ -40,7 +40,7 @@ pub fn steady_base(m: &mut Fsi, re: f64, ns: &NewtonSettings, progress: &dyn Pro
     m.set_re(re0);
     let mut q = m.initial_state();
     let t0 = Instant::now();
-    let done = solve_and_continue(m, &mut q, re0, re, &continuation_settings(re), ns, &sym, continuation_message(progress))?;
+    let done = solve_and_continue(m, &mut q, re0, re, &continuation_settings(re), ns, &sym, continuation_message(progress, re))?;
     let mut rep = done.merged(re0, "start");
     rep.seconds = t0.elapsed().as_secs_f64();
     Ok((q, rep))

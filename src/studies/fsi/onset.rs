@@ -22,6 +22,7 @@ use std::time::Instant;
 
 use super::base::{continuation_settings, steady_base};
 use super::eigen::{fsi_eigen, fsi_shifts, FsiPair};
+use crate::studies::pipeline::Prefixed;
 
 /// Result of `velum track` for FSI.
 #[derive(Debug, Clone, Serialize)]
@@ -208,11 +209,13 @@ pub fn accurate_onset_or_sweep(case: &Case, tol: f64, progress: &dyn Progress) -
     }
     let (l0, lmax) = (tr.coarse_level.unwrap_or(1), tr.max_level.unwrap_or(5));
     // the sweep on the coarse level
-    progress.message(&format!("level {l0}: sweep"));
+    let plan = |level: u32| format!("level {level} ({} of at most {}): ", level - l0 + 1, lmax.saturating_sub(l0) + 1);
+    let lp = Prefixed::new(progress, plan(l0));
+    lp.message("sweep");
     let c0 = with_level(case, l0)?;
     let tl = Instant::now();
     let mut m = Fsi::from_case(&c0)?;
-    let sweep = track_fsi(&mut m, &c0, progress)?;
+    let sweep = track_fsi(&mut m, &c0, &lp)?;
     let Some(on) = sweep.track.onset.clone() else {
         let what = format!("the sweep Re in [{}, {}] on level {l0}", tr.re_start, tr.re_end);
         return Ok((m, AccurateOutcome::NoOnset { what, sweep: Box::new(sweep) }));
@@ -252,10 +255,11 @@ pub fn accurate_onset_or_sweep(case: &Case, tol: f64, progress: &dyn Progress) -
     for level in l0 + 1..=lmax {
         let tl = Instant::now();
         let prev = levels.last().cloned().ok_or_else(|| VelumError::solver("onset", "no level"))?;
-        progress.message(&format!("level {level}: Newton from Re = {:.6}", prev.re_c));
+        let lp = Prefixed::new(progress, plan(level));
+        lp.message(&format!("Newton from Re = {:.6}", prev.re_c));
         let c = with_level(case, level)?;
         let mut mf = Fsi::from_case(&c)?;
-        let (mut q, rep) = steady_base(&mut mf, prev.re_c, &ns, progress)?;
+        let (mut q, rep) = steady_base(&mut mf, prev.re_c, &ns, &lp)?;
         let base_s = rep.seconds;
         let w = mf.structure_weights();
         let os = OnsetSettings {
@@ -280,7 +284,7 @@ pub fn accurate_onset_or_sweep(case: &Case, tol: f64, progress: &dyn Progress) -
         let start = OnsetStart { lambda, vector: None, select: Some(&select), bracket: None };
         let mut mw = Fsi::from_case(&c)?;
         mw.set_re(mf.params.re);
-        let r = onset_newton(&mut mw, &mut q, start, &w, &os, |s| progress.message(&format!("level {level}: {s}")))?;
+        let r = onset_newton(&mut mw, &mut q, start, &w, &os, |s| lp.message(s))?;
         if !r.converged {
             flags.push(format!("level {level}: Newton on sigma = 0 not converged ({})", r.warnings.join("; ")));
         }
