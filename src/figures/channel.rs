@@ -73,15 +73,20 @@ fn element_outline(el: &[usize; 9], pos: &[[f64; 2]]) -> Vec<(f64, f64)> {
     pts
 }
 
-fn draw_mesh(
-    area: &Area,
+/// A panel of the channel in x / H, y / H with its axes drawn (mesh and field figures).
+fn panel<'a, 'b>(
+    area: &'a Area<'b>,
     title: &str,
-    mesh: &FluidMesh,
-    pos: &[[f64; 2]],
     xr: (f64, f64),
     yr: (f64, f64),
-    solid: &[Vec<(f64, f64)>],
-) -> std::result::Result<(), String> {
+) -> std::result::Result<
+    ChartContext<
+        'a,
+        crate::plots::Backend<'b>,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    String,
+> {
     let mut chart = ChartBuilder::on(area)
         .caption(title, ("sans-serif", 22))
         .margin(10)
@@ -98,6 +103,19 @@ fn draw_mesh(
         .axis_desc_style(("sans-serif", 15))
         .draw()
         .map_err(|e| e.to_string())?;
+    Ok(chart)
+}
+
+fn draw_mesh(
+    area: &Area,
+    title: &str,
+    mesh: &FluidMesh,
+    pos: &[[f64; 2]],
+    xr: (f64, f64),
+    yr: (f64, f64),
+    solid: &[Vec<(f64, f64)>],
+) -> std::result::Result<(), String> {
+    let mut chart = panel(area, title, xr, yr)?;
     for poly in solid {
         chart.draw_series(std::iter::once(Polygon::new(poly.clone(), RGBColor(190, 190, 190).filled()))).map_err(|e| e.to_string())?;
     }
@@ -289,22 +307,7 @@ fn draw_field(
     xr: (f64, f64),
 ) -> std::result::Result<(), String> {
     let (main, bar) = area.split_vertically(area.dim_in_pixel().1 - 64);
-    let mut chart = ChartBuilder::on(&main)
-        .caption(title, ("sans-serif", 22))
-        .margin(10)
-        .x_label_area_size(44)
-        .y_label_area_size(62)
-        .build_cartesian_2d(xr.0..xr.1, 0.0..1.0)
-        .map_err(|e| e.to_string())?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc("x / H")
-        .y_desc("y / H")
-        .label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 15))
-        .draw()
-        .map_err(|e| e.to_string())?;
+    let mut chart = panel(&main, title, xr, (0.0, 1.0))?;
     let span = (range.1 - range.0).max(1e-300);
     chart
         .draw_series(tris.iter().map(|t| {

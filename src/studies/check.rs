@@ -89,6 +89,7 @@ pub fn scan_case(
 /// The system, state and rates of the check of a case.
 fn checked_state(case: &Case, perturb: f64) -> Result<(Box<dyn System>, Vec<f64>, Vec<f64>, ModelInfo, CheckSettings)> {
     let method = "central differences of the assembled residual";
+    let how = |state: &'static str, coupling_q: Option<f64>| CheckSettings { eps: 0.0, perturbation: perturb, method, state, coupling_q };
     let wig = |q0: &[f64]| -> (Vec<f64>, Vec<f64>) {
         let q: Vec<f64> = q0.iter().enumerate().map(|(i, v)| v + perturb * wiggle(i, 1)).collect();
         let qd: Vec<f64> = (0..q.len()).map(|i| perturb * wiggle(i, 2)).collect();
@@ -100,42 +101,18 @@ fn checked_state(case: &Case, perturb: f64) -> Result<(Box<dyn System>, Vec<f64>
             model.set_load_factor(1.0);
             let (q, qd) = wig(&model.initial_state());
             let info = model.info();
-            Ok((
-                Box::new(InVacuoSystem(model)),
-                q,
-                qd,
-                info,
-                CheckSettings { eps: 0.0, perturbation: perturb, method, state: "undeformed, full load, perturbed", coupling_q: None },
-            ))
+            Ok((Box::new(InVacuoSystem(model)), q, qd, info, how("undeformed, full load, perturbed", None)))
         }
         ProblemKind::Channel => {
             let (ch, q, qd) = channel_state(case, perturb)?;
             let info = ch.info();
-            Ok((
-                Box::new(ch),
-                q,
-                qd,
-                info,
-                CheckSettings {
-                    eps: 0.0,
-                    perturbation: perturb,
-                    method,
-                    state: "plate control points free unknowns, deflected (tip 0.1, rotation 0.2) and moving",
-                    coupling_q: None,
-                },
-            ))
+            Ok((Box::new(ch), q, qd, info, how("plate control points free unknowns, deflected (tip 0.1, rotation 0.2) and moving", None)))
         }
         ProblemKind::OrrSommerfeld => {
             let pc = periodic_channel(case)?;
             let (q, qd) = wig(&pc.base_flow());
             let info = pc.info();
-            Ok((
-                Box::new(pc),
-                q,
-                qd,
-                info,
-                CheckSettings { eps: 0.0, perturbation: perturb, method, state: "perturbed base flow", coupling_q: None },
-            ))
+            Ok((Box::new(pc), q, qd, info, how("perturbed base flow", None)))
         }
         ProblemKind::TurekHron => super::turek_hron::checked_state(case, perturb),
         ProblemKind::Fsi => {
@@ -164,13 +141,7 @@ fn checked_state(case: &Case, perturb: f64) -> Result<(Box<dyn System>, Vec<f64>
                 q,
                 qd,
                 info,
-                CheckSettings {
-                    eps: 0.0,
-                    perturbation: perturb,
-                    method,
-                    state: "undeformed plate, half the start load, every unknown perturbed (structure positions by perturbation x smallest structural element edge)",
-                    coupling_q: Some(qc),
-                },
+                how("undeformed plate, half the start load, every unknown perturbed (structure positions by perturbation x smallest structural element edge)", Some(qc)),
             ))
         }
     }
