@@ -22,6 +22,7 @@ use std::time::Instant;
 
 use super::base::{continuation_settings, steady_base};
 use super::eigen::{fsi_eigen, fsi_shifts, FsiPair};
+use crate::studies::pipeline::Prefixed;
 
 /// Result of `velum track` for FSI.
 #[derive(Debug, Clone, Serialize)]
@@ -180,7 +181,27 @@ fn richardson_last3(v: &[f64]) -> Option<(f64, f64)> {
 /// near the coarser eigenvalue, and Newton on sigma = 0 (a handful of eigen
 /// solves); after three levels the Richardson error estimate of the finest,
 /// until it is below `tol` or `track.max_level` is reached (flagged).
+/// A coarse sweep without a sign change is `VelumError::NoOnset`; use
+/// [`accurate_onset_or_sweep`] to keep that sweep.
 pub fn accurate_onset(case: &Case, tol: f64, progress: &dyn Progress) -> Result<(Fsi, AccurateOnset)> {
+    match accurate_onset_or_sweep(case, tol, progress)? {
+        (m, AccurateOutcome::Onset(a)) => Ok((m, *a)),
+        (_, AccurateOutcome::NoOnset { what, .. }) => Err(VelumError::NoOnset { what }),
+    }
+}
+
+/// What the accuracy-targeted onset ends with.
+#[derive(Debug, Clone)]
+pub enum AccurateOutcome {
+    /// The onset over the levels.
+    Onset(Box<AccurateOnset>),
+    /// The coarse sweep had no sign change (`what` names it): the sweep, for its verdict.
+    NoOnset { what: String, sweep: Box<FsiTrack> },
+}
+
+/// [`accurate_onset`], but a coarse sweep without a sign change is a result
+/// (with the coarse level's model) instead of an error, so it need not be run again.
+pub fn accurate_onset_or_sweep(case: &Case, tol: f64, progress: &dyn Progress) -> Result<(Fsi, AccurateOutcome)> {
     let t0 = Instant::now();
     let tr = case.track.clone().ok_or_else(|| VelumError::case("track", "section [track] is required for velum track"))?;
     if !(tol.is_finite() && tol > 0.0 && tol < 1.0) {
@@ -188,19 +209,20 @@ pub fn accurate_onset(case: &Case, tol: f64, progress: &dyn Progress) -> Result<
     }
     let (l0, lmax) = (tr.coarse_level.unwrap_or(1), tr.max_level.unwrap_or(5));
     // the sweep on the coarse level
-    progress.message(&format!("level {l0}: sweep"));
+    let plan = |level: u32| format!("level {level} ({} of at most {}): ", level - l0 + 1, lmax.saturating_sub(l0) + 1);
+    let lp = Prefixed::new(progress, plan(l0));
+    lp.message("sweep");
     let c0 = with_level(case, l0)?;
     let tl = Instant::now();
     let mut m = Fsi::from_case(&c0)?;
-    let sweep = track_fsi(&mut m, &c0, progress)?;
+    let sweep = track_fsi(&mut m, &c0, &lp)?;
     if let Some(signal) = progress.interrupted() {
         return Err(VelumError::Interrupted { signal, detail: format!("during the sweep on level {l0}") });
     }
-    let on = sweep
-        .track
-        .onset
-        .clone()
-        .ok_or_else(|| VelumError::NoOnset { what: format!("the sweep Re in [{}, {}] on level {l0}", tr.re_start, tr.re_end) })?;
+    let Some(on) = sweep.track.onset.clone() else {
+        let what = format!("the sweep Re in [{}, {}] on level {l0}", tr.re_start, tr.re_end);
+        return Ok((m, AccurateOutcome::NoOnset { what, sweep: Box::new(sweep) }));
+    };
     let branch = sweep.track.branches[on.branch].label.clone();
     let shape_mode = {
         let pair = EigenPair {
@@ -243,11 +265,12 @@ pub fn accurate_onset(case: &Case, tol: f64, progress: &dyn Progress) -> Result<
         }
         let tl = Instant::now();
         let prev = levels.last().cloned().ok_or_else(|| VelumError::solver("onset", "no level"))?;
-        progress.message(&format!("level {level}: Newton from Re = {:.6}", prev.re_c));
+        let lp = Prefixed::new(progress, plan(level));
+        lp.message(&format!("Newton from Re = {:.6}", prev.re_c));
         let c = with_level(case, level)?;
         let mut mf = Fsi::from_case(&c)?;
         // base state at the coarser Re_c from the coarser state interpolated (nested meshes)
-        let (mut q, rep) = super::base::steady_base_from(&mut mf, &m, &q_prev, prev.re_c, &ns, progress)?;
+        let (mut q, rep) = super::base::steady_base_from(&mut mf, &m, &q_prev, prev.re_c, &ns, &lp)?;
         let base_s = rep.seconds;
         let w = mf.structure_weights();
         let os = OnsetSettings {
@@ -274,7 +297,7 @@ pub fn accurate_onset(case: &Case, tol: f64, progress: &dyn Progress) -> Result<
         let start = OnsetStart { lambda, vector: x0, select: Some(&select), bracket: None };
         let mut mw = Fsi::from_case(&c)?;
         mw.set_re(mf.params.re);
-        let r = onset_newton(&mut mw, &mut q, start, &w, &os, |s| progress.message(&format!("level {level}: {s}")))?;
+        let r = onset_newton(&mut mw, &mut q, start, &w, &os, |s| lp.message(s))?;
         if !r.converged {
             flags.push(format!("level {level}: Newton on sigma = 0 not converged ({})", r.warnings.join("; ")));
         }
@@ -369,5 +392,5 @@ pub fn accurate_onset(case: &Case, tol: f64, progress: &dyn Progress) -> Result<
         total_seconds: t0.elapsed().as_secs_f64(),
         sweep,
     };
-    Ok((m, res))
+    Ok((m, AccurateOutcome::Onset(Box::new(res))))
 }
