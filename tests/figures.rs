@@ -11,6 +11,7 @@ use velum::case::TimeScheme;
 use velum::io::{OutDir, Silent};
 use velum::plots::{line_chart, panels, Axes, Cmap, Colorbar, Note, Series, Style};
 use velum::solvers::eigen::EigenPair;
+use velum::solvers::normal_form::Criticality;
 use velum::solvers::track::{Branch, ModePoint, TrackResult};
 use velum::studies::boundary::{Boundary, BoundaryPoint, Method, ParamField, PointStatus, Shard};
 use velum::studies::fsi::{FsiEigen, FsiPair, FsiTrack, PairLabel, ShiftSummary, Stability};
@@ -120,9 +121,10 @@ fn fsi_loci_and_sigma_omega_write_png_and_svg() {
         seconds_eigen: 0.0,
         warnings: vec![],
         onset_vector: vec![],
+        onset_left: vec![],
         onset_state: vec![],
     };
-    let t = FsiTrack { re_values: res, track, initial_scan: vec![], total_seconds: 0.0, unknowns: 0 };
+    let t = FsiTrack { re_values: res, track, initial_scan: vec![], total_seconds: 0.0, unknowns: 0, criticality: None };
     let case = velum::case::Case::preset_with("fsi_beam1d", &["mesh.level=1".to_string()]).unwrap();
     let m = velum::models::fsi::Fsi::from_case(&case).unwrap();
     let out = OutDir::create(&d).unwrap();
@@ -202,6 +204,9 @@ fn cross_validation_and_boundary_figures_write_png_and_svg() {
             threads: 1,
             warnings: vec![],
             error: (k == 8).then(|| "synthetic failure".to_string()),
+            criticality: (k != 8).then_some(if k < 4 { Criticality::Supercritical } else { Criticality::Subcritical }),
+            l1: (k != 8).then_some(if k < 4 { -0.1 } else { 0.2 }),
+            c1_tip: None,
         })
         .collect();
     let b = Boundary {

@@ -123,13 +123,28 @@ fn fmt(v: Option<f64>) -> String {
     v.map(|x| x.to_string()).unwrap_or_default()
 }
 
-/// boundary.csv: the field values, re_c, omega_c, branch, shape_mode, converged, eigen_solves, seconds, then status, method, corner, error.
+/// boundary.csv: the field values, re_c, omega_c, branch, shape_mode, converged, eigen_solves, seconds, then status, method,
+/// corner, error, criticality (supercritical / subcritical / not_decisive: Re c1 < 0 / > 0 / too small), l1 = Re c1 / omega_c.
 fn write_csv(dir: &Path, b: &Boundary) -> Result<()> {
     let mut w = csv::Writer::from_writer(Vec::new());
     let mut head: Vec<String> = b.params.iter().map(|p| p.field.clone()).collect();
     head.extend(
-        ["re_c", "omega_c", "branch", "shape_mode", "converged", "eigen_solves", "seconds", "status", "method", "corner", "error"]
-            .map(String::from),
+        [
+            "re_c",
+            "omega_c",
+            "branch",
+            "shape_mode",
+            "converged",
+            "eigen_solves",
+            "seconds",
+            "status",
+            "method",
+            "corner",
+            "error",
+            "criticality",
+            "l1",
+        ]
+        .map(String::from),
     );
     let path = dir.join("boundary.csv");
     let ioe = |e: csv::Error| VelumError::Io { path: path.clone(), source: std::io::Error::other(e) };
@@ -160,6 +175,8 @@ fn write_csv(dir: &Path, b: &Boundary) -> Result<()> {
             method.into(),
             p.corner.clone().unwrap_or_default(),
             p.error.clone().unwrap_or_default(),
+            p.criticality.map(|c| c.as_str().to_string()).unwrap_or_default(),
+            fmt(p.l1),
         ]);
         w.write_record(&r).map_err(ioe)?;
     }

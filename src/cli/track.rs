@@ -46,6 +46,14 @@ struct OnsetSummary {
     branch: String,
     /// The accuracy-targeted onset's error estimate (None on one level).
     error_estimate: Option<f64>,
+    /// supercritical / subcritical / not_decisive (None: the normal form failed, see warnings).
+    criticality: Option<&'static str>,
+    l1: Option<f64>,
+    /// The Hopf normal form on the finest level (sign convention inside).
+    normal_form: Option<crate::studies::fsi::FsiCriticality>,
+    /// Relative change of the tip-normalised c1 from the level below (accuracy-targeted only).
+    c1_change: Option<f64>,
+    sign_convention: &'static str,
 }
 
 #[derive(Serialize)]
@@ -165,6 +173,11 @@ pub fn run(job: &Job) -> Result<i32> {
             sigma_at_re_c: a.levels.last().and_then(|l| l.newton.last().map(|h| h.sigma)).unwrap_or(o.sigma_at_p_c),
             branch: a.branch.clone(),
             error_estimate: a.error_estimate,
+            criticality: a.criticality.as_ref().map(|c| c.criticality.as_str()),
+            l1: a.criticality.as_ref().map(|c| c.l1),
+            normal_form: a.criticality.clone(),
+            c1_change: a.c1_change,
+            sign_convention: crate::studies::fsi::SIGN_CONVENTION,
         }),
         (None, Some(o)) => Some(OnsetSummary {
             re_c: o.p_c,
@@ -175,6 +188,11 @@ pub fn run(job: &Job) -> Result<i32> {
             sigma_at_re_c: o.sigma_at_p_c,
             branch: res.track.branches[o.branch].label.clone(),
             error_estimate: None,
+            criticality: res.criticality.as_ref().map(|c| c.criticality.as_str()),
+            l1: res.criticality.as_ref().map(|c| c.l1),
+            normal_form: res.criticality.clone(),
+            c1_change: None,
+            sign_convention: crate::studies::fsi::SIGN_CONVENTION,
         }),
         _ => None,
     };
@@ -207,7 +225,7 @@ pub fn run(job: &Job) -> Result<i32> {
             let lv: Vec<String> = a.levels.iter().map(|l| l.level.to_string()).collect();
             let fin = a.levels.last();
             println!(
-                "onset: Re_c = {:.8}, omega_c = {:.8} ({}), estimated error {} (levels {}, {}), target {:.1e} {}; {} eigen solves on the finest level ({} unknowns), {:.1} s",
+                "onset: Re_c = {:.8}, omega_c = {:.8} ({}), estimated error {} (levels {}, {}), target {:.1e} {}; {} eigen solves on the finest level ({} unknowns), {:.1} s; {}",
                 a.re_c,
                 a.omega_c,
                 a.branch,
@@ -222,13 +240,21 @@ pub fn run(job: &Job) -> Result<i32> {
                 if a.reached { "reached" } else { "NOT reached" },
                 fin.map(|l| l.eigen_solves).unwrap_or(0),
                 fin.map(|l| l.unknowns).unwrap_or(0),
-                a.total_seconds
+                a.total_seconds,
+                match &a.criticality {
+                    Some(c) => format!(
+                        "{}{}",
+                        c.brief(),
+                        a.c1_change.map(|d| format!(", c1 change from the level below {d:.1e}")).unwrap_or_default()
+                    ),
+                    None => "normal form not computed (see summary.json warnings)".into(),
+                }
             );
         }
         (_, Some(o)) => {
             let d = digits(o.bracket[0], o.bracket[1]).max(8);
             println!(
-                "onset: Re_c = {:.8}, omega_c = {:.8} (branch {}), bracket [{:.d$}, {:.d$}], {} refinement solves, {} eigen solves in all, {:.1} s, {} unknowns",
+                "onset: Re_c = {:.8}, omega_c = {:.8} (branch {}), bracket [{:.d$}, {:.d$}], {} refinement solves, {} eigen solves in all, {:.1} s, {} unknowns; {}",
                 o.p_c,
                 o.omega_c,
                 res.track.branches[o.branch].label,
@@ -237,7 +263,8 @@ pub fn run(job: &Job) -> Result<i32> {
                 o.solves,
                 res.track.eigen_solves,
                 res.total_seconds,
-                res.unknowns
+                res.unknowns,
+                res.criticality.as_ref().map(|c| c.brief()).unwrap_or_else(|| "normal form not computed (see summary.json warnings)".into())
             );
         }
         (_, None) => {

@@ -2,10 +2,14 @@
 //! swept parameter p, the unstable side (Re > Re_c along the case's path)
 //! shaded, one marker colour per critical branch, the changes of critical
 //! branch (corners) marked by crosses and the case's own value p_ref by a dashed
-//! vertical line. Written as PNG (bitmap) and SVG from the same drawing code.
+//! vertical line; stretches of the boundary where the onset is supercritical
+//! (soft: Re c1 < 0) or subcritical (hard: Re c1 > 0) at both ends are drawn
+//! as a broad band under the curve (green, orange). Written as PNG (bitmap)
+//! and SVG from the same drawing code.
 
 use crate::error::{Result, VelumError};
 use crate::plots::{init_fonts, lin_label, log_ticks, palette, tick_label};
+use crate::solvers::normal_form::Criticality;
 use crate::studies::boundary::{Boundary, PointStatus};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -67,6 +71,30 @@ fn draw<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, f: &BoundaryFigure) -
                     .map_err(|e| e.to_string())?
                     .label("unstable (Re > Re_c)")
                     .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 18, y + 5)], RGBColor(214, 39, 40).mix(0.3).filled()));
+            }
+            // soft and hard stretches: consecutive points with the same verdict
+            for (kind, col, label) in [
+                (Criticality::Supercritical, RGBColor(44, 160, 44), "soft onset (supercritical)"),
+                (Criticality::Subcritical, RGBColor(255, 127, 14), "hard onset (subcritical)"),
+            ] {
+                let segs: Vec<[(f64, f64); 2]> = pts
+                    .windows(2)
+                    .filter(|w| w[0].criticality == Some(kind) && w[1].criticality == Some(kind))
+                    .map(|w| [(w[0].value, w[0].re_c.unwrap_or(f64::NAN)), (w[1].value, w[1].re_c.unwrap_or(f64::NAN))])
+                    .collect();
+                let lone: Vec<(f64, f64)> =
+                    pts.iter().filter(|p| p.criticality == Some(kind)).map(|p| (p.value, p.re_c.unwrap_or(f64::NAN))).collect();
+                if lone.is_empty() {
+                    continue;
+                }
+                chart
+                    .draw_series(lone.iter().map(|&p| Circle::new(p, 9, col.mix(0.6).stroke_width(3))))
+                    .map_err(|e| e.to_string())?
+                    .label(label)
+                    .legend(move |(x, y)| Rectangle::new([(x, y - 3), (x + 18, y + 3)], col.mix(0.6).filled()));
+                for s in segs {
+                    chart.draw_series(LineSeries::new(s.to_vec(), col.mix(0.6).stroke_width(8))).map_err(|e| e.to_string())?;
+                }
             }
             if xy.len() >= 2 {
                 chart.draw_series(LineSeries::new(xy.clone(), palette(8).stroke_width(2))).map_err(|e| e.to_string())?;

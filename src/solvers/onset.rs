@@ -189,6 +189,9 @@ pub struct OnsetNewton {
     pub warnings: Vec<String>,
     #[serde(skip)]
     pub vector: Vec<c64>,
+    /// The left eigenvector at the last iterate (w^H J = lambda w^H M).
+    #[serde(skip)]
+    pub left: Vec<c64>,
     #[serde(skip)]
     pub state: Vec<f64>,
 }
@@ -223,6 +226,7 @@ pub fn onset_newton(
     let mut bracket = start.bracket;
     let mut shift = start.lambda;
     let mut x_prev = start.vector.clone();
+    let mut w_last: Vec<c64> = Vec::new();
     let mut last_good: Option<(f64, Vec<f64>, Vec<c64>, c64)> = None;
     let mut illinois_side = 0i32;
     let mut converged = false;
@@ -333,6 +337,7 @@ pub fn onset_newton(
             p_c = p + newton_step;
             last_update = newton_step.abs();
             x_prev = Some(tp.pair.vector.clone());
+            w_last = tp.left.clone();
             break;
         }
         // next iterate: base state from the last good one with the tangent predictor
@@ -380,6 +385,7 @@ pub fn onset_newton(
         history,
         warnings,
         vector: x_prev.unwrap_or_default(),
+        left: w_last,
         state: q.clone(),
     })
 }

@@ -94,6 +94,9 @@ pub struct TrackResult {
     pub warnings: Vec<String>,
     #[serde(skip)]
     pub onset_vector: Vec<c64>,
+    /// The onset's left eigenvector (refined by Newton; empty otherwise).
+    #[serde(skip)]
+    pub onset_left: Vec<c64>,
     #[serde(skip)]
     pub onset_state: Vec<f64>,
 }
@@ -187,6 +190,7 @@ pub fn track(
         seconds_eigen: 0.0,
         warnings: Vec::new(),
         onset_vector: Vec::new(),
+        onset_left: Vec::new(),
         onset_state: Vec::new(),
     };
     let p0 = sys.parameter();
@@ -323,6 +327,7 @@ pub fn track(
             newton: Some(on.history.clone()),
         });
         res.onset_vector = on.vector;
+        res.onset_left = on.left;
         res.onset_state = on.state;
         sys.set_parameter(p_end);
         return Ok(res);

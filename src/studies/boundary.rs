@@ -75,7 +75,8 @@ use crate::solvers::linear::SymbolicFactor;
 use crate::solvers::newton::NewtonSettings;
 use crate::solvers::onset::{onset_newton, OnsetSettings, OnsetStart};
 use crate::solvers::System;
-use crate::studies::fsi::{continuation_settings, fsi_shifts, label_pair, steady_base, track_fsi};
+use crate::solvers::normal_form::Criticality;
+use crate::studies::fsi::{continuation_settings, criticality_at, fsi_shifts, label_pair, steady_base, track_fsi, FsiCriticality};
 use crate::studies::validation::CaseSource;
 use faer::c64;
 use rayon::prelude::*;
@@ -416,6 +417,14 @@ pub struct BoundaryPoint {
     pub threads: usize,
     pub warnings: Vec<String>,
     pub error: Option<String>,
+    /// Soft or hard onset (the Hopf normal form at Re_c; None when it failed).
+    #[serde(default)]
+    pub criticality: Option<Criticality>,
+    /// l1 = Re c1 / omega_c and c1 in the tip normalisation (dA/dt = A (Re alpha (Re - Re_c) + Re c1_tip A^2)).
+    #[serde(default)]
+    pub l1: Option<f64>,
+    #[serde(default)]
+    pub c1_tip: Option<[f64; 2]>,
 }
 
 impl BoundaryPoint {
@@ -576,6 +585,7 @@ struct Solved {
     newton_iterates: usize,
     unknowns: usize,
     warnings: Vec<String>,
+    criticality: Option<FsiCriticality>,
 }
 
 /// A continued point: prediction, onset Newton, checks of the other branches.
@@ -692,6 +702,14 @@ fn continued(case: &Case, pred: &Prediction) -> std::result::Result<Solved, (Vel
             }
             let mut oc: Vec<BranchCheck> = checks.into_iter().map(|x| x.0).collect();
             oc.sort_by(|a, b| a.branch.cmp(&b.branch));
+            let alpha = r.history.last().map(|h| c64::new(h.dsigma_dp, h.domega_dp));
+            let criticality = match criticality_at(&mut mw, case, &q, lam_c.im, &r.vector, Some(&r.left), alpha) {
+                Ok(c) => Some(c),
+                Err(e) => {
+                    warnings.push(format!("normal form at the onset failed: {e}"));
+                    None
+                }
+            };
             return Ok(Solved {
                 re_c: r.p_c,
                 omega_c: r.omega_c,
@@ -705,6 +723,7 @@ fn continued(case: &Case, pred: &Prediction) -> std::result::Result<Solved, (Vel
                 newton_iterates,
                 unknowns: mw.n_dofs(),
                 warnings,
+                criticality,
             });
         }
         Err(VelumError::solver("boundary", "the critical branch changed three times at one point"))
@@ -769,6 +788,7 @@ fn swept(case: &Case) -> std::result::Result<Solved, (VelumError, usize)> {
         newton_iterates: newton,
         unknowns: m.n_dofs(),
         warnings: t.track.warnings.clone(),
+        criticality: t.criticality.clone(),
     })
 }
 
@@ -807,6 +827,9 @@ pub fn compute_point(
         threads: rayon::current_num_threads(),
         warnings: Vec::new(),
         error: None,
+        criticality: None,
+        l1: None,
+        c1_tip: None,
     };
     let mut sets_v = sets.to_vec();
     sets_v.extend(overrides(&spec.params, v));
@@ -958,6 +981,9 @@ pub fn compute_point(
             p.unknowns = s.unknowns;
             p.others = s.others;
             p.warnings.extend(s.warnings);
+            p.criticality = s.criticality.as_ref().map(|c| c.criticality);
+            p.l1 = s.criticality.as_ref().map(|c| c.l1);
+            p.c1_tip = s.criticality.as_ref().map(|c| c.c1_tip);
         }
         Err((e, solves)) => {
             p.eigen_solves += solves;

@@ -21,6 +21,7 @@ use serde::Serialize;
 use std::time::Instant;
 
 use super::base::{continuation_settings, steady_base};
+use super::criticality::{criticality_at, FsiCriticality};
 use super::eigen::{fsi_eigen, fsi_shifts, FsiPair};
 
 /// Result of `velum track` for FSI.
@@ -31,6 +32,8 @@ pub struct FsiTrack {
     pub initial_scan: Vec<FsiPair>,
     pub total_seconds: f64,
     pub unknowns: usize,
+    /// The Hopf normal form at the onset (None without an onset or when it failed: see the warnings).
+    pub criticality: Option<FsiCriticality>,
 }
 
 /// The case's onset search (`velum track`): its FSI model, then [`track_fsi`].
@@ -92,7 +95,8 @@ pub fn track_fsi(m: &mut Fsi, case: &Case, progress: &dyn Progress) -> Result<Fs
         min_overlap: 0.5,
     };
     let w = m.structure_weights();
-    let res = track(m, &mut q, &ps, &init, &w, &st, |msg| progress.message(msg))?;
+    let mut res = track(m, &mut q, &ps, &init, &w, &st, |msg| progress.message(msg))?;
+    let criticality = sweep_criticality(m, case, &mut res, progress);
     let mut ps_all = vec![tr.re_start];
     ps_all.extend(ps);
     Ok(FsiTrack {
@@ -101,7 +105,32 @@ pub fn track_fsi(m: &mut Fsi, case: &Case, progress: &dyn Progress) -> Result<Fs
         initial_scan: scan.eigenvalues,
         total_seconds: t0.elapsed().as_secs_f64(),
         unknowns: m.n_dofs(),
+        criticality,
     })
+}
+
+/// The normal form at a sweep's onset (at its last Newton iterate, or the
+/// bracket end of an Illinois refinement); a failure is a warning. The
+/// model's Re is unchanged on return.
+fn sweep_criticality(m: &mut Fsi, case: &Case, res: &mut TrackResult, progress: &dyn Progress) -> Option<FsiCriticality> {
+    let on = res.onset.as_ref()?;
+    let (re, omega, alpha) = match on.newton.as_ref().and_then(|h| h.last()) {
+        Some(h) => (h.p, h.omega, Some(faer::c64::new(h.dsigma_dp, h.domega_dp))),
+        None => (on.p_c, on.omega_c, None),
+    };
+    let keep = m.params.re;
+    m.set_re(re);
+    progress.message(&format!("normal form at Re = {re:.8}"));
+    let left = if res.onset_left.is_empty() { None } else { Some(&res.onset_left[..]) };
+    let r = criticality_at(m, case, &res.onset_state, omega, &res.onset_vector, left, alpha);
+    m.set_re(keep);
+    match r {
+        Ok(c) => Some(c),
+        Err(e) => {
+            res.warnings.push(format!("normal form at the onset failed: {e}"));
+            None
+        }
+    }
 }
 
 // ---------------------------------------------------------------------------
@@ -121,6 +150,8 @@ pub struct LevelOnset {
     pub seconds: f64,
     /// Newton iterates (sigma history) of the onset on this level.
     pub newton: Vec<OnsetIterate>,
+    /// The Hopf normal form at this level's onset.
+    pub criticality: Option<FsiCriticality>,
 }
 
 /// Result of the accuracy-targeted onset (`velum track` with `track.accuracy`).
@@ -145,6 +176,10 @@ pub struct AccurateOnset {
     pub branch: String,
     pub shape_mode: Option<usize>,
     pub levels: Vec<LevelOnset>,
+    /// The normal form on the finest level, and |c1_tip(finest) - c1_tip(level below)| / |c1_tip(finest)|
+    /// (the estimate of its discretisation error).
+    pub criticality: Option<FsiCriticality>,
+    pub c1_change: Option<f64>,
     pub total_seconds: f64,
     /// The sweep of the coarse level.
     pub sweep: FsiTrack,
@@ -172,6 +207,20 @@ fn richardson_last3(v: &[f64]) -> Option<(f64, f64)> {
         return None;
     }
     crate::analysis::extrapolation::richardson(v[n - 3], v[n - 2], v[n - 1])
+}
+
+/// The finest level's normal form and the relative change of c1_tip from the level below.
+fn level_criticality(levels: &[LevelOnset]) -> (Option<FsiCriticality>, Option<f64>) {
+    let n = levels.len();
+    let fin = levels.last().and_then(|l| l.criticality.clone());
+    let change = match (&fin, n.checked_sub(2).and_then(|i| levels[i].criticality.as_ref())) {
+        (Some(a), Some(b)) => {
+            let d = (a.c1_tip[0] - b.c1_tip[0]).hypot(a.c1_tip[1] - b.c1_tip[1]);
+            Some(d / a.c1_tip[0].hypot(a.c1_tip[1]).max(1e-300))
+        }
+        _ => None,
+    };
+    (fin, change)
 }
 
 /// The onset to a target accuracy: the sweep and Newton refinement on
@@ -221,6 +270,7 @@ pub fn accurate_onset(case: &Case, tol: f64, progress: &dyn Progress) -> Result<
         base_state_seconds: sweep.track.seconds_base,
         seconds: tl.elapsed().as_secs_f64(),
         newton: on.newton.clone().unwrap_or_default(),
+        criticality: sweep.criticality.clone(),
     }];
     let mut lambda = faer::c64::new(0.0, on.omega_c);
     let mut flags = Vec::new();
@@ -266,6 +316,20 @@ pub fn accurate_onset(case: &Case, tol: f64, progress: &dyn Progress) -> Result<
             flags.push(format!("level {level}: Newton on sigma = 0 not converged ({})", r.warnings.join("; ")));
         }
         lambda = faer::c64::new(0.0, r.omega_c);
+        let criticality = match r.history.last() {
+            Some(h) if r.converged => {
+                progress.message(&format!("level {level}: normal form at Re = {:.8}", h.p));
+                let alpha = faer::c64::new(h.dsigma_dp, h.domega_dp);
+                match criticality_at(&mut mw, &c, &q, h.omega, &r.vector, Some(&r.left), Some(alpha)) {
+                    Ok(x) => Some(x),
+                    Err(e) => {
+                        flags.push(format!("level {level}: normal form failed: {e}"));
+                        None
+                    }
+                }
+            }
+            _ => None,
+        };
         m = mw;
         levels.push(LevelOnset {
             level,
@@ -277,6 +341,7 @@ pub fn accurate_onset(case: &Case, tol: f64, progress: &dyn Progress) -> Result<
             base_state_seconds: base_s,
             seconds: tl.elapsed().as_secs_f64(),
             newton: r.history,
+            criticality,
         });
         let res: Vec<f64> = levels.iter().map(|l| l.re_c).collect();
         let ws: Vec<f64> = levels.iter().map(|l| l.omega_c).collect();
@@ -337,6 +402,7 @@ pub fn accurate_onset(case: &Case, tol: f64, progress: &dyn Progress) -> Result<
             flags.push(format!("observed order {p:.2} below 1: the levels may not be in the asymptotic range"));
         }
     }
+    let (criticality, c1_change) = level_criticality(&levels);
     let res = AccurateOnset {
         re_c: fin.re_c,
         omega_c: fin.omega_c,
@@ -351,6 +417,8 @@ pub fn accurate_onset(case: &Case, tol: f64, progress: &dyn Progress) -> Result<
         branch,
         shape_mode,
         levels,
+        criticality,
+        c1_change,
         total_seconds: t0.elapsed().as_secs_f64(),
         sweep,
     };
