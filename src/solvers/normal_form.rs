@@ -58,10 +58,12 @@
 //! Round-off is ~ eps ||K|| ||X|| / h^2 in T, large on fine meshes (stiff
 //! structure, small cells), and the three terms of c1 cancel to 1e-4 of their
 //! size on the moving mesh, so the step matters: c1 is evaluated at
-//! h_k = step 10^(k/2), k = -2..2, neighbours are combined by Richardson
-//! (c1_R = (10 c1(h) - c1(sqrt(10) h)) / 9, O(h^4)), and the reported c1 is the
-//! c1_R that changes least to the next one; that change, relative to |c1|, is
-//! the step sensitivity over the decade [h, 10 h]. One step costs 8 assemblies of
+//! h_k = step 10^(k/2), k = -2..2 (step = 10^-2.5 by default), neighbours are
+//! combined by Richardson (c1_R = (10 c1(h) - c1(sqrt(10) h)) / 9, O(h^4)), and
+//! the reported c1 is the candidate, a c1_R or a raw c1(h_k), that changes least
+//! over a decade of steps (c1_R(h_k) against c1_R(h_{k+1}); c1(h_k) against
+//! c1(h_{k-1}) and c1(h_{k+1})); that change, relative to |c1|, is the step
+//! sensitivity. One step costs 8 assemblies of
 //! K and C (4 perturbed states, twice: before and after h20, h11 are known),
 //! plus one at Y0. Factorisations: one complex LU of K + 2 i omega C
 //! (= 2 i omega M - J) and one real LU of K, reused by every step.
@@ -93,7 +95,7 @@ pub struct NormalFormSettings {
 
 impl Default for NormalFormSettings {
     fn default() -> Self {
-        NormalFormSettings { step: 1e-3, scan: true, decisive_tol: 1e-3, lu: LuKind::default() }
+        NormalFormSettings { step: 3.1622776601683794e-3, scan: true, decisive_tol: 1e-3, lu: LuKind::default() }
     }
 }
 
@@ -149,12 +151,11 @@ pub struct NormalForm {
     pub z_sq_per_p: Option<f64>,
     /// d omega / dp along the cycle: Im alpha - Im c1 Re alpha / Re c1.
     pub omega_per_p_on_cycle: Option<f64>,
-    /// The smaller step of the Richardson pair reported.
+    /// The step of the reported value (the smaller one of a Richardson pair).
     pub step: f64,
     /// c1 at the scanned steps.
     pub scan: Vec<StepPoint>,
-    /// |c1_R(h) - c1_R(sqrt(10) h)| / |c1| of the reported extrapolation and the next
-    /// (steps h to 10 h: one decade; NaN without a scan).
+    /// The reported value's change over a decade of steps, relative to |c1| (NaN without a scan).
     pub step_sensitivity: f64,
     /// Relative residuals of the pair: ||(J - i omega M) v||, ||(J - i omega M)^H w|| (scaled as the eigen solver's).
     pub right_residual_rel: f64,
@@ -442,12 +443,18 @@ pub fn hopf_normal_form(sys: &dyn System, pt: &HopfPoint, st: &NormalFormSetting
     for (i, r) in rich.iter().enumerate() {
         scan[i].extrapolated = Some([r.re, r.im]);
     }
-    let (best, c1, spread) = if rich.len() >= 2 {
-        let k = (0..rich.len() - 1).min_by(|&a, &b| (rich[a] - rich[a + 1]).norm().total_cmp(&(rich[b] - rich[b + 1]).norm())).unwrap_or(0);
-        (k, rich[k], (rich[k] - rich[k + 1]).norm())
-    } else {
-        (0, raw[0].1.c1, f64::NAN)
-    };
+    // candidates, each with its change over a decade of steps: a Richardson value
+    // (rich_k against rich_{k+1}: steps h_k..h_{k+2}) or a raw value (c1(h_{k+1})
+    // against c1(h_k) and c1(h_{k+2})); the one that changes least is reported
+    let mut cands: Vec<(usize, c64, f64)> = Vec::new();
+    for k in 0..rich.len().saturating_sub(1) {
+        cands.push((k, rich[k], (rich[k] - rich[k + 1]).norm()));
+    }
+    for k in 0..raw.len().saturating_sub(2) {
+        let m = raw[k + 1].1.c1;
+        cands.push((k + 1, m, (raw[k].1.c1 - m).norm().max((raw[k + 2].1.c1 - m).norm())));
+    }
+    let (best, c1, spread) = cands.iter().copied().min_by(|a, b| a.2.total_cmp(&b.2)).unwrap_or((0, raw[0].1.c1, f64::NAN));
     let main = raw.swap_remove(best).1;
     let step_used = ks.get(best).map(|k| st.step * 10f64.powf(0.5 * k)).unwrap_or(st.step);
     let term_scale = main.terms.iter().map(|t| t.norm()).sum::<f64>();
