@@ -63,7 +63,9 @@
 //! the reported c1 is the candidate, a c1_R or a raw c1(h_k), that changes least
 //! over a decade of steps (c1_R(h_k) against c1_R(h_{k+1}); c1(h_k) against
 //! c1(h_{k-1}) and c1(h_{k+1})); that change, relative to |c1|, is the step
-//! sensitivity. One step costs 8 assemblies of
+//! sensitivity. When that is above `target_sensitivity` (1e-4) with the best
+//! value at the largest steps (round-off dominated, the 2-d solid's level 2),
+//! the scan is extended by half decades up to h = 0.1. One step costs 8 assemblies of
 //! K and C (4 perturbed states, twice: before and after h20, h11 are known),
 //! plus one at Y0. Factorisations: one complex LU of K + 2 i omega C
 //! (= 2 i omega M - J) and one real LU of K, reused by every step.
@@ -88,14 +90,18 @@ pub struct NormalFormSettings {
     pub step: f64,
     /// Scan the steps step / sqrt(10) and step sqrt(10) too (the step sensitivity).
     pub scan: bool,
-    /// Relative size of Re c1 against its terms below which no verdict is given.
+    /// |Re c1| / |c1| below which no verdict is given.
     pub decisive_tol: f64,
+    /// While the step sensitivity is above this and the best steps are the largest
+    /// scanned, the scan is extended upwards by half decades up to `max_step`.
+    pub target_sensitivity: f64,
+    pub max_step: f64,
     pub lu: LuKind,
 }
 
 impl Default for NormalFormSettings {
     fn default() -> Self {
-        NormalFormSettings { step: 3.1622776601683794e-3, scan: true, decisive_tol: 1e-3, lu: LuKind::default() }
+        NormalFormSettings { step: 3.1622776601683794e-3, scan: true, decisive_tol: 1e-3, target_sensitivity: 1e-4, max_step: 0.1, lu: LuKind::default() }
     }
 }
 
@@ -377,6 +383,25 @@ fn c1_at_step(
     Ok(AtStep { c1: t1 + t2 + t3, terms: [t1, t2, t3], h20, h11, h20_res, h11_res })
 }
 
+/// The reported c1 of a step scan (module doc): (index of its step, c1, its change
+/// over a decade of steps, the Richardson values of neighbouring steps).
+fn pick_step(raw: &[(f64, AtStep)]) -> (usize, c64, f64, Vec<c64>) {
+    let rich: Vec<c64> = raw.windows(2).map(|w| (w[0].1.c1 * 10.0 - w[1].1.c1) / 9.0).collect();
+    // candidates, each with its change over a decade of steps: a Richardson value
+    // (rich_k against rich_{k+1}: steps h_k..h_{k+2}) or a raw value (c1(h_{k+1})
+    // against c1(h_k) and c1(h_{k+2})); the one that changes least is reported
+    let mut cands: Vec<(usize, c64, f64)> = Vec::new();
+    for k in 0..rich.len().saturating_sub(1) {
+        cands.push((k, rich[k], (rich[k] - rich[k + 1]).norm()));
+    }
+    for k in 0..raw.len().saturating_sub(2) {
+        let m = raw[k + 1].1.c1;
+        cands.push((k + 1, m, (raw[k].1.c1 - m).norm().max((raw[k + 2].1.c1 - m).norm())));
+    }
+    let (best, c1, spread) = cands.iter().copied().min_by(|a, b| a.2.total_cmp(&b.2)).unwrap_or((0, raw[0].1.c1, f64::NAN));
+    (best, c1, spread, rich)
+}
+
 /// The Hopf normal form of `sys` at the onset `pt` (module doc).
 pub fn hopf_normal_form(sys: &dyn System, pt: &HopfPoint, st: &NormalFormSettings) -> Result<NormalForm> {
     let t0 = Instant::now();
@@ -387,7 +412,7 @@ pub fn hopf_normal_form(sys: &dyn System, pt: &HopfPoint, st: &NormalFormSetting
     if !(pt.omega.is_finite() && pt.omega > 0.0) {
         return Err(VelumError::solver("normal form", format!("the onset frequency must be positive (got {})", pt.omega)));
     }
-    if !(st.step.is_finite() && st.step > 0.0 && st.step < 0.1) {
+    if !(st.step.is_finite() && st.step > 0.0 && st.step <= st.max_step && st.max_step <= 0.5) {
         return Err(VelumError::solver("normal form", format!("finite-difference step {} outside (0, 0.1)", st.step)));
     }
     let omega = pt.omega;
@@ -431,30 +456,30 @@ pub fn hopf_normal_form(sys: &dyn System, pt: &HopfPoint, st: &NormalFormSetting
     // c1 at the steps step 10^(k/2), k = -2..=2; Richardson on neighbours (ratio sqrt(10),
     // O(h^2) error removed); the reported value is the extrapolation of the pair whose
     // extrapolation changes least to the next one (the plateau between round-off and truncation)
-    let ks: Vec<f64> = if st.scan { vec![-2.0, -1.0, 0.0, 1.0, 2.0] } else { vec![0.0] };
+    let mut ks: Vec<f64> = if st.scan { vec![-2.0, -1.0, 0.0, 1.0, 2.0] } else { vec![0.0] };
     let mut raw = Vec::new();
     for k in &ks {
         let s = st.step * 10f64.powf(0.5 * k);
         let r = c1_at_step(sys, pt.q, omega, &vv, &w, wcv, &k0, &mut lu_c, &mut lu_r, s, &mut assemblies)?;
         raw.push((s, r));
     }
+    let (mut best, mut c1, mut spread, mut rich) = pick_step(&raw);
+    // round-off dominated up to the largest step (fine meshes): extend the scan upwards
+    while st.scan && spread > st.target_sensitivity * c1.norm() && best + 3 >= raw.len() {
+        let k = ks.last().copied().unwrap_or(0.0) + 1.0;
+        let s = st.step * 10f64.powf(0.5 * k);
+        if s > st.max_step {
+            break;
+        }
+        let r = c1_at_step(sys, pt.q, omega, &vv, &w, wcv, &k0, &mut lu_c, &mut lu_r, s, &mut assemblies)?;
+        ks.push(k);
+        raw.push((s, r));
+        (best, c1, spread, rich) = pick_step(&raw);
+    }
     let mut scan: Vec<StepPoint> = raw.iter().map(|(s, r)| StepPoint { step: *s, c1: [r.c1.re, r.c1.im], extrapolated: None }).collect();
-    let rich: Vec<c64> = raw.windows(2).map(|w| (w[0].1.c1 * 10.0 - w[1].1.c1) / 9.0).collect();
     for (i, r) in rich.iter().enumerate() {
         scan[i].extrapolated = Some([r.re, r.im]);
     }
-    // candidates, each with its change over a decade of steps: a Richardson value
-    // (rich_k against rich_{k+1}: steps h_k..h_{k+2}) or a raw value (c1(h_{k+1})
-    // against c1(h_k) and c1(h_{k+2})); the one that changes least is reported
-    let mut cands: Vec<(usize, c64, f64)> = Vec::new();
-    for k in 0..rich.len().saturating_sub(1) {
-        cands.push((k, rich[k], (rich[k] - rich[k + 1]).norm()));
-    }
-    for k in 0..raw.len().saturating_sub(2) {
-        let m = raw[k + 1].1.c1;
-        cands.push((k + 1, m, (raw[k].1.c1 - m).norm().max((raw[k + 2].1.c1 - m).norm())));
-    }
-    let (best, c1, spread) = cands.iter().copied().min_by(|a, b| a.2.total_cmp(&b.2)).unwrap_or((0, raw[0].1.c1, f64::NAN));
     let main = raw.swap_remove(best).1;
     let step_used = ks.get(best).map(|k| st.step * 10f64.powf(0.5 * k)).unwrap_or(st.step);
     let term_scale = main.terms.iter().map(|t| t.norm()).sum::<f64>();
