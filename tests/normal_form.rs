@@ -152,11 +152,7 @@ impl Hopf {
         let e = q[2] - Self::phi(x, y);
         let g = (xd - fx - T::k(GAMMA) * e, yd - fy - T::k(0.5 * GAMMA) * e);
         let fac = T::k(1.0) + T::k(KAPPA) * q[2];
-        [
-            fac * (T::k(A[0][0]) * g.0 + T::k(A[0][1]) * g.1),
-            fac * (T::k(A[1][0]) * g.0 + T::k(A[1][1]) * g.1),
-            T::k(BETA) * e,
-        ]
+        [fac * (T::k(A[0][0]) * g.0 + T::k(A[0][1]) * g.1), fac * (T::k(A[1][0]) * g.0 + T::k(A[1][1]) * g.1), T::k(BETA) * e]
     }
 }
 
@@ -276,15 +272,7 @@ fn find_onset(re_c1: f64) -> Found {
     assert!(r.converged, "{:?}", r.warnings);
     assert_eq!(r.left.len(), 3, "the onset Newton returns the left eigenvector");
     let last = r.history.last().unwrap();
-    Found {
-        omega: r.omega_c,
-        v: r.vector.clone(),
-        w: r.left.clone(),
-        alpha: c64::new(last.dsigma_dp, last.domega_dp),
-        p_c: r.p_c,
-        q,
-        sys,
-    }
+    Found { omega: r.omega_c, v: r.vector.clone(), w: r.left.clone(), alpha: c64::new(last.dsigma_dp, last.domega_dp), p_c: r.p_c, q, sys }
 }
 
 /// |s| with v_n = s v_true (and a check that v_n is parallel to v_true).

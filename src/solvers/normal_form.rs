@@ -101,7 +101,14 @@ pub struct NormalFormSettings {
 
 impl Default for NormalFormSettings {
     fn default() -> Self {
-        NormalFormSettings { step: 3.1622776601683794e-3, scan: true, decisive_tol: 1e-3, target_sensitivity: 1e-4, max_step: 0.1, lu: LuKind::default() }
+        NormalFormSettings {
+            step: 3.1622776601683794e-3,
+            scan: true,
+            decisive_tol: 1e-3,
+            target_sensitivity: 1e-4,
+            max_step: 0.1,
+            lu: LuKind::default(),
+        }
     }
 }
 
@@ -277,9 +284,8 @@ pub fn directional_derivatives(
     k0x: Option<&[Vec<f64>]>,
 ) -> Result<Vec<(Vec<f64>, Option<Vec<f64>>)>> {
     let pat = sys.pattern();
-    let shifted = |s: f64| -> (Vec<f64>, Vec<f64>) {
-        (q0.iter().zip(&d.q).map(|(a, b)| a + s * b).collect(), d.qd.iter().map(|b| s * b).collect())
-    };
+    let shifted =
+        |s: f64| -> (Vec<f64>, Vec<f64>) { (q0.iter().zip(&d.q).map(|(a, b)| a + s * b).collect(), d.qd.iter().map(|b| s * b).collect()) };
     let (qp, qdp) = shifted(h);
     let ap = mat_of(sys, &qp, &qdp)?;
     let plus: Vec<Vec<f64>> = xs.iter().map(|x| kf_apply(pat, &ap.k, &ap.c, x)).collect();
@@ -357,9 +363,7 @@ fn c1_at_step(
     if !(h20_res < 1e-8 && h11_res < 1e-8) {
         return Err(VelumError::Singular {
             what: "normal form".into(),
-            detail: format!(
-                "h20 solve residual {h20_res:.2e}, h11 solve residual {h11_res:.2e}: 2 i omega or 0 is (nearly) an eigenvalue"
-            ),
+            detail: format!("h20 solve residual {h20_res:.2e}, h11 solve residual {h11_res:.2e}: 2 i omega or 0 is (nearly) an eigenvalue"),
         });
     }
     // second pass: B(a, H), B(b, H) for H11 = (h11, 0) and H20 = (h20, 2 i omega h20)
