@@ -744,6 +744,9 @@ pub struct TrackStudy {
     pub onset: Option<ThOnset>,
     /// The direct Newton refinement (its iterates show the convergence rate).
     pub onset_newton: Option<OnsetNewton>,
+    /// The Hopf normal form at the onset (`solvers::normal_form`: c1 for ||v||_W = 1 with the
+    /// structure weights, w^H M v = 1; time in the model's units, alpha = dlambda/dU).
+    pub normal_form: Option<crate::solvers::normal_form::NormalForm>,
     pub warnings: Vec<String>,
     pub linear_scope: LinearScope,
     pub total_seconds: f64,
@@ -847,7 +850,7 @@ pub fn track(case: &Case, progress: &dyn Progress) -> Result<(TurekHronFsi, Trac
     let res = track_branches(&mut m, &mut q, &us, &init, &w, &st, |msg| progress.message(msg))?;
     let mut warnings = res.warnings.clone();
     // the direct refinement: Newton on sigma(U) = 0 from the sweep's bracket
-    let (mut onset, mut newton) = (None, None);
+    let (mut onset, mut newton, mut normal_form) = (None, None, None);
     if let Some(o) = &res.onset {
         let b = &res.branches[o.branch];
         // the sweep points on either side of the sign change (points are sorted by U)
@@ -887,6 +890,23 @@ pub fn track(case: &Case, progress: &dyn Progress) -> Result<(TurekHronFsi, Trac
                     method: "Newton on sigma(U) = 0 with the exact eigenvalue derivative (solvers::onset) from the sweep's bracket",
                 });
                 warnings.extend(on.warnings.iter().cloned());
+                if let (true, Some(h)) = (on.converged && on.left.len() == qc.len(), on.history.last()) {
+                    progress.message(&format!("normal form at U = {:.8} m/s", h.p));
+                    let sw = m.structure_weights();
+                    let pt = crate::solvers::normal_form::HopfPoint {
+                        q: &qc,
+                        omega: h.omega,
+                        right: &on.vector,
+                        left: &on.left,
+                        alpha: Some(c64::new(h.dsigma_dp, h.domega_dp)),
+                        weights: &sw,
+                    };
+                    let nst = crate::solvers::normal_form::NormalFormSettings { lu: ns.lu, ..Default::default() };
+                    match crate::solvers::normal_form::hopf_normal_form(&m, &pt, &nst) {
+                        Ok(nf) => normal_form = Some(nf),
+                        Err(e) => warnings.push(format!("normal form at the onset failed: {e}")),
+                    }
+                }
                 newton = Some(on);
             }
             Err(e) => {
@@ -921,6 +941,7 @@ pub fn track(case: &Case, progress: &dyn Progress) -> Result<(TurekHronFsi, Trac
         track: res,
         onset,
         onset_newton: newton,
+        normal_form,
         warnings,
         linear_scope: linear_scope(),
         total_seconds: t0.elapsed().as_secs_f64(),
