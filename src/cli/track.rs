@@ -5,6 +5,10 @@
 //! `track.coarse_level` until the Richardson error estimate is below TOL.
 //! Verdict: `onset` (exit 0), `stable_throughout` or `unstable_throughout`
 //! (no sign change of sigma on any tracked branch in the sweep: exit 3).
+//! Every onset carries its Hopf normal form (docs/criticality.md): the result
+//! line ends with the criticality and the tip-normalised c1, summary.json's
+//! `onset` holds `criticality`, `l1`, `normal_form`, `c1_change` and the
+//! `sign_convention`.
 
 use super::Job;
 use crate::case::ProblemKind;
