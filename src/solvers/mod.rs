@@ -12,6 +12,7 @@ pub mod jacobian_check;
 pub mod linear;
 pub mod memory;
 pub mod newton;
+pub mod normal_form;
 pub mod onset;
 pub mod time;
 pub mod track;
