@@ -129,7 +129,7 @@ impl CheckpointClock {
     }
     /// Whether a checkpoint is due after step `i`.
     pub fn due(&self, i: usize) -> bool {
-        (self.every_steps > 0 && i % self.every_steps == 0)
+        (self.every_steps > 0 && i.is_multiple_of(self.every_steps))
             || (self.every_seconds > 0.0 && self.last.elapsed().as_secs_f64() >= self.every_seconds)
     }
     /// Hand a checkpoint to the sink (if there is one) and restart the clock.

@@ -65,8 +65,8 @@ use crate::solvers::time::{discrete_eigenvalue, ErrorControl, StepCounts, StepSe
 use crate::solvers::track::{track as track_branches, TrackResult, TrackSettings};
 use crate::solvers::System;
 use crate::studies::check::CheckSettings;
-use crate::studies::run_control::{Checkpoint, CheckpointClock, CheckpointHeader, RunControl};
 use crate::studies::pipeline::{factor_and_scan, labelled_scan};
+use crate::studies::run_control::{Checkpoint, CheckpointClock, CheckpointHeader, RunControl};
 use faer::c64;
 use serde::Serialize;
 use std::f64::consts::PI;
