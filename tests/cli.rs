@@ -177,10 +177,12 @@ fn run_that_stops_early_keeps_trace_and_summary_and_exits_1() {
     let out = velum()
         // an impulsive start (the inflow on in one step) at Re 252 defeats Newton in step 2
         // (time.dt = 1e-300 no longer fails: the step is then at the residual's round-off floor
-        // from the start, and the state correctly does not move)
+        // from the start, and the state correctly does not move); with substeps allowed
+        // (time.max_splits, default 4) the step is retried as 2..16 substeps and succeeds, so
+        // they are switched off here
         .args(["run", "cases/fig9_10U.toml", "--quiet", "--out"])
         .arg(&d)
-        .args(["--set", "mesh.level=0", "--set", "time.ramp_steps=1", "--set", "time.steps=3"])
+        .args(["--set", "mesh.level=0", "--set", "time.ramp_steps=1", "--set", "time.steps=3", "--set", "time.max_splits=0"])
         .output()
         .unwrap();
     let line = String::from_utf8_lossy(&out.stdout);

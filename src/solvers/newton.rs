@@ -189,18 +189,7 @@ fn block_norms(v: &[f64], blocks: Option<&[usize]>, nb: usize) -> Vec<f64> {
 
 /// ||J||_inf (largest row sum of |J|) of values on the factor's pattern.
 fn row_norm(sym: &SymbolicFactor, jac: &[f64]) -> f64 {
-    let pat = &sym.pattern;
-    let cp = pat.col_ptr();
-    let ri = pat.row_idx();
-    let mut rows = vec![0.0f64; pat.nrows()];
-    if jac.len() == ri.len() {
-        for j in 0..pat.ncols() {
-            for k in cp[j]..cp[j + 1] {
-                rows[ri[k]] += jac[k].abs();
-            }
-        }
-    }
-    rows.iter().cloned().fold(0.0, f64::max)
+    row_sums(sym, jac).into_iter().fold(0.0, f64::max)
 }
 
 /// Solve F(q) = 0 from the initial guess in `q` (overwritten).

@@ -113,6 +113,25 @@ impl ErrorControl {
     }
 }
 
+/// How far a run goes: `steps` fixed steps, or error-controlled steps to
+/// `t_end` (`control`).
+#[derive(Debug, Clone, Copy)]
+pub struct StepPlan {
+    pub steps: usize,
+    pub t_end: f64,
+    pub control: Option<ErrorControl>,
+}
+
+impl StepPlan {
+    /// Whether the run is over after `i` steps at time t.
+    pub fn finished(&self, i: usize, t: f64) -> bool {
+        match self.control {
+            None => i >= self.steps,
+            Some(_) => t >= self.t_end * (1.0 - 1e-12),
+        }
+    }
+}
+
 /// What one error-controlled step did.
 #[derive(Debug, Clone, Copy, Serialize, Default)]
 pub struct AdaptiveStep {
@@ -433,6 +452,28 @@ impl Stepper {
         Ok(rep)
     }
 
+    /// The next step of a run's plan: a fixed step, or an error-controlled
+    /// one that does not pass the end time.
+    pub fn advance(&mut self, sys: &dyn System, q: &mut [f64], plan: &StepPlan) -> Result<()> {
+        match &plan.control {
+            None => self.step(sys, q).map(|_| ()),
+            Some(ec) => self.step_adaptive(sys, q, ec, plan.t_end - self.t).map(|_| ()),
+        }
+    }
+
+    /// A rejected error-controlled step: retry with `h`, unless it is below `h_min`.
+    fn reject(&mut self, h: f64, ec: &ErrorControl, why: &str) -> Result<()> {
+        self.counts.rejected_steps += 1;
+        self.dt = h;
+        if h < ec.h_min {
+            return Err(VelumError::not_converged(
+                "error-controlled step",
+                format!("at t = {:.6} the step fell below time.h_min = {:.3e} {why}", self.t, ec.h_min),
+            ));
+        }
+        Ok(())
+    }
+
     /// One error-controlled step ([`ErrorControl`]) of at most `h_cap` from
     /// q (= q_n on entry, q_{n+1} on exit); `self.dt` is the step size it
     /// proposes next.
@@ -472,17 +513,7 @@ impl Stepper {
             match self.attempt(sys, self.t, h, &qn, None, &mut qt) {
                 Err(e) => {
                     rejected += 1;
-                    self.counts.rejected_steps += 1;
-                    self.dt = 0.25 * h;
-                    if self.dt < ec.h_min {
-                        return Err(VelumError::not_converged(
-                            "error-controlled step",
-                            format!(
-                                "at t = {:.6} the step fell below time.h_min = {:.3e} after a failed Newton iteration: {e}",
-                                self.t, ec.h_min
-                            ),
-                        ));
-                    }
+                    self.reject(0.25 * h, ec, &format!("after a failed Newton iteration: {e}"))?;
                     continue;
                 }
                 Ok(rep) => {
@@ -512,18 +543,8 @@ impl Stepper {
                     };
                     if !(err <= 1.0) {
                         rejected += 1;
-                        self.counts.rejected_steps += 1;
                         let f = if err.is_finite() { (0.9 * err.powf(-1.0 / 3.0)).max(0.2) } else { 0.2 };
-                        self.dt = h * f;
-                        if self.dt < ec.h_min {
-                            return Err(VelumError::not_converged(
-                                "error-controlled step",
-                                format!(
-                                    "at t = {:.6} the step fell below time.h_min = {:.3e} (error {err:.2e} of time.tol)",
-                                    self.t, ec.h_min
-                                ),
-                            ));
-                        }
+                        self.reject(h * f, ec, &format!("(error {err:.2e} of time.tol)"))?;
                         continue;
                     }
                     q.copy_from_slice(&qt);

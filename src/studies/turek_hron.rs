@@ -61,7 +61,7 @@ use crate::solvers::jacobian_check::wiggle;
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::NewtonSettings;
 use crate::solvers::onset::{onset_newton, OnsetNewton, OnsetSettings, OnsetStart};
-use crate::solvers::time::{discrete_eigenvalue, ErrorControl, StepCounts, StepSettings, Stepper};
+use crate::solvers::time::{discrete_eigenvalue, ErrorControl, StepCounts, StepPlan, StepSettings, Stepper};
 use crate::solvers::track::{track as track_branches, TrackResult, TrackSettings};
 use crate::solvers::System;
 use crate::studies::check::CheckSettings;
@@ -1134,14 +1134,10 @@ pub fn run_controlled(case: &Case, progress: &dyn Progress, control: &RunControl
     progress.inc(steps_done as u64);
     let t0 = Instant::now();
     // fixed steps, or error-controlled ones to the same end time (time.tol; steps in seconds)
-    let t_end = tc.steps as f64 * dt;
     let control_err = ErrorControl::of(tc).map(|e| ErrorControl { tol: e.tol, h_min: e.h_min / ts, h_max: e.h_max / ts });
-    let finished = |i: usize, t: f64| match control_err {
-        None => i >= tc.steps,
-        Some(_) => t >= t_end * (1.0 - 1e-12),
-    };
+    let plan_steps = StepPlan { steps: tc.steps, t_end: tc.steps as f64 * dt, control: control_err };
     let mut i = steps_done;
-    while !finished(i, stepper.t) {
+    while !plan_steps.finished(i, stepper.t) {
         i += 1;
         if let Some(sig) = progress.interrupted() {
             interrupted = Some(sig);
@@ -1150,16 +1146,12 @@ pub fn run_controlled(case: &Case, progress: &dyn Progress, control: &RunControl
             break;
         }
         let qn = q.clone();
-        let stepped = match &control_err {
-            None => stepper.step(&m, &mut q).map(|_| ()),
-            Some(ec) => stepper.step_adaptive(&m, &mut q, ec, t_end - stepper.t).map(|_| ()),
-        };
-        if let Err(e) = stepped {
+        if let Err(e) = stepper.advance(&m, &mut q, &plan_steps) {
             stopped = Some(format!("step {i} (t = {:.5} s) failed: {e}", (stepper.t + stepper.dt) * ts));
             break;
         }
         steps_done = i;
-        let last = finished(i, stepper.t);
+        let last = plan_steps.finished(i, stepper.t);
         if i % tc.output_every == 0 || last {
             let qd: Vec<f64> = q.iter().zip(&qn).map(|(a, b)| (a - b) / stepper.last_h).collect();
             trace.push(sample(stepper.t, &q, &qd));

@@ -23,7 +23,7 @@ use crate::physics::loads::{cantilever_mode, cantilever_mode_slope};
 use crate::solvers::eigen::EigenSettings;
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::NewtonSettings;
-use crate::solvers::time::{discrete_eigenvalue, ErrorControl, StepCounts, StepSettings, Stepper};
+use crate::solvers::time::{discrete_eigenvalue, ErrorControl, StepCounts, StepPlan, StepSettings, Stepper};
 use crate::solvers::System;
 use crate::studies::run_control::{Checkpoint, CheckpointClock, CheckpointHeader, RunControl};
 use faer::c64;
@@ -345,14 +345,9 @@ pub fn run_fsi_controlled(m: &mut Fsi, case: &Case, progress: &dyn Progress, pla
         };
     let t0 = Instant::now();
     // fixed steps, or error-controlled ones to the same end time (time.tol)
-    let t_end = tc.steps as f64 * dt;
-    let control_err = ErrorControl::of(tc);
-    let finished = |i: usize, t: f64| match control_err {
-        None => i >= tc.steps,
-        Some(_) => t >= t_end * (1.0 - 1e-12),
-    };
+    let plan_steps = StepPlan { steps: tc.steps, t_end: tc.steps as f64 * dt, control: ErrorControl::of(tc) };
     let mut i = steps_done;
-    while !finished(i, stepper.t) {
+    while !plan_steps.finished(i, stepper.t) {
         i += 1;
         if let Some(sig) = progress.interrupted() {
             interrupted = Some(sig);
@@ -361,11 +356,7 @@ pub fn run_fsi_controlled(m: &mut Fsi, case: &Case, progress: &dyn Progress, pla
             break;
         }
         let qn = q.clone();
-        let stepped = match &control_err {
-            None => stepper.step(&*m, &mut q).map(|_| ()),
-            Some(ec) => stepper.step_adaptive(&*m, &mut q, ec, t_end - stepper.t).map(|_| ()),
-        };
-        if let Err(e) = stepped {
+        if let Err(e) = stepper.advance(&*m, &mut q, &plan_steps) {
             q = qn;
             stopped = Some(format!("step {i} (t = {:.5}) failed: {e}", stepper.t + stepper.dt));
             break;
@@ -373,7 +364,7 @@ pub fn run_fsi_controlled(m: &mut Fsi, case: &Case, progress: &dyn Progress, pla
         let h = stepper.last_h;
         steps_done = i;
         let t1 = stepper.t;
-        let last = finished(i, t1);
+        let last = plan_steps.finished(i, t1);
         let bdf = tc.scheme == TimeScheme::Bdf2 && q_nm1.is_some();
         let p = if bdf {
             let qm1 = q_nm1.as_ref().unwrap();
