@@ -24,12 +24,14 @@
 //! exact directional derivatives come from hyper-dual numbers (three
 //! nilpotent units) on the same residual code.
 
+mod common;
+
+use common::{ParamKernel, Toy};
 use faer::c64;
-use faer::sparse::SymbolicSparseColMat;
 use std::ops::{Add, Mul, Sub};
-use velum::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
+use velum::assembly::{Assembled, Want};
 use velum::physics::{ElemOut, Kernel};
-use velum::solvers::continuation::{ContinuationSettings, Parametric};
+use velum::solvers::continuation::ContinuationSettings;
 use velum::solvers::eigen::{tracked_pair, EigenSettings};
 use velum::solvers::newton::NewtonSettings;
 use velum::solvers::normal_form::{directional_derivatives, hopf_normal_form, Criticality, Dir, HopfPoint, NormalFormSettings};
@@ -186,33 +188,15 @@ impl Kernel for Hopf {
     }
 }
 
-struct Sys {
-    k: Hopf,
-    asm: Assembler,
-    off: Offsets,
-}
+/// The Hopf kernel on its three dofs, through the shared toy system.
+type Sys = Toy<Hopf>;
 
-impl System for Sys {
-    fn n_dofs(&self) -> usize {
-        self.asm.n()
+impl ParamKernel for Hopf {
+    fn p(&self) -> f64 {
+        self.p
     }
-    fn pattern(&self) -> &SymbolicSparseColMat<usize> {
-        self.asm.pattern()
-    }
-    fn assemble(&self, _t: f64, q: &[f64], qd: &[f64], w: Want, out: &mut Assembled) -> velum::Result<()> {
-        self.asm.assemble(&[&self.k], &self.off, q, qd, w, out)
-    }
-    fn algebraic(&self) -> &[bool] {
-        self.asm.map.algebraic()
-    }
-}
-
-impl Parametric for Sys {
-    fn parameter(&self) -> f64 {
-        self.k.p
-    }
-    fn set_parameter(&mut self, p: f64) {
-        self.k.p = p;
+    fn set_p(&mut self, p: f64) {
+        self.p = p;
     }
 }
 
@@ -227,10 +211,7 @@ fn hopf(re_c1: f64, p: f64) -> Hopf {
 }
 
 fn system(h: Hopf) -> Sys {
-    let map = DofMapBuilder::new(3).build().unwrap();
-    let asm = Assembler::new(map, vec![BlockConn { n_local: 3, raw: vec![0, 1, 2] }]).unwrap();
-    let off = Offsets::from_map(&asm.map);
-    Sys { k: h, asm, off }
+    Toy::new(h, 3)
 }
 
 /// The eigenvector of +i omega in q-space: (P v_s, dphi v_s), v_s = (1, -i)/2.
