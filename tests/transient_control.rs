@@ -226,3 +226,49 @@ fn a_killed_run_resumes_to_the_same_trace_bit_for_bit() {
         let _ = std::fs::remove_dir_all(d);
     }
 }
+
+#[test]
+fn sigterm_stops_a_run_with_its_trace_and_a_checkpoint_and_resume_finishes_it() {
+    let sets = [
+        "--set",
+        "mesh.level=1",
+        "--set",
+        "fsi.start=base_eigenvector",
+        "--set",
+        "time.dt=0.05",
+        "--set",
+        "time.steps=400",
+        "--set",
+        "time.checkpoint_every=10",
+    ];
+    let d = tmp("term");
+    let child = velum()
+        .args(["run", "cases/fsi_beam1d.toml", "--quiet", "--out"])
+        .arg(&d)
+        .args(sets)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while !d.join("checkpoint.json").exists() && t0.elapsed().as_secs() < 120 {
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let st = Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap();
+    assert!(st.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(143), "{}", String::from_utf8_lossy(&out.stderr));
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["interrupted"], "SIGTERM");
+    let done = s["results"]["run"]["steps_done"].as_u64().unwrap();
+    assert!(done < 400, "the run ended before the signal");
+    assert!(d.join("trace.csv").exists());
+    let ck: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("checkpoint.json")).unwrap()).unwrap();
+    assert_eq!(ck["header"]["step"].as_u64(), Some(done), "the checkpoint is of the last finished step");
+    let out = velum().args(["run", "cases/fsi_beam1d.toml", "--quiet", "--resume", "--out"]).arg(&d).args(sets).output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(d.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["results"]["run"]["resumed_from_step"].as_u64(), Some(done));
+    assert_eq!(s["results"]["run"]["steps_done"].as_u64(), Some(400));
+    let _ = std::fs::remove_dir_all(&d);
+}
