@@ -485,3 +485,48 @@ fn beam_transients_near_the_onset_follow_the_normal_form() {
     assert!(ends[0].1 < 0.8 * ends[0].0, "a start 15 % below the unstable cycle must decay: {:?}", ends[0]);
     assert!(ends[1].1 > 1.2 * ends[1].0, "a start 15 % above the unstable cycle must grow: {:?}", ends[1]);
 }
+
+/// `velum validate criticality` in a short mode: the onset, five transients
+/// (too short for the checks to pass), the files, and bad input.
+#[test]
+fn validate_criticality_writes_its_runs_checks_and_figure() {
+    let d = std::env::temp_dir().join(format!("velum-nf-{}-criticality", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    let velum = || std::process::Command::new(env!("CARGO_BIN_EXE_velum"));
+    let out = velum()
+        .args(["validate", "criticality", "cases/fsi_beam1d.toml", "--quiet", "--set", "mesh.level=0"])
+        .args(["--onset-periods", "8", "--cycle-periods", "4", "--steps-per-period", "40", "--out"])
+        .arg(&d)
+        .output()
+        .unwrap();
+    let line = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{line} {}", String::from_utf8_lossy(&out.stderr));
+    assert!(line.contains("Re_c = 18.6843") && line.contains("subcritical"), "{line}");
+    for f in ["summary.json", "criticality_runs.csv", "criticality_envelope.csv", "criticality_checks.csv", "criticality.png", "criticality.svg"] {
+        assert!(d.join(f).is_file(), "{f} missing");
+    }
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
+    let r = &s["results"];
+    assert!((r["re_c"].as_f64().unwrap() - 18.684333).abs() < 1e-5, "{}", r["re_c"]);
+    assert_eq!(r["normal_form"]["criticality"], "subcritical");
+    let runs = r["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 5);
+    // every run to its end; the cycle runs below Re_c (subcritical) at 1 % and 2 %
+    for x in runs {
+        assert_eq!(x["steps_done"], x["steps"], "{x}");
+    }
+    let re_c = r["re_c"].as_f64().unwrap();
+    assert!((runs[1]["re"].as_f64().unwrap() / re_c - 0.99).abs() < 1e-12 && (runs[3]["re"].as_f64().unwrap() / re_c - 0.98).abs() < 1e-12);
+    // the starts as multiples of the predicted unstable cycle sqrt(-k (Re - Re_c))
+    let k = r["normal_form"]["tip_amplitude_sq_per_re"].as_f64().unwrap();
+    let a_star = (k * (runs[1]["re"].as_f64().unwrap() - re_c)).sqrt();
+    assert!((runs[1]["start"].as_f64().unwrap() / a_star - 0.85).abs() < 1e-9);
+    assert_eq!(r["checks"].as_array().unwrap().len(), 7);
+    let _ = std::fs::remove_dir_all(&d);
+    // bad input: exit 2 naming the option's field
+    let out = velum().args(["validate", "criticality", "cases/fsi_beam1d.toml", "--quiet", "--delta", "0", "--out"]).arg(&d).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("criticality.delta") && !err.contains("panicked"), "{err}");
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -17,6 +17,13 @@
 //!
 //! attributed to A_k = a_k. [`line_against_a2`] fits g and omega against A^2
 //! by least squares over an amplitude range.
+//!
+//! A uniformly sampled trace is first filtered by y~_i = (y_{i-1} + 2 y_i + y_{i+1}) / 4,
+//! which removes the step-to-step (-1)^i jitter of an undamped scheme (the
+//! midpoint rule) exactly; at large amplitude that jitter puts extra extrema
+//! near each turning point. The filter scales a sampled cosine of frequency
+//! omega by cos^2(omega h / 2) (h the sample spacing; 0.17 % at 75 samples per
+//! period), which the amplitudes are divided by again.
 
 use serde::Serialize;
 
@@ -55,7 +62,15 @@ pub fn extrema(t: &[f64], y: &[f64]) -> Vec<(f64, f64)> {
 /// The envelope of (t, y) (module doc), half cycles before `t_min` skipped.
 pub fn envelope(t: &[f64], y: &[f64], t_min: f64) -> Vec<EnvelopePoint> {
     const K: usize = 4;
-    let ext = extrema(t, y);
+    let n = t.len().min(y.len());
+    let h = if n >= 3 { (t[n - 1] - t[0]) / (n - 1) as f64 } else { 0.0 };
+    let uniform = h > 0.0 && t[..n].windows(2).all(|w| ((w[1] - w[0]) - h).abs() <= 1e-6 * h);
+    let (ext, h) = if uniform {
+        let ys: Vec<f64> = (1..n - 1).map(|i| 0.25 * (y[i - 1] + 2.0 * y[i] + y[i + 1])).collect();
+        (extrema(&t[1..n - 1], &ys), h)
+    } else {
+        (extrema(&t[..n], &y[..n]), 0.0)
+    };
     let half: Vec<(f64, f64)> = (1..ext.len()).map(|k| (0.5 * (ext[k].0 + ext[k - 1].0), 0.5 * (ext[k].1 - ext[k - 1].1).abs())).collect();
     let mut out = Vec::new();
     for k in K..half.len().saturating_sub(K) {
@@ -65,12 +80,10 @@ pub fn envelope(t: &[f64], y: &[f64], t_min: f64) -> Vec<EnvelopePoint> {
         }
         // the extremum times around half cycle k: ext[k - K] .. ext[k + K]
         let span = ext[k + K].0 - ext[k - K].0;
-        out.push(EnvelopePoint {
-            t: half[k].0,
-            amplitude: half[k].1,
-            growth: (a1 / a0).ln() / (t1 - t0),
-            omega: std::f64::consts::PI * (2 * K) as f64 / span,
-        });
+        let omega = std::f64::consts::PI * (2 * K) as f64 / span;
+        // undo the filter's cos^2(omega h / 2) (h = 0: no filter)
+        let gain = (0.5 * omega * h).cos().powi(2);
+        out.push(EnvelopePoint { t: half[k].0, amplitude: half[k].1 / gain, growth: (a1 / a0).ln() / (t1 - t0), omega });
     }
     out
 }
@@ -131,10 +144,21 @@ mod tests {
             y.push(0.3 + a * phase.cos() + 0.2 * a * a * (2.0 * phase).cos());
             phase += (w0 + d * a * a) * dt;
         }
-        let env = envelope(&t, &y, 10.0);
-        let (g, w) = line_against_a2(&env, 0.01, 0.08).unwrap();
-        assert!((g.intercept - sigma).abs() < 2e-4, "{g:?}");
-        assert!((g.slope / c - 1.0).abs() < 0.03, "{g:?}");
-        assert!((w.intercept - w0).abs() < 2e-3 && (w.slope / d - 1.0).abs() < 0.05, "{w:?}");
+        let check = |y: &[f64]| {
+            let env = envelope(&t, y, 10.0);
+            let (g, w) = line_against_a2(&env, 0.01, 0.08).unwrap();
+            assert!((g.intercept - sigma).abs() < 2e-4, "{g:?}");
+            assert!((g.slope / c - 1.0).abs() < 0.03, "{g:?}");
+            assert!((w.intercept - w0).abs() < 2e-3 && (w.slope / d - 1.0).abs() < 0.05, "{w:?}");
+            // the amplitude itself, with the filter's gain undone
+            let p = env[env.len() / 2];
+            assert!((p.amplitude / amp(p.t) - 1.0).abs() < 2e-3, "{} against {}", p.amplitude, amp(p.t));
+            env.len()
+        };
+        let clean = check(&y);
+        // the midpoint rule's step-to-step jitter: many more extrema without the filter
+        let jittered: Vec<f64> = y.iter().enumerate().map(|(i, v)| v + if i % 2 == 0 { 2e-5 } else { -2e-5 }).collect();
+        assert!(extrema(&t, &jittered).len() > 2 * extrema(&t, &y).len());
+        assert_eq!(check(&jittered), clean);
     }
 }

@@ -122,6 +122,8 @@ pub enum Command {
         /// Periods per transient (cross-validation)
         #[arg(long, default_value_t = 8.0)]
         periods: f64,
+        #[command(flatten)]
+        criticality: CriticalityArgs,
     },
     /// Speed and accuracy benchmark
     Bench {
@@ -155,6 +157,26 @@ pub enum Command {
     },
 }
 
+/// The options of `velum validate criticality` (defaults: `studies::criticality::CriticalitySettings`).
+#[derive(Debug, Clone, clap::Args)]
+pub struct CriticalityArgs {
+    /// criticality: |Re - Re_c| / Re_c of the closest cycle runs (the others at twice it) [default 0.01]
+    #[arg(long)]
+    pub delta: Option<f64>,
+    /// criticality: starts of the cycle runs as multiples of the predicted cycle amplitude [default 0.85,1.15]
+    #[arg(long, value_delimiter = ',')]
+    pub factors: Option<Vec<f64>>,
+    /// criticality: periods of each cycle run [default 100]
+    #[arg(long)]
+    pub cycle_periods: Option<f64>,
+    /// criticality: periods of the run at Re_c [default 200]
+    #[arg(long)]
+    pub onset_periods: Option<f64>,
+    /// criticality: time steps per period [default 75]
+    #[arg(long)]
+    pub steps_per_period: Option<f64>,
+}
+
 /// The validation studies of `velum validate`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Study {
@@ -164,6 +186,8 @@ pub enum Study {
     CrossValidation,
     /// Turek-Hron: the steady quantities (or the flutter eigenvalue) per mesh level (--levels)
     TurekHronConvergence,
+    /// soft or hard flutter: transients near the onset against its Hopf normal form
+    Criticality,
 }
 
 impl Study {
@@ -173,6 +197,7 @@ impl Study {
             Study::OnsetConvergence => "onset-convergence",
             Study::CrossValidation => "cross-validation",
             Study::TurekHronConvergence => "turek-hron-convergence",
+            Study::Criticality => "criticality",
         }
     }
 }

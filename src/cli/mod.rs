@@ -262,8 +262,8 @@ fn dispatch_inner(cli: Cli) -> Result<i32> {
         Command::CheckJacobian { args, eps, tol, perturb } => check::run(&Job::claimed(&args, "check-jacobian")?, &eps, tol, perturb),
         Command::Plot { figure, out, quiet, level, set } => plot::run(&figure, &out, quiet, level, &set).map(|_| 0),
         Command::Boundary(a) => boundary::run(&a),
-        Command::Validate { study, args, levels, re_values, periods } => {
-            validate::run(study, &args, &levels, &re_values, periods).map(|_| 0)
+        Command::Validate { study, args, levels, re_values, periods, criticality } => {
+            validate::run(study, &args, &levels, &re_values, periods, &criticality).map(|_| 0)
         }
         Command::Bench { quick, out, quiet, speed_accuracy, peer, levels, transient_levels, models, parts } => {
             bench::run(quick, &out, quiet, speed_accuracy, peer, levels, transient_levels, models, parts).map(|_| 0)

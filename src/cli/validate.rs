@@ -1,11 +1,12 @@
 //! `velum validate <study> <case>`: the heavy validation studies of the onset.
 
-use super::args::Study;
+use super::args::{CriticalityArgs, Study};
 use super::{CaseArgs, Job};
 use crate::error::Result;
 use crate::figures::fsi::cross_validation_figure;
 use crate::io::Progress;
 use crate::models::fsi::Fsi;
+use crate::studies::criticality::{criticality_check, CriticalitySettings};
 use crate::studies::validation::{cross_validation, onset_convergence, ONSET_CHANGE_TOL};
 use serde::Serialize;
 use std::time::Instant;
@@ -41,14 +42,66 @@ struct LevelRow {
     seconds: f64,
 }
 
-pub fn run(study: Study, args: &CaseArgs, levels: &[u32], re_values: &[f64], periods: f64) -> Result<()> {
+/// One row of criticality_runs.csv.
+#[derive(Serialize)]
+struct CriticalityCsvRow {
+    role: &'static str,
+    re: f64,
+    start: f64,
+    dt: f64,
+    steps_done: usize,
+    first_amplitude: Option<f64>,
+    last_amplitude: Option<f64>,
+    outcome: &'static str,
+    growth_intercept: Option<f64>,
+    growth_slope: Option<f64>,
+    omega_intercept: Option<f64>,
+    omega_slope: Option<f64>,
+    seconds: f64,
+}
+
+/// One row of criticality_envelope.csv.
+#[derive(Serialize)]
+struct EnvelopeCsvRow {
+    run: usize,
+    re: f64,
+    t: f64,
+    amplitude: f64,
+    growth: f64,
+    omega: f64,
+}
+
+fn criticality_settings(a: &CriticalityArgs) -> CriticalitySettings {
+    let mut s = CriticalitySettings::default();
+    if let Some(x) = a.delta {
+        s.delta = x;
+    }
+    if let Some(x) = &a.factors {
+        s.factors = x.clone();
+    }
+    if let Some(x) = a.cycle_periods {
+        s.cycle_periods = x;
+    }
+    if let Some(x) = a.onset_periods {
+        s.onset_periods = x;
+    }
+    if let Some(x) = a.steps_per_period {
+        s.steps_per_period = x;
+    }
+    s
+}
+
+pub fn run(study: Study, args: &CaseArgs, levels: &[u32], re_values: &[f64], periods: f64, crit: &CriticalityArgs) -> Result<()> {
     let mut job = Job::new(args, &format!("validate-{}", study.name()))?;
     if job.args.out.is_none() {
         job.out = std::path::PathBuf::from("out").join(job.case.name()).join(format!("validate-{}", study.name()));
     }
     job.claim()?;
-    if study != Study::TurekHronConvergence {
-        job.preflight("validate", levels)?;
+    match study {
+        Study::TurekHronConvergence => {}
+        // at the case's level
+        Study::Criticality => job.preflight("validate", &[])?,
+        _ => job.preflight("validate", levels)?,
     }
     let t0 = Instant::now();
     let name = job.case.name().to_string();
@@ -95,6 +148,63 @@ pub fn run(study: Study, args: &CaseArgs, levels: &[u32], re_values: &[f64], per
                 Some(w) => println!("UNCONVERGED: {w}"),
                 None => println!("mesh-converged: finest level-to-level change below {:.0} %", 100.0 * ONSET_CHANGE_TOL),
             }
+        }
+        Study::Criticality => {
+            let r = criticality_check(&args.case, &args.set, &criticality_settings(crit), &job.progress)?;
+            job.progress.finish();
+            let dir = job.dir()?;
+            let rows: Vec<CriticalityCsvRow> = r
+                .runs
+                .iter()
+                .map(|x| CriticalityCsvRow {
+                    role: x.role,
+                    re: x.re,
+                    start: x.start,
+                    dt: x.dt,
+                    steps_done: x.steps_done,
+                    first_amplitude: x.first_amplitude,
+                    last_amplitude: x.last_amplitude,
+                    outcome: x.outcome,
+                    growth_intercept: x.growth_line.map(|l| l.intercept),
+                    growth_slope: x.growth_line.map(|l| l.slope),
+                    omega_intercept: x.omega_line.map(|l| l.intercept),
+                    omega_slope: x.omega_line.map(|l| l.slope),
+                    seconds: x.seconds,
+                })
+                .collect();
+            dir.write_records("criticality_runs.csv", &rows)?;
+            let env: Vec<EnvelopeCsvRow> = r
+                .runs
+                .iter()
+                .enumerate()
+                .flat_map(|(i, x)| {
+                    x.envelope.iter().map(move |p| EnvelopeCsvRow { run: i + 1, re: x.re, t: p.t, amplitude: p.amplitude, growth: p.growth, omega: p.omega })
+                })
+                .collect();
+            dir.write_records("criticality_envelope.csv", &env)?;
+            dir.write_records("criticality_checks.csv", &r.checks)?;
+            crate::figures::criticality::criticality_figure(&r, &dir.file("criticality.png"), &name)?;
+            dir.write_json(
+                "summary.json",
+                &job.summary(&command, info, Seconds { total_seconds: t0.elapsed().as_secs_f64() }, vec![], &r),
+            )?;
+            if !args.quiet {
+                for c in &r.checks {
+                    println!(
+                        "{:<4} {}: measured {:?}, predicted {:.5}, relative error {:?} (tolerance {})",
+                        if c.pass { "ok" } else { "FAIL" },
+                        c.name,
+                        c.measured,
+                        c.predicted,
+                        c.relative_error,
+                        c.tolerance
+                    );
+                }
+            }
+            println!(
+                "Re_c = {:.6} (level {:?}, {} unknowns), c1_tip = {:.4}{:+.4}i: {}",
+                r.re_c, r.level, r.unknowns, r.normal_form.c1_tip[0], r.normal_form.c1_tip[1], r.verdict
+            );
         }
         Study::CrossValidation => {
             let r = cross_validation(&args.case, &args.set, re_values, periods, &job.progress)?;

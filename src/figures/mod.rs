@@ -6,6 +6,7 @@
 pub mod beam;
 pub mod boundary;
 pub mod channel;
+pub mod criticality;
 pub mod fsi;
 pub mod fsi_transient;
 pub mod solid;

@@ -21,6 +21,7 @@
 //! | Jacobian check | all | [`check::check_case`] |
 //! | mesh convergence of the onset | fsi | [`validation::onset_convergence`] |
 //! | transients against eigenvalues | fsi | [`validation::cross_validation`] |
+//! | transients against the Hopf normal form | fsi | [`criticality::criticality_check`] |
 //! | stability boundary | fsi | [`boundary::boundary`] (Re_c against any parameter, by continuation) |
 //! | steady, eigen, onset, transient, convergence | turek_hron | [`turek_hron::steady`], [`turek_hron::eigen`], [`turek_hron::track`], [`turek_hron::run`], [`turek_hron::convergence`] |
 //!
@@ -37,6 +38,7 @@
 pub mod boundary;
 pub mod channel;
 pub mod check;
+pub mod criticality;
 pub mod fsi;
 pub mod invacuo;
 mod kinds;
