@@ -502,7 +502,9 @@ fn validate_criticality_writes_its_runs_checks_and_figure() {
     let line = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(0), "{line} {}", String::from_utf8_lossy(&out.stderr));
     assert!(line.contains("Re_c = 18.6843") && line.contains("subcritical"), "{line}");
-    for f in ["summary.json", "criticality_runs.csv", "criticality_envelope.csv", "criticality_checks.csv", "criticality.png", "criticality.svg"] {
+    for f in
+        ["summary.json", "criticality_runs.csv", "criticality_envelope.csv", "criticality_checks.csv", "criticality.png", "criticality.svg"]
+    {
         assert!(d.join(f).is_file(), "{f} missing");
     }
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap();
@@ -521,10 +523,11 @@ fn validate_criticality_writes_its_runs_checks_and_figure() {
     let k = r["normal_form"]["tip_amplitude_sq_per_re"].as_f64().unwrap();
     let a_star = (k * (runs[1]["re"].as_f64().unwrap() - re_c)).sqrt();
     assert!((runs[1]["start"].as_f64().unwrap() / a_star - 0.85).abs() < 1e-9);
-    assert_eq!(r["checks"].as_array().unwrap().len(), 7);
+    assert_eq!(r["checks"].as_array().unwrap().len(), 8);
     let _ = std::fs::remove_dir_all(&d);
     // bad input: exit 2 naming the option's field
-    let out = velum().args(["validate", "criticality", "cases/fsi_beam1d.toml", "--quiet", "--delta", "0", "--out"]).arg(&d).output().unwrap();
+    let out =
+        velum().args(["validate", "criticality", "cases/fsi_beam1d.toml", "--quiet", "--delta", "0", "--out"]).arg(&d).output().unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("criticality.delta") && !err.contains("panicked"), "{err}");

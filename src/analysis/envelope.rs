@@ -59,7 +59,7 @@ pub fn extrema(t: &[f64], y: &[f64]) -> Vec<(f64, f64)> {
     out
 }
 
-/// The envelope of (t, y) (module doc), half cycles before `t_min` skipped.
+/// The envelope of (t, y) (module doc); samples whose 2K half cycles begin before `t_min` are skipped.
 pub fn envelope(t: &[f64], y: &[f64], t_min: f64) -> Vec<EnvelopePoint> {
     const K: usize = 4;
     let n = t.len().min(y.len());
@@ -75,7 +75,8 @@ pub fn envelope(t: &[f64], y: &[f64], t_min: f64) -> Vec<EnvelopePoint> {
     let mut out = Vec::new();
     for k in K..half.len().saturating_sub(K) {
         let ((t0, a0), (t1, a1)) = (half[k - K], half[k + K]);
-        if half[k].0 < t_min || !(a0 > 0.0 && a1 > 0.0) || t1 <= t0 {
+        // the whole window after t_min (a start-up transient must not enter the first samples)
+        if t0 < t_min || !(a0 > 0.0 && a1 > 0.0) || t1 <= t0 {
             continue;
         }
         // the extremum times around half cycle k: ext[k - K] .. ext[k + K]

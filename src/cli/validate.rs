@@ -178,7 +178,14 @@ pub fn run(study: Study, args: &CaseArgs, levels: &[u32], re_values: &[f64], per
                 .iter()
                 .enumerate()
                 .flat_map(|(i, x)| {
-                    x.envelope.iter().map(move |p| EnvelopeCsvRow { run: i + 1, re: x.re, t: p.t, amplitude: p.amplitude, growth: p.growth, omega: p.omega })
+                    x.envelope.iter().map(move |p| EnvelopeCsvRow {
+                        run: i + 1,
+                        re: x.re,
+                        t: p.t,
+                        amplitude: p.amplitude,
+                        growth: p.growth,
+                        omega: p.omega,
+                    })
                 })
                 .collect();
             dir.write_records("criticality_envelope.csv", &env)?;
@@ -192,7 +199,11 @@ pub fn run(study: Study, args: &CaseArgs, levels: &[u32], re_values: &[f64], per
                 for c in &r.checks {
                     println!(
                         "{:<4} {}: measured {:?}, predicted {:.5}, relative error {:?} (tolerance {})",
-                        if c.pass { "ok" } else { "FAIL" },
+                        match (c.pass, c.required) {
+                            (true, _) => "ok",
+                            (false, true) => "FAIL",
+                            (false, false) => "off",
+                        },
                         c.name,
                         c.measured,
                         c.predicted,

@@ -47,7 +47,11 @@ pub fn criticality_figure(r: &CriticalityCheck, path: &Path, name: &str) -> Resu
         r.cycles.iter().filter_map(|c| c.amplitude_measured.map(|a| (c.re, a))).collect(),
         4,
     ));
-    let mut a1 = Axes::new(&format!("{}: {} onset, tip amplitude against Re", name, r.normal_form.criticality.as_str()), "Re", "A (tip amplitude / H)");
+    let mut a1 = Axes::new(
+        &format!("{}: {} onset, tip amplitude against Re", name, r.normal_form.criticality.as_str()),
+        "Re",
+        "A (tip amplitude / H)",
+    );
     a1.xrange = Some((lo, hi));
     // the right panel: one colour per Re
     let mut res: Vec<f64> = Vec::new();

@@ -28,8 +28,12 @@
 //!    A_m^2 / (Re_b - Re_c) within 10 % of k at the closest Re_b.
 //!
 //! Each check carries its measured and predicted value, relative error,
-//! tolerance and verdict; a near-degenerate normal form (the cubic not
-//! decisive) is refused before any transient is run.
+//! tolerance and verdict; the verdict counts those at Re_c and at the closest
+//! cycle point (the criteria); the runs at 2 delta show how far the
+//! cubic truncation reaches (quintic terms grow like A^4), and
+//! k_0 = 2 k(delta) - k(2 delta), the measured k extrapolated to the onset,
+//! removes the O(Re - Re_c) change of the coefficients. A near-degenerate
+//! normal form (the cubic not decisive) is refused before any transient is run.
 
 use crate::analysis::envelope::{envelope, line_against_a2, EnvelopePoint, Line};
 use crate::case::{Case, FsiStart};
@@ -91,7 +95,7 @@ impl CriticalitySettings {
             ("steps_per_period", self.steps_per_period),
         ] {
             if !pos(x) {
-                return Err(VelumError::case(&format!("criticality.{name}"), format!("must be positive and finite, got {x}")));
+                return Err(VelumError::case(format!("criticality.{name}"), format!("must be positive and finite, got {x}")));
             }
         }
         if !(self.skip_periods.is_finite() && self.skip_periods >= 0.0) {
@@ -135,6 +139,9 @@ pub struct CriticalityCheckRow {
     pub relative_error: Option<f64>,
     pub tolerance: f64,
     pub pass: bool,
+    /// Part of the verdict (the checks at Re_c and at the closest cycle point); the others
+    /// (at 2 delta) show how far the cubic normal form reaches.
+    pub required: bool,
 }
 
 /// The cycle measured at one Re_b from the union of its runs' envelopes.
@@ -173,7 +180,7 @@ pub struct CriticalityCheck {
 fn check(name: String, measured: Option<f64>, predicted: f64, tolerance: f64) -> CriticalityCheckRow {
     let relative_error = measured.map(|m| (m - predicted) / predicted.abs().max(1e-300));
     let pass = relative_error.is_some_and(|e| e.abs() <= tolerance);
-    CriticalityCheckRow { name, measured, predicted, relative_error, tolerance, pass }
+    CriticalityCheckRow { name, measured, predicted, relative_error, tolerance, pass, required: true }
 }
 
 /// The transient of one run and its envelope.
@@ -248,11 +255,15 @@ pub fn criticality_check(
     let level = case.mesh.level;
     let mut m = crate::models::fsi::Fsi::from_case(&case)?;
     let tr = track_fsi(&mut m, &case, &Prefixed::new(progress, "onset: "))?;
-    let onset = tr.track.onset.as_ref().ok_or_else(|| {
-        VelumError::solver("criticality", format!("no onset in the case's sweep on level {level:?}: nothing to check"))
-    })?;
+    let onset =
+        tr.track.onset.as_ref().ok_or_else(|| {
+            VelumError::solver("criticality", format!("no onset in the case's sweep on level {level:?}: nothing to check"))
+        })?;
     let (re_c, omega_c) = (onset.p_c, onset.omega_c.abs());
-    let nf = tr.criticality.clone().ok_or_else(|| VelumError::solver("criticality", "the normal form at the onset failed (see the track warnings)"))?;
+    let nf = tr
+        .criticality
+        .clone()
+        .ok_or_else(|| VelumError::solver("criticality", "the normal form at the onset failed (see the track warnings)"))?;
     let k = match (nf.criticality, nf.tip_amplitude_sq_per_re) {
         (Criticality::Supercritical | Criticality::Subcritical, Some(k)) if k.is_finite() && k != 0.0 => k,
         _ => {
@@ -302,12 +313,14 @@ pub fn criticality_check(
         relative_error: g0.map(|g| g / (c1r.abs() * a2).max(1e-300)),
         tolerance: 0.10,
         pass: g0.is_some_and(|g| g.abs() <= 0.10 * c1r.abs() * a2),
+        required: true,
     });
     runs.push(r0);
     // 2. where the cycle exists
     let mut cycles = Vec::new();
     let mut i_run = 1;
-    for &d in &deltas {
+    for (i_d, &d) in deltas.iter().enumerate() {
+        let required = i_d == 0;
         let re_b = re_c + k.signum() * d * re_c;
         let sigma = nf.alpha[0] * (re_b - re_c);
         let a_star = (k * (re_b - re_c)).sqrt();
@@ -340,16 +353,13 @@ pub fn criticality_check(
             }
         }) && here.iter().all(|r| r.stopped_early.is_none());
         let name_b = format!("{:+.1} %", 100.0 * (re_b - re_c) / re_c);
-        if super_ {
-            checks.push(check(
-                format!("A_sat^2 / (Re - Re_c) at Re_c {name_b} (k)"),
-                a_m.map(|a| a * a / (re_b - re_c)),
-                k,
-                0.10,
-            ));
+        let mut c = if super_ {
+            check(format!("A_sat^2 / (Re - Re_c) at Re_c {name_b} (k)"), a_m.map(|a| a * a / (re_b - re_c)), k, 0.10)
         } else {
-            checks.push(check(format!("unstable cycle amplitude at Re_c {name_b}"), a_m, a_star, 0.15));
-        }
+            check(format!("unstable cycle amplitude at Re_c {name_b}"), a_m, a_star, 0.15)
+        };
+        c.required = required;
+        checks.push(c);
         checks.push(CriticalityCheckRow {
             name: format!(
                 "{} at Re_c {name_b}",
@@ -360,6 +370,7 @@ pub fn criticality_check(
             relative_error: None,
             tolerance: 0.0,
             pass: behaviour,
+            required,
         });
         cycles.push(CycleAt {
             re: re_b,
@@ -372,14 +383,32 @@ pub fn criticality_check(
         });
         runs.extend(here);
     }
-    let all_pass = checks.iter().all(|c| c.pass);
-    let failed: Vec<&str> = checks.iter().filter(|c| !c.pass).map(|c| c.name.as_str()).collect();
+    // k measured at d and 2 d, linearly extrapolated to the onset (k depends on Re at O(Re - Re_c))
+    let k_of = |c: &CycleAt| c.amplitude_measured.map(|a| a * a / (c.re - re_c));
+    if let [c1, c2] = &cycles[..] {
+        let k0 = k_of(c1).zip(k_of(c2)).map(|(a, b)| 2.0 * a - b);
+        let mut c = check("A^2 / (Re - Re_c) of the cycle extrapolated to Re_c from both points (k)".into(), k0, k, 0.10);
+        c.required = false;
+        checks.push(c);
+    }
+    let req: Vec<&CriticalityCheckRow> = checks.iter().filter(|c| c.required).collect();
+    let all_pass = req.iter().all(|c| c.pass);
+    let failed: Vec<&str> = req.iter().filter(|c| !c.pass).map(|c| c.name.as_str()).collect();
+    let further: Vec<String> = checks
+        .iter()
+        .filter(|c| !c.required)
+        .map(|c| match c.relative_error {
+            Some(e) => format!("{} {:+.1} %", c.name, 100.0 * e),
+            None => format!("{}: {}", c.name, if c.pass { "yes" } else { "no" }),
+        })
+        .collect();
     let verdict = format!(
-        "{}: {} of {} checks pass{}",
+        "{}: {} of {} checks pass{}; beyond the closest point (how far the cubic normal form reaches): {}",
         nf.criticality.as_str(),
-        checks.len() - failed.len(),
-        checks.len(),
-        if failed.is_empty() { String::new() } else { format!(" (failed: {})", failed.join("; ")) }
+        req.len() - failed.len(),
+        req.len(),
+        if failed.is_empty() { String::new() } else { format!(" (failed: {})", failed.join("; ")) },
+        further.join(", ")
     );
     Ok(CriticalityCheck {
         level,

@@ -714,6 +714,35 @@ pub struct ThOnset {
     pub method: &'static str,
 }
 
+/// The Hopf normal form of a Turek-Hron onset mapped to the transverse
+/// displacement of point A: with v_A the uy(A) component of the right
+/// eigenvector `nf.v` (in D, ||v||_W = 1) the amplitude of uy(A) is
+/// A = 2 |v_A| |z| D, so dA/dt = A (Re alpha (U - U_c) + Re c1_A A^2) with
+/// c1_A = c1 / (4 |v_A|^2 D^2) (A in m, time in the model's units D/U), and
+/// the cycle has A^2 = -Re alpha (U - U_c) / Re c1_A.
+#[derive(Debug, Clone, Serialize)]
+pub struct PointANormalForm {
+    /// uy(A) of v (units of D), for the eigenvalue +i omega.
+    pub v_a: [f64; 2],
+    /// c1 for the amplitude of uy(A) in m.
+    pub c1_a: [f64; 2],
+    /// A^2 / (U - U_c) of the cycle [m^2 per m/s] (positive: past the onset).
+    pub amplitude_sq_per_u: Option<f64>,
+}
+
+impl PointANormalForm {
+    /// From the normal form and uy(A) of its normalised eigenvector `nf.v`.
+    pub fn of(nf: &crate::solvers::normal_form::NormalForm, v_a: c64) -> Option<Self> {
+        let s = 4.0 * v_a.norm_sqr() * LENGTH_SCALE * LENGTH_SCALE;
+        if !(s > 0.0 && s.is_finite()) {
+            return None;
+        }
+        let c1_a = [nf.c1[0] / s, nf.c1[1] / s];
+        let amplitude_sq_per_u = nf.z_sq_per_p.map(|_| ()).and(nf.alpha).map(|a| -a[0] / c1_a[0]);
+        Some(PointANormalForm { v_a: [v_a.re, v_a.im], c1_a, amplitude_sq_per_u })
+    }
+}
+
 /// `velum track` of a Turek-Hron FSI case.
 #[derive(Debug, Clone, Serialize)]
 pub struct TrackStudy {
@@ -733,6 +762,8 @@ pub struct TrackStudy {
     /// The Hopf normal form at the onset (`solvers::normal_form`: c1 for ||v||_W = 1 with the
     /// structure weights, w^H M v = 1; time in the model's units, alpha = dlambda/dU).
     pub normal_form: Option<crate::solvers::normal_form::NormalForm>,
+    /// The normal form mapped to the transverse displacement of point A ([`PointANormalForm`]).
+    pub point_a: Option<PointANormalForm>,
     pub warnings: Vec<String>,
     pub linear_scope: LinearScope,
     pub total_seconds: f64,
@@ -836,7 +867,7 @@ pub fn track(case: &Case, progress: &dyn Progress) -> Result<(TurekHronFsi, Trac
     let res = track_branches(&mut m, &mut q, &us, &init, &w, &st, |msg| progress.message(msg))?;
     let mut warnings = res.warnings.clone();
     // the direct refinement: Newton on sigma(U) = 0 from the sweep's bracket
-    let (mut onset, mut newton, mut normal_form) = (None, None, None);
+    let (mut onset, mut newton, mut normal_form, mut point_a) = (None, None, None, None);
     if let Some(o) = &res.onset {
         let b = &res.branches[o.branch];
         // the sweep points on either side of the sign change (points are sorted by U)
@@ -889,7 +920,10 @@ pub fn track(case: &Case, progress: &dyn Progress) -> Result<(TurekHronFsi, Trac
                     };
                     let nst = crate::solvers::normal_form::NormalFormSettings { lu: ns.lu, ..Default::default() };
                     match crate::solvers::normal_form::hopf_normal_form(&m, &pt, &nst) {
-                        Ok(nf) => normal_form = Some(nf),
+                        Ok(nf) => {
+                            point_a = PointANormalForm::of(&nf, m.point_a_perturbation(&nf.v)[1]);
+                            normal_form = Some(nf)
+                        }
                         Err(e) => warnings.push(format!("normal form at the onset failed: {e}")),
                     }
                 }
@@ -928,6 +962,7 @@ pub fn track(case: &Case, progress: &dyn Progress) -> Result<(TurekHronFsi, Trac
         onset,
         onset_newton: newton,
         normal_form,
+        point_a,
         warnings,
         linear_scope: linear_scope(),
         total_seconds: t0.elapsed().as_secs_f64(),
