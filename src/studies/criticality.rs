@@ -18,7 +18,8 @@
 //!
 //! 1. at Re_c from 0.4 A_ref (A_ref = sqrt(|k| delta Re_c)): the envelope's
 //!    d ln A/dt against A^2 ([`crate::analysis::envelope`]) is a line through
-//!    0 with slope Re c1_tip, and omega against A^2 has slope Im c1_tip;
+//!    0 with slope Re c1_tip, and omega against A^2 has slope Im c1_tip
+//!    (its error measured against |c1_tip|, since Im c1_tip may be small);
 //! 2. at Re_b = Re_c + sign(k) d Re_c for d in {delta, 2 delta}, where the
 //!    cycle exists, from f A_*(Re_b) for each f of `factors` (below and above
 //!    the cycle): the union of the envelopes at Re_b gives the line
@@ -302,7 +303,18 @@ pub fn criticality_check(
         r0.growth_line.map(|l| (l.intercept, l.slope))
     ));
     checks.push(check("d ln A/dt against A^2 at Re_c: slope (Re c1_tip)".into(), r0.growth_line.map(|l| l.slope), c1r, 0.10));
-    checks.push(check("omega against A^2 at Re_c: slope (Im c1_tip)".into(), r0.omega_line.map(|l| l.slope), c1i, 0.10));
+    // relative to |c1_tip|: Im c1_tip can be small beside Re c1_tip (the 2-d plate: 0.027 against 0.44)
+    let c1n = c1r.hypot(c1i);
+    let ws = r0.omega_line.map(|l| l.slope);
+    checks.push(CriticalityCheckRow {
+        name: "omega against A^2 at Re_c: slope (Im c1_tip; error relative to |c1_tip|)".into(),
+        measured: ws,
+        predicted: c1i,
+        relative_error: ws.map(|w| (w - c1i) / c1n),
+        tolerance: 0.10,
+        pass: ws.is_some_and(|w| (w - c1i).abs() <= 0.10 * c1n),
+        required: true,
+    });
     // the growth at A -> 0 vanishes at Re_c: against the cubic term at the run's amplitudes
     let a2 = r0.first_amplitude.unwrap_or(0.0).powi(2);
     let g0 = r0.growth_line.map(|l| l.intercept);
