@@ -123,6 +123,9 @@ pub struct CriticalityRun {
     pub last_amplitude: Option<f64>,
     /// "grows" or "decays" (last against first amplitude).
     pub outcome: &'static str,
+    /// Whether `outcome` holds: a run to its end, or one that stopped early after its
+    /// envelope had spanned 10 periods and changed by 5 %.
+    pub decided: bool,
     /// d ln A/dt = intercept + slope A^2 and omega = intercept + slope A^2 over this run's envelope.
     pub growth_line: Option<Line>,
     pub omega_line: Option<Line>,
@@ -194,7 +197,7 @@ fn transient(
     start: f64,
     dt: f64,
     steps: usize,
-    skip: f64,
+    (skip, period): (f64, f64),
     progress: &dyn Progress,
 ) -> Result<CriticalityRun> {
     let t0 = Instant::now();
@@ -214,11 +217,21 @@ fn transient(
     if let Some(signal) = r.interrupted {
         return Err(VelumError::Interrupted { signal, detail: format!("during the {}", label.trim_end_matches(": ")) });
     }
-    let t: Vec<f64> = r.trace.rows.iter().map(|x| x.t).collect();
-    let y: Vec<f64> = r.trace.rows.iter().map(|x| x.tip_y).collect();
+    // a run that stopped early (the step failed at large amplitude) keeps its trace up to
+    // two periods before the failure, where the last steps can no longer disturb the envelope
+    let t_keep = match r.stopped_early {
+        Some(_) => r.trace.rows.last().map(|x| x.t - 2.0 * period).unwrap_or(0.0),
+        None => f64::INFINITY,
+    };
+    let rows: Vec<_> = r.trace.rows.iter().filter(|x| x.t <= t_keep).collect();
+    let t: Vec<f64> = rows.iter().map(|x| x.t).collect();
+    let y: Vec<f64> = rows.iter().map(|x| x.tip_y).collect();
     let env = envelope(&t, &y, skip);
     let (first, last) = (env.first().map(|p| p.amplitude), env.last().map(|p| p.amplitude));
     let lines = line_against_a2(&env, 0.0, f64::INFINITY);
+    // the fate is known when the envelope spans 10 periods and A changed by 5 % over it
+    let span = env.last().zip(env.first()).map(|(b, a)| b.t - a.t).unwrap_or(0.0);
+    let decided = span >= 10.0 * period && first.zip(last).is_some_and(|(a, b)| (b / a - 1.0).abs() >= 0.05);
     Ok(CriticalityRun {
         role,
         re,
@@ -233,6 +246,7 @@ fn transient(
             (Some(a), Some(b)) if b > a => "grows",
             _ => "decays",
         },
+        decided: r.stopped_early.is_none() || decided,
         growth_line: lines.map(|l| l.0),
         omega_line: lines.map(|l| l.1),
         envelope: env,
@@ -295,7 +309,7 @@ pub fn criticality_check(
     // 1. at the onset: the envelope's slopes
     let a_ref = (k.abs() * st.delta * re_c).sqrt();
     let p1 = Prefixed::new(progress, format!("run 1/{n_runs}: "));
-    let r0 = transient(src, sets, "onset", re_c, st.onset_start * a_ref, dt, steps_of(st.onset_periods), skip, &p1)?;
+    let r0 = transient(src, sets, "onset", re_c, st.onset_start * a_ref, dt, steps_of(st.onset_periods), (skip, period), &p1)?;
     progress.message(&format!(
         "run 1/{n_runs} at Re_c: A {:?} -> {:?}, d ln A/dt = {:?}",
         r0.first_amplitude,
@@ -340,7 +354,7 @@ pub fn criticality_check(
         for &f in &st.factors {
             i_run += 1;
             let p = Prefixed::new(progress, format!("run {i_run}/{n_runs}: "));
-            let r = transient(src, sets, "cycle", re_b, f * a_star, dt, steps_of(st.cycle_periods), skip, &p)?;
+            let r = transient(src, sets, "cycle", re_b, f * a_star, dt, steps_of(st.cycle_periods), (skip, period), &p)?;
             progress.message(&format!(
                 "run {i_run}/{n_runs}: Re {re_b:.6}, start {:.4} ({f} x the predicted cycle {a_star:.4}): A {:?} -> {:?}, {}",
                 f * a_star,
@@ -350,7 +364,7 @@ pub fn criticality_check(
             ));
             here.push(r);
         }
-        let union: Vec<EnvelopePoint> = here.iter().flat_map(|r| r.envelope.iter().copied()).collect();
+        let union: Vec<EnvelopePoint> = here.iter().filter(|r| r.decided).flat_map(|r| r.envelope.iter().copied()).collect();
         let line = line_against_a2(&union, 0.0, f64::INFINITY).map(|l| l.0);
         let a_m = line.and_then(|l| {
             let a2 = -l.intercept / l.slope;
@@ -363,7 +377,7 @@ pub fn criticality_check(
                 (false, true) | (true, false) => r.outcome == "decays",
                 (false, false) | (true, true) => r.outcome == "grows",
             }
-        }) && here.iter().all(|r| r.stopped_early.is_none());
+        }) && here.iter().all(|r| r.decided);
         let name_b = format!("{:+.1} %", 100.0 * (re_b - re_c) / re_c);
         let mut c = if super_ {
             check(format!("A_sat^2 / (Re - Re_c) at Re_c {name_b} (k)"), a_m.map(|a| a * a / (re_b - re_c)), k, 0.10)
