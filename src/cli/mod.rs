@@ -86,35 +86,11 @@ impl Job {
     /// MemAvailable: [`VelumError::Memory`] (exit 1) when it does not fit.
     /// FSI and Turek-Hron cases only (the others are small).
     pub fn preflight(&mut self, command: &str, levels: &[u32]) -> Result<()> {
-        use crate::solvers::memory::{check, extrapolate, parse_size, resident_bytes};
-        let max = self.args.max_memory.as_deref().map(parse_size).transpose()?;
-        let case = &self.case;
-        let kind = case.problem.kind;
-        if !matches!(kind, crate::case::ProblemKind::Fsi | crate::case::ProblemKind::TurekHron) || command == "check-jacobian" {
+        let max = self.args.max_memory.as_deref().map(crate::solvers::memory::parse_size).transpose()?;
+        let Some(mut est) = crate::studies::memory_estimate(&self.case, command, levels)? else {
             return Ok(());
-        }
-        // the accuracy-targeted onset (FSI only: Turek-Hron refuses track.accuracy itself) reaches track.max_level
-        let accurate =
-            command == "track" && kind == crate::case::ProblemKind::Fsi && case.track.as_ref().is_some_and(|t| t.accuracy.is_some());
-        let level = match levels.iter().max() {
-            Some(&l) => Some(l),
-            None if accurate => case.track.as_ref().map(|t| t.max_level.unwrap_or(5)),
-            None => case.mesh.level,
         };
-        let base = resident_bytes().unwrap_or(0.0);
-        // a level above 2 is extrapolated from the analyses of levels 1 and 2 (4x the
-        // unknowns per level; within 1-5 % of the level-3 analysis of both plate models):
-        // a level far beyond the memory is refused before its mesh is built, and the
-        // check costs the analyses of two small meshes only
-        let mut est = match level {
-            Some(l) if l >= 3 => {
-                let e1 = estimate_at(case, command, 1)?;
-                let e2 = estimate_at(case, command, 2)?;
-                extrapolate(&e1, &e2, l - 2, base, &format!("mesh level {l} of {} (extrapolated from levels 1, 2)", case.name()))
-            }
-            l => estimate_at(case, command, l.unwrap_or(0))?,
-        };
-        let r = check(&mut est, max);
+        let r = crate::solvers::memory::check(&mut est, max);
         self.memory = Some(est);
         r
     }
@@ -145,46 +121,6 @@ impl Job {
         s.memory = self.memory.as_ref().and_then(|m| serde_json::to_value(m).ok());
         s
     }
-}
-
-/// The memory estimate of `command` on `case` at mesh `level`: the model
-/// built, its pattern analysed (symbolic LU), no numeric factorisation.
-fn estimate_at(case: &Case, command: &str, level: u32) -> Result<MemoryEstimate> {
-    use crate::solvers::memory::{estimate, Workload};
-    let mut c = case.clone();
-    if c.mesh.level.is_some() || level > 0 {
-        c.mesh.level = Some(level);
-    }
-    c.validate()?;
-    let threads = rayon::current_num_threads().max(1);
-    let es = crate::solvers::eigen::EigenSettings::of(&c);
-    let nev = if matches!(command, "track" | "boundary" | "validate") { es.nev.clamp(3, 6) } else { es.nev };
-    let krylov_dim = if es.max_dim == 0 { (2 * nev + 16).max(28) } else { es.max_dim };
-    let eigen = matches!(command, "eigen" | "track" | "boundary" | "validate");
-    let what = format!("mesh level {level} of {}", c.name());
-    let (sym, shifts) = match c.problem.kind {
-        crate::case::ProblemKind::Fsi => {
-            let m = crate::models::fsi::Fsi::from_case(&c)?;
-            let shifts = crate::studies::fsi::eigen::fsi_shifts(&m, &c).len();
-            (crate::solvers::linear::SymbolicFactor::with_kind(crate::solvers::System::pattern(&m), c.linear.lu)?, shifts)
-        }
-        _ => {
-            use crate::models::turek_hron::TurekHronScene as S;
-            let scene = S::from_case(&c)?;
-            let pat = match &scene {
-                S::Csm(m) => crate::solvers::System::pattern(m).clone(),
-                S::Cfd(m) => crate::solvers::System::pattern(m).clone(),
-                S::Fsi(m) => crate::solvers::System::pattern(m).clone(),
-            };
-            (crate::solvers::linear::SymbolicFactor::with_kind(&pat, c.linear.lu)?, threads)
-        }
-    };
-    let w = if command == "boundary" {
-        Workload { concurrent_complex: 1, krylov_dim, parallel: threads }
-    } else {
-        Workload { concurrent_complex: if eigen { shifts.clamp(1, threads) } else { 0 }, krylov_dim, parallel: 1 }
-    };
-    Ok(estimate(&what, &sym, w))
 }
 
 /// Whether a command polls [`crate::io::Progress::interrupted`] between its

@@ -2,15 +2,14 @@
 
 use super::Job;
 use crate::analysis::reference::euler_bernoulli_omega;
-use crate::case::{ProblemKind, TimeScheme};
+use crate::case::TimeScheme;
 use crate::error::Result;
 use crate::io::vtk::write_pvd;
-use crate::io::Progress;
 use crate::models::fsi::FsiParams;
-use crate::studies::channel;
-use crate::studies::fsi::{run_fsi_controlled, FsiRun, SnapshotPlan, Trace};
-use crate::studies::invacuo::{self, RunResult, RUN_TRACE_HEADER};
+use crate::studies::fsi::{FsiRun, Trace};
+use crate::studies::invacuo::{RunResult, RUN_TRACE_HEADER};
 use crate::studies::run_control::RunControl;
+use crate::studies::{self, Run};
 use serde::Serialize;
 
 #[derive(Serialize)]
@@ -77,13 +76,15 @@ pub(super) fn run_exit(stopped: bool, interrupted: Option<&'static str>) -> i32 
 /// Exit code 1 when a step failed (the trace so far and the summary are written).
 pub fn run(job: &Job, resume: bool) -> Result<i32> {
     let (case, args) = (&job.case, &job.args);
-    match case.problem.kind {
-        ProblemKind::InvacuoBeam1d | ProblemKind::InvacuoSolid2d => {
-            let mut model = invacuo::build(case)?;
-            job.progress.start("run", case.time.steps as u64);
-            let every = case.time.vtk_every.unwrap_or(case.time.output_every);
-            let res = invacuo::run(&mut *model, case, &job.progress, if job.vtk() { case.time.steps / every.max(1) } else { 12 })?;
-            job.progress.finish();
+    let sink = checkpoint_sink(&job.out);
+    let control = RunControl {
+        every_steps: case.time.checkpoint_every,
+        every_seconds: case.time.checkpoint_seconds,
+        sink: Some(&sink),
+        resume: if studies::run_checkpoints(case) { resume_bytes(&job.out, resume)? } else { None },
+    };
+    match studies::run(case, &job.progress, job.vtk(), &control)? {
+        Run::InVacuo { model, result: res } => {
             let out = job.dir()?;
             out.write_csv("trace.csv", &RUN_TRACE_HEADER, &res.trace.iter().map(|r| r.to_vec()).collect::<Vec<_>>())?;
             let mut warnings = Vec::new();
@@ -151,8 +152,7 @@ pub fn run(job: &Job, resume: bool) -> Result<i32> {
             }
             Ok(0)
         }
-        ProblemKind::Channel | ProblemKind::OrrSommerfeld => {
-            let (ch, res) = channel::run(case, &job.progress)?;
+        Run::Channel { model: ch, result: res } => {
             let out = job.dir()?;
             out.write_records("trace.csv", &res.trace)?;
             let mut warnings = Vec::new();
@@ -172,20 +172,8 @@ pub fn run(job: &Job, resume: bool) -> Result<i32> {
             );
             Ok(0)
         }
-        ProblemKind::TurekHron => super::turek_hron::run(job, resume),
-        ProblemKind::Fsi => {
-            let mut m = crate::models::fsi::Fsi::from_case(case)?;
-            job.progress.start("run", case.time.steps as u64);
-            let every = if job.vtk() { case.time.vtk_every.unwrap_or(case.time.output_every) } else { 0 };
-            let sink = checkpoint_sink(&job.out);
-            let control = RunControl {
-                every_steps: case.time.checkpoint_every,
-                every_seconds: case.time.checkpoint_seconds,
-                sink: Some(&sink),
-                resume: resume_bytes(&job.out, resume)?,
-            };
-            let res = run_fsi_controlled(&mut m, case, &job.progress, SnapshotPlan { every, from_time: 0.0 }, &control)?;
-            job.progress.finish();
+        Run::TurekHron { model, result } => super::turek_hron::run(job, model, result),
+        Run::Fsi { model: m, result: res } => {
             let out = job.dir()?;
             out.write_csv("trace.csv", &Trace::HEADER, &res.trace.to_rows())?;
             if job.vtk() {

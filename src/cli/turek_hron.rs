@@ -340,16 +340,8 @@ struct RunTimings {
     base_state_seconds: f64,
 }
 
-/// `velum run` (`--resume`: from the checkpoint in the output directory).
-pub fn run(job: &Job, resume: bool) -> Result<i32> {
-    let sink = super::run::checkpoint_sink(&job.out);
-    let control = crate::studies::run_control::RunControl {
-        every_steps: job.case.time.checkpoint_every,
-        every_seconds: job.case.time.checkpoint_seconds,
-        sink: Some(&sink),
-        resume: super::run::resume_bytes(&job.out, resume)?,
-    };
-    let (m, st) = th::run_controlled(&job.case, &job.progress, &control)?;
+/// `velum run`.
+pub fn run(job: &Job, m: TurekHronFsi, st: th::RunStudy) -> Result<i32> {
     let out = job.dir()?;
     out.write_records("trace.csv", &st.trace)?;
     out.write_records("periodic.csv", &st.periodic)?;

@@ -1,7 +1,7 @@
 //! One study per verb for every kind of problem: the case's `problem.kind`
 //! picks the scene's study here, in the library, and the result says which
 //! one ran (one enum per verb), so a front end only resolves the case, calls
-//! [`steady`], [`eigen`] or [`track`] and writes what it gets. A kind a verb
+//! [`steady`], [`eigen`], [`track`] or [`run`] and writes what it gets. A kind a verb
 //! does not apply to is `VelumError::Unsupported` (exit 2).
 //!
 //! | verb | in vacuo | channel | orr_sommerfeld | fsi | turek_hron |
@@ -9,6 +9,10 @@
 //! | [`steady`] | [`invacuo::steady`] | [`channel::steady`] | [`channel::poiseuille`] | [`fsi::steady`] | [`turek_hron::steady`] |
 //! | [`eigen`] | [`invacuo::eigen`] | [`channel::eigen`] | [`channel::orr_sommerfeld`] | [`fsi::eigen`] | [`turek_hron::eigen`] |
 //! | [`track`] | - | - | - | [`fsi::onset`], [`fsi::accurate_onset_or_sweep`] | [`turek_hron::track`] |
+//! | [`run`] | [`invacuo::run`] | [`channel::run`] | - | [`fsi::run_fsi_controlled`] | [`turek_hron::run_controlled`] |
+//!
+//! [`memory_estimate`] is the peak-memory estimate of a verb on a case (FSI
+//! and Turek-Hron), made before anything is factorised.
 
 use super::{channel, fsi, invacuo, turek_hron};
 use crate::case::{Case, ProblemKind};
@@ -18,6 +22,11 @@ use crate::models::channel::{ChannelFlow, PeriodicChannel};
 use crate::models::fsi::Fsi;
 use crate::models::turek_hron::{TurekHronFsi, TurekHronScene};
 use crate::models::InVacuoModel;
+use crate::solvers::eigen::EigenSettings;
+use crate::solvers::linear::SymbolicFactor;
+use crate::solvers::memory::{estimate, extrapolate, resident_bytes, MemoryEstimate, Workload};
+use crate::solvers::System;
+use crate::studies::run_control::RunControl;
 
 /// What [`steady`] computed, by kind.
 // one value per command, moved once: boxing the larger scenes would buy nothing
@@ -151,4 +160,120 @@ pub fn track(case: &Case, progress: &dyn Progress) -> Result<Track> {
         }
         k => Err(VelumError::unsupported("track", k.as_str())),
     }
+}
+
+/// What [`run`] computed, by kind.
+// one value per command, moved once: boxing the larger scenes would buy nothing
+#[allow(clippy::large_enum_variant)]
+pub enum Run {
+    InVacuo { model: Box<dyn InVacuoModel>, result: invacuo::RunResult },
+    Channel { model: ChannelFlow, result: channel::ChannelRun },
+    Fsi { model: Fsi, result: fsi::FsiRun },
+    TurekHron { model: TurekHronFsi, result: turek_hron::RunStudy },
+}
+
+/// Whether [`run`] of this case honours a [`RunControl`]'s checkpoints and
+/// resume (the FSI and Turek-Hron transients; the others ignore it).
+pub fn run_checkpoints(case: &Case) -> bool {
+    matches!(case.problem.kind, ProblemKind::Fsi | ProblemKind::TurekHron)
+}
+
+/// The transient of any case (`[time]`). `snapshots`: keep the states a VTK
+/// series needs (every `time.vtk_every`, else `time.output_every` steps);
+/// without, an in-vacuo run keeps 12 and an FSI run none. `control`:
+/// checkpoints and resume where [`run_checkpoints`] says so.
+pub fn run(case: &Case, progress: &dyn Progress, snapshots: bool, control: &RunControl) -> Result<Run> {
+    let tc = &case.time;
+    Ok(match case.problem.kind {
+        ProblemKind::InvacuoBeam1d | ProblemKind::InvacuoSolid2d => {
+            let mut model = invacuo::build(case)?;
+            progress.start("run", tc.steps as u64);
+            let every = tc.vtk_every.unwrap_or(tc.output_every);
+            let result = invacuo::run(&mut *model, case, progress, if snapshots { tc.steps / every.max(1) } else { 12 })?;
+            progress.finish();
+            Run::InVacuo { model, result }
+        }
+        ProblemKind::Channel | ProblemKind::OrrSommerfeld => {
+            let (model, result) = channel::run(case, progress)?;
+            Run::Channel { model, result }
+        }
+        ProblemKind::TurekHron => {
+            let (model, result) = turek_hron::run_controlled(case, progress, control)?;
+            Run::TurekHron { model, result }
+        }
+        ProblemKind::Fsi => {
+            let mut model = Fsi::from_case(case)?;
+            progress.start("run", tc.steps as u64);
+            let every = if snapshots { tc.vtk_every.unwrap_or(tc.output_every) } else { 0 };
+            let result = fsi::run_fsi_controlled(&mut model, case, progress, fsi::SnapshotPlan { every, from_time: 0.0 }, control)?;
+            progress.finish();
+            Run::Fsi { model, result }
+        }
+    })
+}
+
+/// The peak-memory estimate of the verb `command` on `case` (at the finest of
+/// `levels` if given, else at the finest level the command reaches), made
+/// after a symbolic LU analysis of the model's pattern (levels above 2:
+/// extrapolated from the analyses of levels 1 and 2) and before any numeric
+/// factorisation. None for the kinds whose matrices are small (all but FSI
+/// and Turek-Hron) and for `check-jacobian`.
+pub fn memory_estimate(case: &Case, command: &str, levels: &[u32]) -> Result<Option<MemoryEstimate>> {
+    let kind = case.problem.kind;
+    if !matches!(kind, ProblemKind::Fsi | ProblemKind::TurekHron) || command == "check-jacobian" {
+        return Ok(None);
+    }
+    // the accuracy-targeted onset (FSI only: Turek-Hron refuses track.accuracy itself) reaches track.max_level
+    let accurate = command == "track" && kind == ProblemKind::Fsi && case.track.as_ref().is_some_and(|t| t.accuracy.is_some());
+    let level = match levels.iter().max() {
+        Some(&l) => Some(l),
+        None if accurate => case.track.as_ref().map(|t| t.max_level.unwrap_or(5)),
+        None => case.mesh.level,
+    };
+    let base = resident_bytes().unwrap_or(0.0);
+    // a level above 2 is extrapolated from the analyses of levels 1 and 2 (4x the
+    // unknowns per level; within 1-5 % of the level-3 analysis of both plate models):
+    // a level far beyond the memory is refused before its mesh is built, and the
+    // check costs the analyses of two small meshes only
+    Ok(Some(match level {
+        Some(l) if l >= 3 => {
+            let e1 = estimate_at(case, command, 1)?;
+            let e2 = estimate_at(case, command, 2)?;
+            extrapolate(&e1, &e2, l - 2, base, &format!("mesh level {l} of {} (extrapolated from levels 1, 2)", case.name()))
+        }
+        l => estimate_at(case, command, l.unwrap_or(0))?,
+    }))
+}
+
+/// The memory estimate of `command` on `case` at mesh `level`: the model
+/// built, its pattern analysed (symbolic LU), no numeric factorisation.
+fn estimate_at(case: &Case, command: &str, level: u32) -> Result<MemoryEstimate> {
+    let mut c = case.clone();
+    if c.mesh.level.is_some() || level > 0 {
+        c.mesh.level = Some(level);
+    }
+    c.validate()?;
+    let threads = rayon::current_num_threads().max(1);
+    let es = EigenSettings::of(&c);
+    let nev = if matches!(command, "track" | "boundary" | "validate") { es.nev.clamp(3, 6) } else { es.nev };
+    let krylov_dim = if es.max_dim == 0 { (2 * nev + 16).max(28) } else { es.max_dim };
+    let eigen = matches!(command, "eigen" | "track" | "boundary" | "validate");
+    let what = format!("mesh level {level} of {}", c.name());
+    let (sym, shifts) = match c.problem.kind {
+        ProblemKind::Fsi => {
+            let m = Fsi::from_case(&c)?;
+            let shifts = fsi::eigen::fsi_shifts(&m, &c).len();
+            (SymbolicFactor::with_kind(System::pattern(&m), c.linear.lu)?, shifts)
+        }
+        _ => {
+            let scene = TurekHronScene::from_case(&c)?;
+            (SymbolicFactor::with_kind(scene.system().pattern(), c.linear.lu)?, threads)
+        }
+    };
+    let w = if command == "boundary" {
+        Workload { concurrent_complex: 1, krylov_dim, parallel: threads }
+    } else {
+        Workload { concurrent_complex: if eigen { shifts.clamp(1, threads) } else { 0 }, krylov_dim, parallel: 1 }
+    };
+    Ok(estimate(&what, &sym, w))
 }

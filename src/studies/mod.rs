@@ -4,8 +4,8 @@
 //! preset: [`crate::case::Case::preset`]) and a [`crate::io::Progress`] sink
 //! and returns the model it built together with a serialisable result;
 //! nothing here parses arguments or writes files (the CLI verbs do that).
-//! [`steady`], [`eigen`] and [`track`] pick the study of the case's kind and
-//! return one enum per verb ([`Steady`], [`Eigen`], [`Track`]); the steps the
+//! [`steady`], [`eigen`], [`track`] and [`run`] pick the study of the case's kind and
+//! return one enum per verb ([`Steady`], [`Eigen`], [`Track`], [`Run`]); the steps the
 //! scenes share are in [`pipeline`].
 //!
 //! | study | kind | function |
@@ -45,7 +45,7 @@ pub mod run_control;
 pub mod turek_hron;
 pub mod validation;
 
-pub use kinds::{eigen, steady, track, Eigen, Steady, Track};
+pub use kinds::{eigen, memory_estimate, run, run_checkpoints, steady, track, Eigen, Run, Steady, Track};
 
 use crate::case::{Case, KrylovMethod, LuKind};
 use serde::Serialize;
