@@ -8,16 +8,16 @@
 use std::time::Instant;
 use velum::assembly::{Assembled, Want};
 use velum::case::{Case, ChannelSection};
+use velum::elements::kernel::{ElemOut, Kernel};
 use velum::io::Silent;
 use velum::mesh::channel::{ChannelMesh, ChannelMeshOpts, ChannelVariant};
 use velum::models::channel::{ChannelFlow, ChannelFlowParams, PlateMotion};
 use velum::models::solid2d::Solid2d;
 use velum::models::InVacuoModel;
 use velum::physics::fluid::{FluidKernel, N_LOCAL};
-use velum::physics::{ElemOut, Kernel};
 use velum::solvers::linear::{SparseLu, SymbolicFactor};
-use velum::solvers::System;
 use velum::studies::invacuo::{eigen, run, steady};
+use velum::system::System;
 
 fn solid_case(sets: &[&str]) -> Case {
     let s: Vec<String> = sets.iter().map(|x| x.to_string()).collect();
@@ -90,7 +90,7 @@ fn fluid_timings() {
 fn solid_timings() {
     use velum::assembly::{Assembled, Want};
     use velum::solvers::linear::{SparseLu, SymbolicFactor};
-    use velum::solvers::System;
+    use velum::system::System;
     let case = solid_case(&["load.kind=\"none\""]);
     let mut m = Solid2d::from_case(&case).unwrap();
     let q = m.initial_state();

@@ -24,13 +24,14 @@
 //!
 //! Physics kernels compute element residuals r_e, K_e = dr_e/dq_e and
 //! C_e = dr_e/d(dq_e/dt) and know nothing of assembly; the assembler knows
-//! nothing of physics; solvers see only [`solvers::System`]. Cases are data
+//! nothing of physics; solvers see only [`system::System`]. Cases are data
 //! ([`case::Case`]); parameters travel as typed structs. [`studies`] is the
 //! entry point for library users.
 
 pub mod analysis;
 pub mod assembly;
 pub mod case;
+pub mod elements;
 pub mod error;
 pub mod io;
 pub mod mesh;
@@ -38,6 +39,7 @@ pub mod models;
 pub mod physics;
 pub mod solvers;
 pub mod studies;
+pub mod system;
 
 #[cfg(feature = "plots")]
 pub mod bench;

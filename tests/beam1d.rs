@@ -11,8 +11,8 @@ use velum::models::beam1d::Beam1d;
 use velum::models::InVacuoModel;
 use velum::solvers::eigen::{dense_eigenvalues, merge_shifts, shift_invert, EigenSettings};
 use velum::solvers::linear::SymbolicFactor;
-use velum::solvers::System;
 use velum::studies::invacuo::{eigen, run, steady};
+use velum::system::System;
 
 fn case(sets: &[&str]) -> Case {
     let s: Vec<String> = sets.iter().map(|s| s.to_string()).collect();

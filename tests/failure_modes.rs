@@ -28,9 +28,9 @@ use velum::solvers::eigen::EigenSettings;
 use velum::solvers::linear::{SparseLu, SymbolicFactor};
 use velum::solvers::newton::{self, NewtonSettings};
 use velum::solvers::time::{SteadyProblem, Stepper};
-use velum::solvers::System;
 use velum::studies::fsi::{fsi_eigen, fsi_shifts, steady_base, track_fsi, STRUCTURAL_SHARE};
 use velum::studies::validation::{level_change_flags, onset_at_level_opts, OnsetLevel, ONSET_CHANGE_TOL};
+use velum::system::System;
 
 const BEAM: &str = "cases/fsi_beam1d.toml";
 

@@ -8,9 +8,10 @@ use velum::mesh::rect::RectMesh;
 use velum::models::channel::*;
 use velum::physics::fluid::FluidKernel;
 use velum::solvers::linear::{SparseLu, SymbolicFactor};
+use velum::solvers::max_norm;
 use velum::solvers::newton::{self, NewtonSettings};
 use velum::solvers::time::SteadyProblem;
-use velum::solvers::{max_norm, System};
+use velum::system::System;
 
 fn solve_steady(sys: &dyn System, q: &mut [f64]) -> newton::NewtonReport {
     let sym = SymbolicFactor::new(sys.pattern()).unwrap();

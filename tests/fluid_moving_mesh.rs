@@ -318,11 +318,11 @@ fn prescribed_plate_motion_channel_transient() {
         // at t = 0 the plate is at rest in its reference position: start from the rigid-plate flow
         let rigid = ChannelFlow::new(mesh.clone(), params, PlateMotion::Rigid).unwrap();
         let mut q = rigid.initial_guess();
-        let sym = SymbolicFactor::new(velum::solvers::System::pattern(&rigid)).unwrap();
+        let sym = SymbolicFactor::new(velum::system::System::pattern(&rigid)).unwrap();
         let mut lu = SparseLu::new(&sym);
         newton::solve(&SteadyProblem { sys: &rigid, t: 0.0 }, &mut q, &sym, &mut lu, &NewtonSettings::default()).unwrap();
         let fr = rigid.plate_force(0.0, &q, &vec![0.0; q.len()]);
-        assert_eq!(q.len(), velum::solvers::System::n_dofs(&ch));
+        assert_eq!(q.len(), velum::system::System::n_dofs(&ch));
         let mut st = Stepper::new(&ch, TimeScheme::Bdf2, 0.5, 0.05, 0.0, NewtonSettings::default()).unwrap();
         let lay = ch.model.layout;
         let mut lift_max = 0.0f64;

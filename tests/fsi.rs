@@ -13,8 +13,8 @@ use velum::solvers::eigen::{dense_eigenvalues, EigenSettings};
 use velum::solvers::jacobian_check::check;
 use velum::solvers::jacobian_check::wiggle;
 use velum::solvers::newton::NewtonSettings;
-use velum::solvers::System;
 use velum::studies::fsi::{fsi_eigen, fsi_shifts, steady_base};
+use velum::system::System;
 
 fn case(file: &str, sets: &[&str]) -> Case {
     let s: Vec<String> = sets.iter().map(|x| x.to_string()).collect();
@@ -156,10 +156,10 @@ fn reference_case_flutters_below_the_invacuo_mode_2_frequency() {
 #[test]
 fn flutter_eigenvalue_derivative_matches_finite_differences() {
     use velum::assembly::{Assembled, Want};
-    use velum::solvers::continuation::Parametric;
     use velum::solvers::eigen::tracked_pair;
     use velum::solvers::linear::{SparseLu, SymbolicFactor};
     use velum::solvers::onset::{eigen_derivative, state_sensitivity};
+    use velum::system::Parametric;
     let case = velum::case::Case::preset_with("fsi_solid2d", &["mesh.level=1".to_string()]).unwrap();
     let ns = NewtonSettings::of(&case);
     let es = EigenSettings { nev: 6, ..EigenSettings::of(&case) };

@@ -6,7 +6,7 @@
 mod common;
 
 use common::Toy;
-use velum::physics::{ElemOut, Kernel};
+use velum::elements::kernel::{ElemOut, Kernel};
 use velum::solvers::jacobian_check::{check_scan, ErrorBehaviour};
 
 /// r = qdot - f(q), f = (sin(q0) q1, q0^2 - exp(q1)); K optionally wrong in (1, 0).

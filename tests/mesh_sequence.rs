@@ -9,7 +9,7 @@ use velum::error::VelumError;
 use velum::mesh::channel::{CantileverShape, ChannelMesh, ChannelMeshOpts, ChannelVariant, MeshSequence};
 use velum::models::channel::mesh_opts;
 use velum::models::fsi::Fsi;
-use velum::solvers::System;
+use velum::system::System;
 
 fn geom(variant: ChannelVariant) -> ChannelSection {
     let mut g = ChannelSection::default();

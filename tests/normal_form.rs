@@ -30,13 +30,13 @@ use common::{ParamKernel, Toy};
 use faer::c64;
 use std::ops::{Add, Mul, Sub};
 use velum::assembly::{Assembled, Want};
-use velum::physics::{ElemOut, Kernel};
+use velum::elements::kernel::{ElemOut, Kernel};
 use velum::solvers::continuation::ContinuationSettings;
 use velum::solvers::eigen::{tracked_pair, EigenSettings};
 use velum::solvers::newton::NewtonSettings;
 use velum::solvers::normal_form::{directional_derivatives, hopf_normal_form, Criticality, Dir, HopfPoint, NormalFormSettings};
 use velum::solvers::onset::{onset_newton, OnsetSettings, OnsetStart};
-use velum::solvers::System;
+use velum::system::System;
 
 /// Hyper-dual number: component k multiplies the product of the units e_i with bit i of k set.
 #[derive(Debug, Clone, Copy)]

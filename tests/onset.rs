@@ -16,13 +16,13 @@ mod common;
 
 use common::{ParamKernel, Toy};
 use velum::assembly::{Assembled, Want};
-use velum::physics::{ElemOut, Kernel};
+use velum::elements::kernel::{ElemOut, Kernel};
 use velum::solvers::continuation::ContinuationSettings;
 use velum::solvers::eigen::{tracked_pair, EigenSettings};
 use velum::solvers::linear::{SparseLu, SymbolicFactor};
 use velum::solvers::newton::NewtonSettings;
 use velum::solvers::onset::{eigen_derivative, onset_newton, state_sensitivity, OnsetSettings, OnsetStart, StepKind};
-use velum::solvers::System;
+use velum::system::System;
 
 struct Osc {
     p: f64,

@@ -9,9 +9,9 @@ use velum::case::Case;
 use velum::io::Silent;
 use velum::models::fsi::Fsi;
 use velum::solvers::newton::NewtonSettings;
-use velum::solvers::System;
 use velum::studies::fsi::base::{prolongated_state, prolongated_vector, steady_base_from};
 use velum::studies::fsi::steady_base;
+use velum::system::System;
 
 fn plate(level: u32, re: f64) -> (Case, Fsi) {
     let sets = vec![format!("mesh.level={level}"), format!("flow.re={re}")];

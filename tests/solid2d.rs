@@ -472,7 +472,7 @@ fn plate_embeds_at_any_base() {
     use velum::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
     use velum::mesh::plate::Face;
     use velum::models::solid2d::{clamp_upstream_face, edge_block, plate_block};
-    use velum::solvers::System;
+    use velum::system::System;
     let case = solid_case(&["mesh.nx=6", "mesh.ny=2", "load.kind=\"uniform\"", "load.value=3.0"]);
     let mut m = Solid2d::from_case(&case).unwrap();
     m.traction.load_factor = 1.0;

@@ -8,13 +8,13 @@ use faer::c64;
 mod common;
 
 use common::{ParamKernel, Toy};
-use velum::physics::{ElemOut, Kernel};
+use velum::elements::kernel::{ElemOut, Kernel};
 use velum::solvers::continuation::ContinuationSettings;
 use velum::solvers::eigen::EigenSettings;
 use velum::solvers::linear::SymbolicFactor;
 use velum::solvers::newton::NewtonSettings;
 use velum::solvers::track::{eigen_at, track, Refine, TrackSettings};
-use velum::solvers::System;
+use velum::system::System;
 
 struct Osc {
     p: f64,

@@ -12,8 +12,8 @@ use velum::io::Silent;
 use velum::models::fsi::Fsi;
 use velum::solvers::newton::NewtonSettings;
 use velum::solvers::time::{ErrorControl, StepSettings, Stepper};
-use velum::solvers::System;
 use velum::studies::fsi::{run_fsi_with, SnapshotPlan};
+use velum::system::System;
 
 fn case(name: &str, sets: &[&str]) -> Case {
     let s: Vec<String> = sets.iter().map(|x| x.to_string()).collect();

@@ -17,7 +17,7 @@ use velum::mesh::channel::CantileverShape;
 use velum::mesh::turek_hron::{ThBoundary, TurekHronGeometry, TurekHronMesh, TurekHronMeshOpts};
 use velum::models::turek_hron::*;
 use velum::solvers::jacobian_check::{check, wiggle};
-use velum::solvers::System;
+use velum::system::System;
 
 fn bench(t: TurekHronTest) -> TurekHronParams {
     TurekHronParams::benchmark(t).unwrap()

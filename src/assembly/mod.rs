@@ -22,10 +22,10 @@
 //! derivative blocks.
 //!
 //! The assembler knows nothing of physics: it receives kernels
-//! (`crate::physics::Kernel`) and the raw dofs of each element.
+//! (`crate::elements::kernel::Kernel`) and the raw dofs of each element.
 
+use crate::elements::kernel::{ElemOut, Kernel};
 use crate::error::{Result, VelumError};
-use crate::physics::{ElemOut, Kernel};
 use faer::sparse::SymbolicSparseColMat;
 use rayon::prelude::*;
 

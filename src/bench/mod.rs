@@ -56,8 +56,8 @@ use crate::solvers::eigen::{shift_invert, shift_invert_many, EigenSettings, Kryl
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::{self, NewtonSettings};
 use crate::solvers::time::{SteadyProblem, StepSettings, Stepper};
-use crate::solvers::System;
 use crate::studies::fsi::{steady_base, track_fsi};
+use crate::system::System;
 use faer::c64;
 use serde::Serialize;
 use std::path::Path;

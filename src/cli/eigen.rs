@@ -8,9 +8,9 @@ use crate::io::matrix_market::{export_eigenproblem, SCIPY_RECIPE};
 use crate::io::OutDir;
 use crate::models::fsi::Fsi;
 use crate::models::DofLabel;
-use crate::solvers::System;
 use crate::studies::fsi::{label_warning, mode_shape, EigenStudy};
 use crate::studies::{self, channel, invacuo, Eigen};
+use crate::system::System;
 use serde::Serialize;
 use std::path::Path;
 

@@ -2,8 +2,8 @@
 
 use super::Job;
 use crate::error::Result;
-use crate::solvers::System;
 use crate::studies::{self, channel, Steady};
+use crate::system::System;
 use serde::Serialize;
 
 #[derive(Serialize)]

@@ -13,9 +13,9 @@
 use super::Job;
 use crate::error::Result;
 use crate::io::OutDir;
-use crate::solvers::System;
 use crate::studies::fsi::{AccurateOnset, FsiTrack};
 use crate::studies::{self, Track};
+use crate::system::System;
 use serde::Serialize;
 
 #[derive(Serialize)]

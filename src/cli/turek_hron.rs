@@ -21,8 +21,8 @@ use crate::error::Result;
 use crate::io::matrix_market::export_eigenproblem;
 use crate::io::Progress;
 use crate::models::turek_hron::{TurekHronFsi, TurekHronScene, LENGTH_SCALE};
-use crate::solvers::System;
 use crate::studies::turek_hron::{self as th, hertz, phase_aligned, ModeKind};
+use crate::system::System;
 use serde::Serialize;
 use std::path::Path;
 

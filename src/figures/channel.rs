@@ -9,11 +9,11 @@
 //! Each figure writes its key numbers as CSV beside the PNG.
 
 use crate::case::{Case, ChannelSection};
+use crate::elements::shape::q9_shape;
 use crate::error::Result;
 use crate::io::{OutDir, Silent};
 use crate::mesh::channel::{CantileverShape, ChannelMesh, ChannelMeshOpts, ChannelVariant, FluidMesh};
 use crate::models::channel::{ChannelFlow, PlateMotion};
-use crate::physics::shape::q9_shape;
 use crate::plots::{colorbar, render, Area, Cmap, Colorbar};
 use crate::solvers::newton::NewtonSettings;
 use crate::studies::channel::{build_channel, steady_channel};
@@ -280,7 +280,7 @@ fn edge_flux(
     let mut f = 0.0;
     for (g, w) in gp.iter().zip(gw) {
         let s = 0.5 * (s0 + s1) + 0.5 * (s1 - s0) * g;
-        let (l, dl) = crate::physics::shape::lagrange2(s);
+        let (l, dl) = crate::elements::shape::lagrange2(s);
         let mut x = [0.0; 2];
         let mut u = [0.0; 2];
         for (c, node) in [a, m, b].iter().enumerate() {
@@ -360,7 +360,7 @@ pub fn flow_figure(path: &Path, ch: &ChannelFlow, q: &[f64]) -> Result<()> {
         let pc: Vec<f64> = [0usize, 2, 6, 8].iter().map(|&a| raw[lay.pres(mesh.pressure[el[a]])]).collect();
         for j in 0..3 {
             for i in 0..3 {
-                let psi = crate::physics::shape::q1_shape(i as f64 - 1.0, j as f64 - 1.0);
+                let psi = crate::elements::shape::q1_shape(i as f64 - 1.0, j as f64 - 1.0);
                 pres[el[3 * j + i]] = psi.iter().zip(&pc).map(|(a, b)| a * b).sum();
             }
         }

@@ -15,9 +15,9 @@ use crate::plots::{
     colorbar, draw_legend, draw_marker, es, free_spot, init_fonts, legend_size, lin_label, line_chart, panels, render, sample_polyline,
     Area, Axes, Cmap, Colorbar, Glyph, LegendEntry, Marker, Note, Series, Style,
 };
-use crate::solvers::System;
 use crate::studies::fsi::{mode_shape, track_fsi, FsiEigen, FsiTrack, PairLabel};
 use crate::studies::validation::{cross_validation, CrossRow, CrossValidation, Preset};
+use crate::system::System;
 use plotters::prelude::*;
 use std::path::Path;
 

@@ -28,13 +28,13 @@
 
 use crate::analysis::reference::euler_bernoulli_omega;
 use crate::case::Case;
+use crate::elements::shape::q9_shape;
 use crate::error::{Result, VelumError};
 use crate::io::{OutDir, Silent};
 use crate::models::beam1d::Beam1d;
 use crate::models::solid2d::Solid2d;
 use crate::models::InVacuoModel;
 use crate::physics::loads::cantilever_mode;
-use crate::physics::shape::q9_shape;
 use crate::plots::{colorbar, es, init_fonts, lin_label, panels, render, Axes, Cmap, Colorbar, Glyph, LegendEntry, Series, Style};
 use crate::studies::invacuo::{eigen, run, steady};
 use plotters::prelude::*;

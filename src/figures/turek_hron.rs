@@ -13,12 +13,12 @@
 
 use super::FigureOptions;
 use crate::case::Case;
+use crate::elements::shape::q9_shape;
 use crate::error::{Result, VelumError};
 use crate::figures::channel::colormap;
 use crate::io::{OutDir, Progress};
 use crate::mesh::turek_hron::TurekHronMesh;
 use crate::models::turek_hron::{solve_cfd, solve_fsi, TurekHronCfd, TurekHronFsi, LENGTH_SCALE};
-use crate::physics::shape::q9_shape;
 use crate::plots::{init_fonts, panels, Axes, Series, Style};
 use crate::solvers::eigen::EigenSettings;
 use crate::solvers::newton::NewtonSettings;
@@ -259,7 +259,7 @@ fn flow_figure_of_case(dir: &OutDir, level: u32, sets: &[String], progress: &dyn
         &[FlowRow {
             case: "turek_hron_cfd2",
             level: setup.level,
-            unknowns: crate::solvers::System::n_dofs(&m),
+            unknowns: crate::system::System::n_dofs(&m),
             u_mean: m.params.u_mean,
             re: m.groups.re,
             drag: f[0],
@@ -358,7 +358,7 @@ fn flutter_mode_figure(dir: &OutDir, level: u32, sets: &[String], progress: &dyn
         rows.push(ModeRow {
             case: name,
             level,
-            unknowns: crate::solvers::System::n_dofs(&m),
+            unknowns: crate::system::System::n_dofs(&m),
             sigma: d.re,
             omega: d.im,
             growth_rate_per_s: d.growth_rate_per_s,

@@ -96,10 +96,10 @@
 //! the exact shape-derivative coupling.
 
 use crate::case::ChannelSection;
+use crate::elements::hermite::gauss_legendre;
+use crate::elements::shape::geometry;
+use crate::elements::shape::q9_shape;
 use crate::error::{Result, VelumError};
-use crate::physics::fluid::geometry;
-use crate::physics::hermite::gauss_legendre;
-use crate::physics::shape::q9_shape;
 
 /// A mesh of nine-node quadrilaterals with continuous bilinear pressure on the
 /// element corners (Taylor-Hood). Local node ordering a = 3j + i (corners 0, 2, 6, 8).

@@ -26,9 +26,9 @@
 //! uniform stations across the thickness, centred on y = 0; `graded_xy` also
 //! grades across the thickness, symmetrically towards both faces.
 
+use crate::elements::SOLID_DOFS_PER_NODE as DOFS_PER_NODE;
 use crate::error::{Result, VelumError};
 use crate::mesh::grading::{graded, Fine};
-use crate::physics::solid2d::DOFS_PER_NODE;
 
 /// A face of the plate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

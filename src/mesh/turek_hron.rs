@@ -927,7 +927,7 @@ impl TurekHronMesh {
 /// Sum of the areas of nine-node elements, int det(dx/dxi) by 3 x 3 Gauss
 /// (exact: det is bicubic for a biquadratic map).
 pub fn element_area_sum(elems: &[[usize; 9]], pos: &[[f64; 2]]) -> f64 {
-    let (gx, gw) = crate::physics::hermite::gauss_legendre(3);
+    let (gx, gw) = crate::elements::hermite::gauss_legendre(3);
     let mut total = 0.0;
     for el in elems {
         let mut x = [[0.0; 2]; 9];
@@ -936,7 +936,7 @@ pub fn element_area_sum(elems: &[[usize; 9]], pos: &[[f64; 2]]) -> f64 {
         }
         for (j, &t) in gx.iter().enumerate() {
             for (i, &s) in gx.iter().enumerate() {
-                let (_, dn) = crate::physics::shape::q9_shape(s, t);
+                let (_, dn) = crate::elements::shape::q9_shape(s, t);
                 let mut jm = [[0.0; 2]; 2];
                 for a in 0..9 {
                     for k in 0..2 {

@@ -12,13 +12,13 @@
 use super::{InVacuoModel, ModeKind, ModeLabel, ModelInfo, ModelParameters};
 use crate::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
 use crate::case::{Case, LoadKind};
+use crate::elements::hermite::hermite;
+use crate::elements::kernel::Kernel;
 use crate::error::{Result, VelumError};
 use crate::mesh::grading::{graded, Fine};
 use crate::physics::beam::{BeamElem, BeamKernel, PointLoad};
-use crate::physics::hermite::hermite;
 use crate::physics::loads::mode_load;
-use crate::physics::Kernel;
-use crate::solvers::System;
+use crate::system::System;
 use faer::c64;
 use faer::sparse::SymbolicSparseColMat;
 

@@ -39,6 +39,9 @@
 
 use crate::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
 use crate::case::Case;
+use crate::elements::hermite::gauss_legendre;
+use crate::elements::kernel::{ElemOut, Kernel};
+use crate::elements::shape::{q1_shape, q9_shape};
 use crate::error::{Result, VelumError};
 use crate::mesh::channel::ChannelMeshOpts;
 use crate::mesh::channel::MeshSequence;
@@ -46,10 +49,7 @@ use crate::mesh::channel::{Boundary, ChannelMesh, FluidMesh};
 use crate::mesh::rect::RectMesh;
 use crate::models::{ModelInfo, ModelParameters};
 use crate::physics::fluid::{lp, lu, lx, FluidKernel, CORNERS, N_LOCAL};
-use crate::physics::hermite::gauss_legendre;
-use crate::physics::shape::{q1_shape, q9_shape};
-use crate::physics::{ElemOut, Kernel};
-use crate::solvers::System;
+use crate::system::System;
 use faer::sparse::SymbolicSparseColMat;
 
 /// Mesh options of a channel case: `mesh.sequence` (default "corner"; "uniform"
@@ -487,7 +487,7 @@ impl FluidModel {
                 for (i, &s) in gx.iter().enumerate() {
                     let (n, dn) = q9_shape(s, t2);
                     let psi = q1_shape(s, t2);
-                    let det = match crate::physics::fluid::geometry(&x, &dn) {
+                    let det = match crate::elements::shape::geometry(&x, &dn) {
                         Some(g) => g.1,
                         None => continue,
                     };
@@ -723,7 +723,7 @@ impl ChannelFlow {
     }
 }
 
-impl crate::solvers::continuation::Parametric for ChannelFlow {
+impl crate::system::Parametric for ChannelFlow {
     fn parameter(&self) -> f64 {
         self.params.re
     }

@@ -37,6 +37,10 @@
 
 use crate::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
 use crate::case::{Case, ChannelSection, LoadKind, RePath, StructureModel};
+use crate::elements::hermite::{gauss_legendre, hermite};
+use crate::elements::kernel::{ElemOut, Kernel};
+use crate::elements::shape::geometry;
+use crate::elements::shape::q9_shape;
 use crate::error::{Result, VelumError};
 use crate::io::vtk::{UnstructuredGrid, Q9_TO_VTK, VTK_BIQUADRATIC_QUAD, VTK_LINE};
 use crate::mesh::channel::{ChannelMesh, ChannelVariant, PlateFace};
@@ -48,14 +52,11 @@ use crate::models::channel::{
 use crate::models::solid2d::{clamp_upstream_face, edge_block, face_edge_specs, plate_block, plate_kernel, Solid2dParams};
 use crate::models::{ModelInfo, ModelParameters};
 use crate::physics::beam::{BeamElem, BeamKernel};
-use crate::physics::fluid::{geometry, FluidKernel};
-use crate::physics::hermite::{gauss_legendre, hermite};
+use crate::physics::fluid::FluidKernel;
 use crate::physics::loads::{cantilever_mode, cantilever_root, mode_load};
-use crate::physics::shape::q9_shape;
 use crate::physics::solid2d::{EdgeLoadKind, EdgeTractionKernel, SolidKernel};
-use crate::physics::{ElemOut, Kernel};
-use crate::solvers::continuation::Parametric;
-use crate::solvers::System;
+use crate::system::Parametric;
+use crate::system::System;
 use faer::c64;
 use faer::sparse::SymbolicSparseColMat;
 use serde::Serialize;

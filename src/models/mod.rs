@@ -1,5 +1,5 @@
 //! Models: a case turned into kernels, raw dofs, constraints and an assembler.
-//! Each model implements [`crate::solvers::System`] so that every solver can
+//! Each model implements [`crate::system::System`] so that every solver can
 //! work on it, plus the observables its commands report.
 
 pub mod beam1d;
@@ -8,7 +8,7 @@ pub mod fsi;
 pub mod solid2d;
 pub mod turek_hron;
 
-use crate::solvers::System;
+use crate::system::System;
 use faer::c64;
 use serde::Serialize;
 

@@ -49,14 +49,14 @@
 use super::{InVacuoModel, ModeKind, ModeLabel, ModelInfo, ModelParameters};
 use crate::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
 use crate::case::{Case, Constitutive, LoadKind, LoadSection};
+use crate::elements::kernel::Kernel;
+use crate::elements::shape::{q9_node_param, q9_shape};
 use crate::error::{Result, VelumError};
 use crate::io::vtk::{UnstructuredGrid, Q9_TO_VTK, VTK_BIQUADRATIC_QUAD};
 use crate::mesh::plate::{Face, PlateMesh};
 use crate::physics::loads::{cantilever_mode, cantilever_root};
-use crate::physics::shape::{q9_node_param, q9_shape};
 use crate::physics::solid2d::{EdgeLoadKind, EdgeSpec, EdgeTractionKernel, Material, SolidKernel, StressSample, DOFS_PER_NODE};
-use crate::physics::Kernel;
-use crate::solvers::System;
+use crate::system::System;
 use faer::c64;
 use faer::sparse::SymbolicSparseColMat;
 

@@ -39,6 +39,8 @@
 
 use crate::assembly::{Assembled, Assembler, DofMapBuilder, Offsets, Want};
 use crate::case::{Case, Constitutive, Outflow, ProblemKind, TurekHronModel, TurekHronSection, TurekHronTest};
+use crate::elements::kernel::Kernel;
+use crate::elements::shape::q9_shape;
 use crate::error::{Result, VelumError};
 use crate::mesh::plate::PlateMesh;
 use crate::mesh::turek_hron::{flag_mesh, ThBoundary, TurekHronGeometry, TurekHronMesh, TurekHronMeshOpts};
@@ -50,13 +52,13 @@ use crate::models::solid2d::{clamp_upstream_face, plate_block, plate_kernel, Sol
 use crate::models::{ModelInfo, ModelParameters};
 use crate::physics::fluid::FluidKernel;
 use crate::physics::loads::cantilever_mode;
-use crate::physics::shape::q9_shape;
 use crate::physics::solid2d::SolidKernel;
-use crate::physics::Kernel;
-use crate::solvers::continuation::{solve_and_continue, ContinuationReport, ContinuationSettings, Parametric};
+use crate::solvers::continuation::{solve_and_continue, ContinuationReport, ContinuationSettings};
 use crate::solvers::linear::SymbolicFactor;
+use crate::solvers::max_norm;
 use crate::solvers::newton::NewtonSettings;
-use crate::solvers::{max_norm, System};
+use crate::system::Parametric;
+use crate::system::System;
 use faer::sparse::SymbolicSparseColMat;
 use serde::Serialize;
 use std::borrow::Cow;

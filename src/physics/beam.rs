@@ -17,8 +17,8 @@
 //! Local dofs (16): for node a in {0, 1}, offset 8a:
 //!   [X, X', Y, Y', VX, VX', VY, VY'] (primes: d/dxi).
 
-use super::hermite::{gauss01, hermite};
-use super::{ElemOut, Kernel};
+use crate::elements::hermite::{gauss01, hermite};
+use crate::elements::kernel::{ElemOut, Kernel};
 
 /// Local index of the position dof of component k (0 = x, 1 = y) and Hermite function m.
 #[inline]
@@ -249,7 +249,7 @@ impl Kernel for PointLoad {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::physics::fd_check_element;
+    use crate::elements::kernel::fd_check_element;
 
     #[test]
     fn beam_element_jacobian_matches_finite_differences() {

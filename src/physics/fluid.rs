@@ -37,8 +37,8 @@
 //! them (both the K columns of x and the C columns of x_dot) to save time.
 //! Quadrature: 3 x 3 Gauss.
 
-use super::hermite::gauss_legendre;
-use super::{ElemOut, Kernel};
+use crate::elements::hermite::gauss_legendre;
+use crate::elements::kernel::{ElemOut, Kernel};
 
 /// Number of local dofs of the element.
 pub const N_LOCAL: usize = 40;
@@ -60,7 +60,7 @@ pub const fn lx(a: usize, k: usize) -> usize {
 /// Element-local node numbers of the four corners (pressure nodes), in pressure order.
 pub const CORNERS: [usize; 4] = [0, 2, 6, 8];
 
-use super::shape::{q1_shape, q9_shape};
+use crate::elements::shape::{geometry, q1_shape, q9_shape};
 
 /// Reference tables at the Gauss points.
 #[derive(Debug, Clone)]
@@ -108,32 +108,6 @@ impl FluidKernel {
     pub fn new(re: f64, st: f64) -> Self {
         FluidKernel { re, st, body_force: [0.0; 2], shape_derivatives: true, tab: Tables::new(3) }
     }
-}
-
-/// Geometry of an element at a reference point: shape values, physical
-/// gradients and det J. `None` for a degenerate element.
-#[inline]
-pub fn geometry(x: &[[f64; 2]; 9], dn: &[[f64; 2]; 9]) -> Option<([[f64; 2]; 9], f64)> {
-    let mut j = [[0.0; 2]; 2];
-    for a in 0..9 {
-        for k in 0..2 {
-            j[k][0] += x[a][k] * dn[a][0];
-            j[k][1] += x[a][k] * dn[a][1];
-        }
-    }
-    let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-    if det == 0.0 || !det.is_finite() {
-        return None;
-    }
-    let id = 1.0 / det;
-    // inverse of J: [[j11, -j01], [-j10, j00]] / det ; G_a,k = sum_m dn_a,m Jinv[m][k]
-    let inv = [[j[1][1] * id, -j[0][1] * id], [-j[1][0] * id, j[0][0] * id]];
-    let mut g = [[0.0; 2]; 9];
-    for a in 0..9 {
-        g[a][0] = dn[a][0] * inv[0][0] + dn[a][1] * inv[1][0];
-        g[a][1] = dn[a][0] * inv[0][1] + dn[a][1] * inv[1][1];
-    }
-    Some((g, det))
 }
 
 impl Kernel for FluidKernel {
@@ -297,7 +271,7 @@ impl Kernel for FluidKernel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::physics::fd_check_element;
+    use crate::elements::kernel::fd_check_element;
 
     #[test]
     fn shape_functions_partition_of_unity() {

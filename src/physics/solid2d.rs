@@ -47,13 +47,13 @@
 //!                        `normal_sign`), so t dGamma = -p sign (x'_y, -x'_x) ds (follower load).
 //! f is the load factor; t (or p in t[0]) is stored per Gauss point at f = 1.
 
-use super::hermite::gauss_legendre;
-use super::{ElemOut, Kernel};
 use crate::case::Constitutive;
+use crate::elements::hermite::gauss_legendre;
+use crate::elements::kernel::{ElemOut, Kernel};
 use crate::error::{Result, VelumError};
 
 /// Number of raw dofs per node of the solid: [X, Y, VX, VY].
-pub const DOFS_PER_NODE: usize = 4;
+pub const DOFS_PER_NODE: usize = crate::elements::SOLID_DOFS_PER_NODE;
 /// Local dofs of the nine-node quadrilateral kernel.
 pub const N_LOCAL_Q9: usize = 36;
 /// Local dofs of the three-node edge kernel.
@@ -70,7 +70,7 @@ pub fn vel(a: usize, k: usize) -> usize {
     DOFS_PER_NODE * a + 2 + k
 }
 
-use super::shape::{lagrange2, q9_shape};
+use crate::elements::shape::{lagrange2, q9_shape};
 
 /// Plane-strain material (stresses on E).
 #[derive(Debug, Clone, Copy)]
@@ -592,7 +592,7 @@ impl Kernel for EdgeTractionKernel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::physics::fd_check_element;
+    use crate::elements::kernel::fd_check_element;
 
     fn ref_elem() -> [[f64; 2]; 9] {
         // a curved, non-affine reference element

@@ -4,24 +4,15 @@
 //! predictor q_pred = q_k + (q_k - q_{k-1}) dp/dp_prev and correct with Newton.
 //! On Newton failure the step is halved (and reported); after an easy solve
 //! (<= `easy_iterations`) it grows by `grow` up to `max_step`. The parameter is
-//! whatever the system exposes through [`Parametric`] (Re for the FSI models,
+//! whatever the system exposes through [`crate::system::Parametric`] (Re for the FSI models,
 //! with Q and Lambda^2 moving along the case's path).
 
 use super::linear::{SparseLu, SymbolicFactor};
 use super::newton::{self, NewtonSettings};
 use super::time::SteadyProblem;
-use super::System;
 use crate::error::{Result, VelumError};
+use crate::system::{Parametric, System};
 use serde::Serialize;
-
-/// A system with one continuation parameter.
-pub trait Parametric: System {
-    fn parameter(&self) -> f64;
-    fn set_parameter(&mut self, p: f64);
-    fn parameter_name(&self) -> &'static str {
-        "Re"
-    }
-}
 
 /// Step control.
 #[derive(Debug, Clone, Copy, Serialize)]

@@ -8,9 +8,9 @@
 //! field) is max |K_ij - K^FD_ij| / max |K^FD| over the block (or over the
 //! whole matrix when the block is zero).
 
-use super::System;
 use crate::assembly::{Assembled, Want};
 use crate::error::Result;
+use crate::system::System;
 use serde::Serialize;
 
 /// Error of one (row field, column field) block.

@@ -1,10 +1,10 @@
 //! Solvers: they know only the assembled system.
 //!
-//! A [`System`] is r(q, dq/dt; t) = 0 on n free unknowns, with
+//! A [`crate::system::System`] is r(q, dq/dt; t) = 0 on n free unknowns, with
 //! K = dr/dq and C = dr/d(dq/dt) on one fixed sparsity pattern. Newton
 //! (`newton`), time stepping (`time`), the eigen solver (`eigen`: J x = lambda M x
 //! with J = -K, M = C at a steady state) and continuation (`continuation`) are
-//! written against this trait only.
+//! written against this trait (and [`crate::system::Parametric`]) only.
 
 pub mod continuation;
 pub mod eigen;
@@ -16,48 +16,6 @@ pub mod normal_form;
 pub mod onset;
 pub mod time;
 pub mod track;
-
-use crate::assembly::{Assembled, Want};
-use crate::error::Result;
-use faer::sparse::SymbolicSparseColMat;
-
-/// The discrete system seen by every solver.
-pub trait System: Sync {
-    /// Number of free unknowns.
-    fn n_dofs(&self) -> usize;
-    /// Sparsity pattern of K and C (square, n x n).
-    fn pattern(&self) -> &SymbolicSparseColMat<usize>;
-    /// r(q, qdot; t) and optionally K = dr/dq, C = dr/dqdot.
-    fn assemble(&self, t: f64, q: &[f64], qdot: &[f64], want: Want, out: &mut Assembled) -> Result<()>;
-    /// Unknowns whose rate never enters r (pressures): true.
-    fn algebraic(&self) -> &[bool];
-    /// Names of the fields (blocks) the unknowns belong to, for diagnostics.
-    fn field_names(&self) -> Vec<&'static str> {
-        vec!["all"]
-    }
-    /// Field index of unknown j (into `field_names`).
-    fn dof_field(&self, _j: usize) -> usize {
-        0
-    }
-    /// What may explain a failed step at state q (e.g. the moving mesh's
-    /// smallest Jacobian ratio), for error messages.
-    fn diagnose(&self, _q: &[f64]) -> Option<String> {
-        None
-    }
-    /// Why a converged step's state q is not admissible (e.g. an inverted
-    /// element of the moving mesh), if it is not: the stepper then treats
-    /// the step as failed (and retries it as substeps).
-    fn inadmissible(&self, _q: &[f64]) -> Option<String> {
-        None
-    }
-    /// Whether field f's local error counts in error-controlled steps (a
-    /// field fixed by constraint rows evaluated at the scheme's collocation
-    /// state, such as a node update, carries the midpoint rule's alternating
-    /// component in its end values and tells nothing of the step's accuracy).
-    fn error_controlled(&self, _field: usize) -> bool {
-        true
-    }
-}
 
 /// Max-norm; NaN if any entry is NaN (`f64::max` drops NaN, which made a NaN
 /// residual look converged).

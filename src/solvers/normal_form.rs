@@ -1,7 +1,7 @@
 //! The Hopf normal form at an onset: the first Lyapunov coefficient, which
 //! says whether the bifurcation is soft (supercritical) or hard (subcritical).
 //!
-//! System (velum's convention, [`super::System`]): r(q, dq/dt) = 0, steady
+//! System (velum's convention, [`crate::system::System`]): r(q, dq/dt) = 0, steady
 //! state q0 with r(q0, 0) = 0, K = dr/dq, C = dr/d(dq/dt) at (q0, 0), and the
 //! eigenproblem J v = lambda M v with J = -K, M = C. Write Y = (u, du/dt) for
 //! a perturbation and its rate, and expand the residual in Y:
@@ -75,9 +75,9 @@
 //! scan's change (the finite differences do not resolve its sign).
 
 use super::linear::{LuKind, SparseLu, SymbolicFactor};
-use super::System;
 use crate::assembly::{Assembled, Want};
 use crate::error::{Result, VelumError};
+use crate::system::System;
 use faer::c64;
 use faer::sparse::SymbolicSparseColMat;
 use serde::Serialize;

@@ -36,12 +36,13 @@
 //! omega, dsigma/dp, residuals, overlap, which step was taken) is returned so
 //! its quadratic convergence can be read off.
 
-use super::continuation::{continue_to, solve_here, ContinuationSettings, Parametric};
+use super::continuation::{continue_to, solve_here, ContinuationSettings};
 use super::eigen::{m_form, tracked_pair, EigenPair, EigenSettings, TrackedPair};
 use super::linear::{SparseLu, SymbolicFactor};
 use super::newton::NewtonSettings;
 use crate::assembly::{Assembled, Want};
 use crate::error::{Result, VelumError};
+use crate::system::Parametric;
 use faer::c64;
 use serde::Serialize;
 

@@ -24,10 +24,10 @@
 
 use super::linear::SymbolicFactor;
 use super::newton::{self, KeptMatrix, NewtonReport, NewtonSettings, Nonlinear, SolveCounts};
-use super::System;
 use crate::assembly::{Assembled, Want};
 use crate::case::{StepNewton, StepPredictor, TimeScheme};
 use crate::error::{Result, VelumError};
+use crate::system::System;
 use faer::c64;
 use serde::{Deserialize, Serialize};
 

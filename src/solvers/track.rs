@@ -13,13 +13,14 @@
 //! the interpolated eigenvalue, match by overlap) until the bracket is below
 //! `p_tol` relative.
 
-use super::continuation::{continue_to, ContinuationSettings, Parametric};
+use super::continuation::{continue_to, ContinuationSettings};
 use super::eigen::{shift_invert, EigenPair, EigenSettings};
 use super::linear::{SparseLu, SymbolicFactor};
 use super::newton::NewtonSettings;
 use super::onset::{onset_newton, OnsetSettings, OnsetStart};
 use crate::assembly::{Assembled, Want};
 use crate::error::Result;
+use crate::system::Parametric;
 use faer::c64;
 use serde::Serialize;
 
@@ -116,7 +117,7 @@ fn overlap(a: &[c64], b: &[c64], w: &[f64]) -> f64 {
 /// Eigenpairs about the shift `s` at the state q of `sys`. A shift that lands
 /// on an eigenvalue (J - sM singular: typical when a branch is predicted
 /// exactly) is moved by 1e-6 (1 + |s|) and retried.
-pub fn eigen_at(sys: &dyn super::System, sym: &SymbolicFactor, q: &[f64], s: c64, es: &EigenSettings) -> Result<Vec<EigenPair>> {
+pub fn eigen_at(sys: &dyn crate::system::System, sym: &SymbolicFactor, q: &[f64], s: c64, es: &EigenSettings) -> Result<Vec<EigenPair>> {
     let mut a = Assembled::default();
     sys.assemble(0.0, q, &vec![0.0; q.len()], Want::MATRICES, &mut a)?;
     let mut shift = s;

@@ -27,7 +27,7 @@ use crate::models::channel::PlateMotion;
 use crate::models::fsi::Fsi;
 use crate::models::ModelInfo;
 use crate::solvers::jacobian_check::{check, wiggle, JacobianCheck};
-use crate::solvers::System;
+use crate::system::System;
 use serde::Serialize;
 
 use super::channel::{build_channel, periodic_channel};

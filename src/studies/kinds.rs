@@ -25,8 +25,8 @@ use crate::models::InVacuoModel;
 use crate::solvers::eigen::EigenSettings;
 use crate::solvers::linear::SymbolicFactor;
 use crate::solvers::memory::{estimate, extrapolate, resident_bytes, MemoryEstimate, Workload};
-use crate::solvers::System;
 use crate::studies::run_control::RunControl;
+use crate::system::System;
 
 /// What [`steady`] computed, by kind.
 // one value per command, moved once: boxing the larger scenes would buy nothing

@@ -20,7 +20,7 @@ use crate::io::Progress;
 use crate::solvers::continuation::ContinuationStep;
 use crate::solvers::eigen::{multi_shift, EigenPair, EigenSettings, MultiShift};
 use crate::solvers::linear::SymbolicFactor;
-use crate::solvers::System;
+use crate::system::System;
 use faer::c64;
 use serde::Serialize;
 use std::time::Instant;

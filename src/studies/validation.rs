@@ -26,8 +26,8 @@ use crate::io::{Progress, Silent};
 use crate::models::fsi::Fsi;
 use crate::solvers::eigen::EigenSettings;
 use crate::solvers::newton::NewtonSettings;
-use crate::solvers::System;
 use crate::studies::fsi::{fsi_eigen, fsi_shifts, run_fsi, steady_base, track_fsi};
+use crate::system::System;
 use serde::Serialize;
 use std::time::Instant;
 

@@ -11,9 +11,9 @@
 
 use faer::sparse::SymbolicSparseColMat;
 use velum::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
-use velum::physics::Kernel;
-use velum::solvers::continuation::Parametric;
-use velum::solvers::System;
+use velum::elements::kernel::Kernel;
+use velum::system::Parametric;
+use velum::system::System;
 
 /// A kernel with a parameter p the system is continued in.
 pub trait ParamKernel {

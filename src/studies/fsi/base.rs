@@ -23,8 +23,8 @@ use crate::models::fsi::Structure;
 use crate::solvers::continuation::{solve_and_continue, solve_here, ContinuationReport, ContinuationSettings, ContinuationStep};
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::NewtonSettings;
-use crate::solvers::System;
 use crate::studies::pipeline::continuation_message;
+use crate::system::System;
 use serde::Serialize;
 use std::time::Instant;
 

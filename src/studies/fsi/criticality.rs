@@ -24,13 +24,13 @@
 use crate::case::Case;
 use crate::error::{Result, VelumError};
 use crate::models::fsi::Fsi;
-use crate::solvers::continuation::Parametric;
 use crate::solvers::eigen::{tracked_pair, EigenSettings};
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::NewtonSettings;
 use crate::solvers::normal_form::{hopf_normal_form, Criticality, HopfPoint, NormalForm, NormalFormSettings};
 use crate::solvers::onset::{eigen_derivative, state_sensitivity};
-use crate::solvers::System;
+use crate::system::Parametric;
+use crate::system::System;
 use faer::c64;
 use serde::Serialize;
 use std::time::Instant;

@@ -7,6 +7,10 @@
 //!   l_0(s) = s (s - 1)/2,  l_1(s) = 1 - s^2,  l_2(s) = s (s + 1)/2,
 //!   N_a(s, t) = l_i(s) l_j(t)                         (biquadratic, Q2 / Q9),
 //!   psi_k(s, t) = (1 -+ s)(1 -+ t)/4 on the corners   (bilinear, Q1: pressure).
+//!
+//! The isoparametric map x(s, t) = sum_a x_a N_a(s, t) has the Jacobian
+//! J_km = sum_a x_a,k dN_a/ds_m; [`geometry`] gives det J and the physical
+//! gradients dN_a/dx_k = sum_m dN_a/ds_m (J^-1)_mk.
 
 /// 1-d quadratic Lagrange functions on [-1, 1] (nodes -1, 0, 1) and their derivatives.
 #[inline]
@@ -43,6 +47,32 @@ pub fn q1_shape(s: f64, t: f64) -> [f64; 4] {
 #[inline]
 pub fn q9_node_param(a: usize) -> [f64; 2] {
     [(a % 3) as f64 - 1.0, (a / 3) as f64 - 1.0]
+}
+
+/// Geometry of an element at a reference point: shape values, physical
+/// gradients and det J. `None` for a degenerate element.
+#[inline]
+pub fn geometry(x: &[[f64; 2]; 9], dn: &[[f64; 2]; 9]) -> Option<([[f64; 2]; 9], f64)> {
+    let mut j = [[0.0; 2]; 2];
+    for a in 0..9 {
+        for k in 0..2 {
+            j[k][0] += x[a][k] * dn[a][0];
+            j[k][1] += x[a][k] * dn[a][1];
+        }
+    }
+    let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+    if det == 0.0 || !det.is_finite() {
+        return None;
+    }
+    let id = 1.0 / det;
+    // inverse of J: [[j11, -j01], [-j10, j00]] / det ; G_a,k = sum_m dn_a,m Jinv[m][k]
+    let inv = [[j[1][1] * id, -j[0][1] * id], [-j[1][0] * id, j[0][0] * id]];
+    let mut g = [[0.0; 2]; 9];
+    for a in 0..9 {
+        g[a][0] = dn[a][0] * inv[0][0] + dn[a][1] * inv[1][0];
+        g[a][1] = dn[a][0] * inv[0][1] + dn[a][1] * inv[1][1];
+    }
+    Some((g, det))
 }
 
 #[cfg(test)]
