@@ -29,6 +29,7 @@ use velum::solvers::linear::{SparseLu, SymbolicFactor};
 use velum::solvers::newton::{self, NewtonSettings};
 use velum::solvers::time::{SteadyProblem, Stepper};
 use velum::studies::fsi::{fsi_eigen, fsi_shifts, steady_base, track_fsi, STRUCTURAL_SHARE};
+use velum::studies::settings::OfCase;
 use velum::studies::validation::{level_change_flags, onset_at_level_opts, OnsetLevel, ONSET_CHANGE_TOL};
 use velum::system::System;
 

@@ -14,6 +14,7 @@ use velum::solvers::jacobian_check::check;
 use velum::solvers::jacobian_check::wiggle;
 use velum::solvers::newton::NewtonSettings;
 use velum::studies::fsi::{fsi_eigen, fsi_shifts, steady_base};
+use velum::studies::settings::OfCase;
 use velum::system::System;
 
 fn case(file: &str, sets: &[&str]) -> Case {

@@ -22,6 +22,7 @@ use velum::io::Silent;
 use velum::models::fsi::Fsi;
 use velum::solvers::time::discrete_eigenvalue;
 use velum::studies::fsi::{run_fsi_with, FsiRun, SnapshotPlan};
+use velum::studies::settings::OfCase;
 
 fn case(name: &str, sets: &[&str]) -> Case {
     let s: Vec<String> = sets.iter().map(|x| x.to_string()).collect();

@@ -11,6 +11,7 @@ use velum::models::fsi::Fsi;
 use velum::solvers::newton::NewtonSettings;
 use velum::studies::fsi::base::{prolongated_state, prolongated_vector, steady_base_from};
 use velum::studies::fsi::steady_base;
+use velum::studies::settings::OfCase;
 use velum::system::System;
 
 fn plate(level: u32, re: f64) -> (Case, Fsi) {

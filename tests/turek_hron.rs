@@ -17,6 +17,7 @@ use velum::mesh::channel::CantileverShape;
 use velum::mesh::turek_hron::{ThBoundary, TurekHronGeometry, TurekHronMesh, TurekHronMeshOpts};
 use velum::models::turek_hron::*;
 use velum::solvers::jacobian_check::{check, wiggle};
+use velum::studies::turek_hron::{newton_settings, solve_cfd, solve_csm, solve_fsi, steady_from_case};
 use velum::system::System;
 
 fn bench(t: TurekHronTest) -> TurekHronParams {

@@ -57,6 +57,7 @@ use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::{self, NewtonSettings};
 use crate::solvers::time::{SteadyProblem, StepSettings, Stepper};
 use crate::studies::fsi::{steady_base, track_fsi};
+use crate::studies::settings::OfCase;
 use crate::system::System;
 use faer::c64;
 use serde::Serialize;

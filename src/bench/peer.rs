@@ -33,6 +33,7 @@ use crate::solvers::eigen::{shift_invert, EigenSettings, KrylovMethod, ShiftResu
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::NewtonSettings;
 use crate::studies::fsi::steady_base;
+use crate::studies::settings::OfCase;
 use crate::system::System;
 use faer::c64;
 use serde::{Deserialize, Serialize};

@@ -44,6 +44,7 @@ use crate::io::{OutDir, Silent, VERSION};
 use crate::solvers::eigen::EigenSettings;
 use crate::solvers::newton::NewtonSettings;
 use crate::studies::fsi::{fsi_eigen, steady_base, track_fsi};
+use crate::studies::settings::OfCase;
 use crate::system::System;
 use faer::c64;
 use serde::{Deserialize, Serialize};

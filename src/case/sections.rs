@@ -3,6 +3,11 @@
 
 use super::{at_least, count_in, finite, non_negative, positive};
 use crate::error::{Result, VelumError};
+/// The solver options a case names are the solvers' own types.
+pub use crate::solvers::eigen::KrylovMethod;
+pub use crate::solvers::linear::LuKind;
+pub use crate::solvers::time::{StepNewton, StepPredictor, TimeScheme};
+pub use crate::solvers::track::Refine;
 use serde::{Deserialize, Serialize};
 
 fn d_one() -> f64 {
@@ -312,33 +317,6 @@ impl LoadSection {
     }
 }
 
-/// Time-stepping scheme.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum TimeScheme {
-    /// Implicit midpoint (theta = 1/2): second order, A-stable, no numerical
-    /// dissipation; identical to trapezoidal / Newmark average acceleration
-    /// for linear systems.
-    #[default]
-    Midpoint,
-    /// Theta scheme (evaluate at theta q_{n+1} + (1-theta) q_n); theta > 1/2
-    /// dissipates.
-    Theta,
-    /// Second-order backward differentiation (the paper's fluid scheme); dissipative.
-    Bdf2,
-}
-
-impl TimeScheme {
-    /// The case-file spelling (`time.scheme`).
-    pub fn name(self) -> &'static str {
-        match self {
-            TimeScheme::Midpoint => "midpoint",
-            TimeScheme::Theta => "theta",
-            TimeScheme::Bdf2 => "bdf2",
-        }
-    }
-}
-
 fn d_theta() -> f64 {
     0.5
 }
@@ -436,37 +414,6 @@ fn d_max_splits() -> usize {
     4
 }
 
-/// The Newton iteration of a time step (`time.newton`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum StepNewton {
-    /// Keep the factorised Newton matrix across iterations and steps.
-    #[default]
-    Simplified,
-    /// Assemble and factorise the Newton matrix at every iteration.
-    Full,
-}
-
-/// Where a fixed time step's Newton iteration starts (`time.predictor`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum StepPredictor {
-    /// q_n + (h / h_prev)(q_n - q_{n-1}) for the differential unknowns
-    /// (q_n at the first step); algebraic ones keep q_n.
-    Extrapolate,
-    /// q_n.
-    #[default]
-    Previous,
-}
-
-impl StepPredictor {
-    /// Whether this is the default (left out of the case echo, so that the
-    /// case hash of checkpoints written before the setting existed holds).
-    pub fn is_default(&self) -> bool {
-        *self == StepPredictor::default()
-    }
-}
-
 impl Default for TimeSection {
     fn default() -> Self {
         TimeSection {
@@ -527,46 +474,6 @@ impl TimeSection {
             return Err(VelumError::case("time.theta", format!("must lie in [0.5, 1] for stability (got {})", self.theta)));
         }
         Ok(())
-    }
-}
-
-/// Which Krylov-Schur runs on the shift-invert operator (`eigen.method`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum KrylovMethod {
-    /// velum's own (complex arithmetic, subspace m = max(2 nev + 16, 28),
-    /// thick restart on the wanted Ritz vectors, per-pair relative tolerance);
-    /// falls back to `Faer` if it does not converge.
-    #[default]
-    Velum,
-    /// faer's `partial_eigen` (its subspace is at least 32..64 vectors).
-    Faer,
-}
-
-/// The sparse LU variant (`linear.lu`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum LuKind {
-    /// Approximate minimum degree of the pattern of A^T A with faer's
-    /// supernodal LU on that order (23-31 % less fill than COLAMD on velum's
-    /// FSI Jacobians, refactorisation 0.56x the time).
-    #[default]
-    AmdAta,
-    /// faer's supernodal LU with its COLAMD ordering.
-    Supernodal,
-    /// faer's simplicial LU (7x slower on Taylor-Hood matrices; for comparison).
-    Simplicial,
-    /// faer's own choice by its flop-ratio heuristic.
-    Auto,
-}
-
-impl LuKind {
-    /// The fill-reducing column ordering this choice uses, as reported in summaries.
-    pub fn ordering(self) -> &'static str {
-        match self {
-            LuKind::AmdAta => "AMD of A^T A",
-            LuKind::Supernodal | LuKind::Simplicial | LuKind::Auto => "COLAMD",
-        }
     }
 }
 
@@ -910,17 +817,6 @@ impl FsiSection {
         }
         Ok(())
     }
-}
-
-/// How `velum track` refines the bracket of the first sign change (`track.refine`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum Refine {
-    /// Newton on sigma(Re) = 0 with the exact eigenvalue derivative, safeguarded by the bracket.
-    #[default]
-    Newton,
-    /// The Illinois variant of regula falsi on the bracket.
-    Illinois,
 }
 
 fn d_refine() -> f64 {

@@ -17,6 +17,7 @@ use crate::models::channel::{ChannelFlow, PlateMotion};
 use crate::plots::{colorbar, render, Area, Cmap, Colorbar};
 use crate::solvers::newton::NewtonSettings;
 use crate::studies::channel::{build_channel, steady_channel};
+use crate::studies::settings::OfCase;
 use plotters::prelude::*;
 use std::path::Path;
 

@@ -53,10 +53,6 @@ use crate::models::{ModelInfo, ModelParameters};
 use crate::physics::fluid::FluidKernel;
 use crate::physics::loads::cantilever_mode;
 use crate::physics::solid2d::SolidKernel;
-use crate::solvers::continuation::{solve_and_continue, ContinuationReport, ContinuationSettings};
-use crate::solvers::linear::SymbolicFactor;
-use crate::solvers::max_norm;
-use crate::solvers::newton::NewtonSettings;
 use crate::system::Parametric;
 use crate::system::System;
 use faer::sparse::SymbolicSparseColMat;
@@ -1047,89 +1043,6 @@ impl Parametric for TurekHronFsi {
     }
 }
 
-// ---------------------------------------------------------------- steady solves
-
-/// What a steady solve did.
-#[derive(Debug, Clone, Serialize)]
-pub struct SteadyOutcome {
-    /// Newton iterations of the first solve (at `start`).
-    pub first_newton_iterations: usize,
-    pub continuation: ContinuationReport,
-    /// Max-norm of the final residual.
-    pub residual: f64,
-    pub seconds: f64,
-}
-
-/// Steady state by Newton at `start` (from the guess in `q`) and natural
-/// continuation in the system's parameter to `target`.
-pub fn steady_by_continuation<S: Parametric>(
-    sys: &mut S,
-    q: &mut Vec<f64>,
-    start: f64,
-    target: f64,
-    cs: &ContinuationSettings,
-    ns: &NewtonSettings,
-) -> Result<SteadyOutcome> {
-    let t0 = std::time::Instant::now();
-    let sym = SymbolicFactor::new(sys.pattern())?;
-    let done = solve_and_continue(sys, q, start, target, cs, ns, &sym, |_| {})?;
-    let (first, continuation) = (done.first_newton_iterations, done.continuation);
-    let mut a = Assembled::default();
-    sys.assemble(0.0, q, &vec![0.0; q.len()], Want::RESIDUAL, &mut a)?;
-    Ok(SteadyOutcome { first_newton_iterations: first, continuation, residual: max_norm(&a.r), seconds: t0.elapsed().as_secs_f64() })
-}
-
-/// Newton settings of the scene (the case files' `[newton]`): a tight
-/// residual test (the structure's rows carry the fluid traction times Q,
-/// orders of magnitude below the fluid's), convergence normally by the
-/// scale-free step test.
-pub fn newton_settings() -> NewtonSettings {
-    NewtonSettings { tol: 1e-13, step_tol: 1e-12, max_iter: 30, ..Default::default() }
-}
-
-/// Steady CSM state under the full gravity in `increments` equal load steps.
-/// The residual lives on the stress scale E_s, where the gravity load is
-/// |b| = rho_s g D / E_s (about 1e-4 of it), so `ns.tol` is taken relative to
-/// |b| (absolute tolerance ns.tol |b|).
-pub fn solve_csm(m: &mut TurekHronCsm, increments: usize, ns: &NewtonSettings) -> Result<(Vec<f64>, SteadyOutcome)> {
-    let mut q = m.initial_state();
-    let n = increments.max(1) as f64;
-    let cs = ContinuationSettings { initial_step: 1.0 / n, min_step: 1e-4 / n, max_step: 1.0 / n, grow: 1.0, easy_iterations: 0 };
-    let b = m.groups.gravity_body_force.abs();
-    let ns = NewtonSettings { tol: ns.tol * if b > 0.0 { b } else { 1.0 }, ..*ns };
-    let out = steady_by_continuation(m, &mut q, 0.0, 1.0, &cs, &ns)?;
-    Ok((q, out))
-}
-
-/// Continuation settings in U for the flow models: steps of `step` m/s.
-fn flow_continuation(step: f64) -> ContinuationSettings {
-    ContinuationSettings { initial_step: step, min_step: 1e-4 * step, max_step: 4.0 * step, grow: 1.5, easy_iterations: 4 }
-}
-
-/// Mean inflow speed [m/s] at which Re = 20 for these parameters (the start of the continuation).
-fn u_start(p: &TurekHronParams) -> f64 {
-    20.0 * p.nu_f / LENGTH_SCALE
-}
-
-/// Steady CFD state at the model's U: Newton from the inflow profile at
-/// min(U, U(Re = 20)), then continuation in U.
-pub fn solve_cfd(m: &mut TurekHronCfd, ns: &NewtonSettings) -> Result<(Vec<f64>, SteadyOutcome)> {
-    let target = m.params.u_mean;
-    let start = target.min(u_start(&m.params));
-    let mut q = m.initial_guess();
-    let out = steady_by_continuation(m, &mut q, start, target, &flow_continuation(start), ns)?;
-    Ok((q, out))
-}
-
-/// Steady FSI state at the model's U (as [`solve_cfd`]).
-pub fn solve_fsi(m: &mut TurekHronFsi, ns: &NewtonSettings) -> Result<(Vec<f64>, SteadyOutcome)> {
-    let target = m.params.u_mean;
-    let start = target.min(u_start(&m.params));
-    let mut q = m.initial_guess();
-    let out = steady_by_continuation(m, &mut q, start, target, &flow_continuation(start), ns)?;
-    Ok((q, out))
-}
-
 // ---------------------------------------------------------------- the scene of a case
 
 /// One of the scene's three models, as a case selects it.
@@ -1148,21 +1061,6 @@ pub struct TurekHronObservables {
     /// Force on cylinder + flag per unit depth [N/m].
     pub drag: Option<f64>,
     pub lift: Option<f64>,
-}
-
-/// A steady solution of a case against the published values.
-#[derive(Debug, Clone, Serialize)]
-pub struct TurekHronSteady {
-    pub model: TurekHronModel,
-    pub benchmark: TurekHronTest,
-    pub level: u32,
-    pub unknowns: usize,
-    pub u_mean: f64,
-    pub values: TurekHronObservables,
-    pub published: Option<PublishedSteady>,
-    /// value / published - 1 where both exist.
-    pub relative_error: TurekHronObservables,
-    pub solve: SteadyOutcome,
 }
 
 impl TurekHronScene {
@@ -1216,14 +1114,6 @@ impl TurekHronScene {
             TurekHronScene::Fsi(m) => m.info(),
         }
     }
-    /// Steady state at the case's parameters (CSM: gravity in `increments` load steps).
-    pub fn solve_steady(&mut self, increments: usize, ns: &NewtonSettings) -> Result<(Vec<f64>, SteadyOutcome)> {
-        match self {
-            TurekHronScene::Csm(m) => solve_csm(m, increments, ns),
-            TurekHronScene::Cfd(m) => solve_cfd(m, ns),
-            TurekHronScene::Fsi(m) => solve_fsi(m, ns),
-        }
-    }
     /// Observables of a steady state.
     pub fn observables(&self, q: &[f64]) -> TurekHronObservables {
         match self {
@@ -1254,27 +1144,4 @@ pub fn relative_errors(v: &TurekHronObservables, p: Option<&PublishedSteady>) ->
         None => TurekHronObservables { ux: None, uy: None, drag: None, lift: None },
         Some(p) => TurekHronObservables { ux: rel(v.ux, p.ux), uy: rel(v.uy, p.uy), drag: rel(v.drag, p.drag), lift: rel(v.lift, p.lift) },
     }
-}
-
-/// Build the case's model, solve its steady state and compare with the
-/// published values (the library function behind `velum steady` for this kind).
-pub fn steady_from_case(case: &Case) -> Result<(TurekHronScene, Vec<f64>, TurekHronSteady)> {
-    let setup = TurekHronSetup::from_case(case)?;
-    let mut scene = TurekHronScene::from_case(case)?;
-    let (q, solve) = scene.solve_steady(case.load.increments, &NewtonSettings::from(&case.newton))?;
-    let values = scene.observables(&q);
-    let published = published_steady(setup.benchmark);
-    let relative_error = relative_errors(&values, published.as_ref());
-    let st = TurekHronSteady {
-        model: setup.model,
-        benchmark: setup.benchmark,
-        level: setup.level,
-        unknowns: scene.system().n_dofs(),
-        u_mean: setup.params.u_mean,
-        values,
-        published,
-        relative_error,
-        solve,
-    };
-    Ok((scene, q, st))
 }

@@ -41,7 +41,7 @@ use faer::matrix_free::eigen::{partial_eigen, partial_eigen_scratch, PartialEige
 use faer::matrix_free::LinOp;
 use faer::sparse::SymbolicSparseColMat;
 use faer::{Mat, MatMut, MatRef, Par};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Settings of one shift-invert solve.
 #[derive(Debug, Clone, Copy)]
@@ -60,10 +60,21 @@ pub struct EigenSettings {
     /// factorisation (1.2-1.7x faster than a first factorisation).
     pub reuse_lu: bool,
     /// Sparse LU variant of the symbolic factorisations the callers build (`linear.lu`).
-    pub lu: crate::case::LuKind,
+    pub lu: crate::solvers::linear::LuKind,
 }
 
-pub use crate::case::KrylovMethod;
+/// Which Krylov-Schur runs on the shift-invert operator (`eigen.method`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum KrylovMethod {
+    /// velum's own (complex arithmetic, subspace m = max(2 nev + 16, 28),
+    /// thick restart on the wanted Ritz vectors, per-pair relative tolerance);
+    /// falls back to `Faer` if it does not converge.
+    #[default]
+    Velum,
+    /// faer's `partial_eigen` (its subspace is at least 32..64 vectors).
+    Faer,
+}
 
 impl Default for EigenSettings {
     fn default() -> Self {
@@ -76,31 +87,8 @@ impl Default for EigenSettings {
             seed: 12345,
             method: KrylovMethod::Velum,
             reuse_lu: true,
-            lu: crate::case::LuKind::default(),
+            lu: crate::solvers::linear::LuKind::default(),
         }
-    }
-}
-
-impl From<&crate::case::EigenSection> for EigenSettings {
-    fn from(s: &crate::case::EigenSection) -> Self {
-        EigenSettings {
-            nev: s.nev,
-            tol: s.tol,
-            max_dim: s.max_dim,
-            max_restarts: s.max_restarts,
-            accept_tol: (100.0 * s.tol).max(1e-8),
-            seed: 12345,
-            method: s.method,
-            reuse_lu: s.reuse_lu,
-            lu: crate::case::LuKind::default(),
-        }
-    }
-}
-
-impl EigenSettings {
-    /// The case's `[eigen]` settings with its `[linear]` LU variant.
-    pub fn of(case: &crate::case::Case) -> Self {
-        EigenSettings { lu: case.linear.lu, ..EigenSettings::from(&case.eigen) }
     }
 }
 

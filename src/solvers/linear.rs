@@ -18,7 +18,6 @@
 //! * `supernodal`: faer's high-level path, COLAMD ordering, supernodal forced;
 //! * `simplicial`, `auto`: faer's other variants with COLAMD (for comparison).
 
-pub use crate::case::LuKind;
 use crate::error::{Result, VelumError};
 use faer::c64;
 use faer::dyn_stack::StackReq;
@@ -29,7 +28,35 @@ use faer::reborrow::IntoConst;
 use faer::sparse::linalg::lu::{factorize_symbolic_lu, supernodal, LuSymbolicParams, NumericLu, SymbolicLu};
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Spec};
+use serde::{Deserialize, Serialize};
 use std::sync::Arc;
+
+/// The sparse LU variant (`linear.lu`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum LuKind {
+    /// Approximate minimum degree of the pattern of A^T A with faer's
+    /// supernodal LU on that order (23-31 % less fill than COLAMD on velum's
+    /// FSI Jacobians, refactorisation 0.56x the time).
+    #[default]
+    AmdAta,
+    /// faer's supernodal LU with its COLAMD ordering.
+    Supernodal,
+    /// faer's simplicial LU (7x slower on Taylor-Hood matrices; for comparison).
+    Simplicial,
+    /// faer's own choice by its flop-ratio heuristic.
+    Auto,
+}
+
+impl LuKind {
+    /// The fill-reducing column ordering this choice uses, as reported in summaries.
+    pub fn ordering(self) -> &'static str {
+        match self {
+            LuKind::AmdAta => "AMD of A^T A",
+            LuKind::Supernodal | LuKind::Simplicial | LuKind::Auto => "COLAMD",
+        }
+    }
+}
 
 /// Scalars the sparse LU is used with (f64 and c64).
 pub trait LuScalar:

@@ -100,7 +100,7 @@ pub struct NewtonSettings {
     /// Largest acceptable relative residual of a linear solve.
     pub linear_check: f64,
     /// Sparse LU variant of the factorisations (`linear.lu`).
-    pub lu: crate::case::LuKind,
+    pub lu: crate::solvers::linear::LuKind,
 }
 
 impl Default for NewtonSettings {
@@ -113,21 +113,8 @@ impl Default for NewtonSettings {
             max_halvings: 8,
             max_growth: 1e3,
             linear_check: 1e-6,
-            lu: crate::case::LuKind::default(),
+            lu: crate::solvers::linear::LuKind::default(),
         }
-    }
-}
-
-impl From<&crate::case::NewtonSection> for NewtonSettings {
-    fn from(s: &crate::case::NewtonSection) -> Self {
-        NewtonSettings { tol: s.tol, atol: s.atol, step_tol: s.step_tol, max_iter: s.max_iter, ..Default::default() }
-    }
-}
-
-impl NewtonSettings {
-    /// The case's `[newton]` settings with its `[linear]` LU variant.
-    pub fn of(case: &crate::case::Case) -> Self {
-        NewtonSettings { lu: case.linear.lu, ..NewtonSettings::from(&case.newton) }
     }
 }
 

@@ -25,11 +25,68 @@
 use super::linear::SymbolicFactor;
 use super::newton::{self, KeptMatrix, NewtonReport, NewtonSettings, Nonlinear, SolveCounts};
 use crate::assembly::{Assembled, Want};
-use crate::case::{StepNewton, StepPredictor, TimeScheme};
 use crate::error::{Result, VelumError};
 use crate::system::System;
 use faer::c64;
 use serde::{Deserialize, Serialize};
+
+/// Time-stepping scheme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeScheme {
+    /// Implicit midpoint (theta = 1/2): second order, A-stable, no numerical
+    /// dissipation; identical to trapezoidal / Newmark average acceleration
+    /// for linear systems.
+    #[default]
+    Midpoint,
+    /// Theta scheme (evaluate at theta q_{n+1} + (1-theta) q_n); theta > 1/2
+    /// dissipates.
+    Theta,
+    /// Second-order backward differentiation (the paper's fluid scheme); dissipative.
+    Bdf2,
+}
+
+impl TimeScheme {
+    /// The case-file spelling (`time.scheme`).
+    pub fn name(self) -> &'static str {
+        match self {
+            TimeScheme::Midpoint => "midpoint",
+            TimeScheme::Theta => "theta",
+            TimeScheme::Bdf2 => "bdf2",
+        }
+    }
+}
+
+/// The Newton iteration of a time step (`time.newton`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum StepNewton {
+    /// Keep the factorised Newton matrix across iterations and steps.
+    #[default]
+    Simplified,
+    /// Assemble and factorise the Newton matrix at every iteration.
+    Full,
+}
+
+/// Where a fixed time step's Newton iteration starts (`time.predictor`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum StepPredictor {
+    /// q_n + (h / h_prev)(q_n - q_{n-1}) for the differential unknowns
+    /// (q_n at the first step); algebraic ones keep q_n.
+    Extrapolate,
+    /// q_n.
+    #[default]
+    Previous,
+}
+
+impl StepPredictor {
+    /// Whether this is the default (left out of the case echo, so that the
+    /// case hash of checkpoints written before the setting existed holds).
+    pub fn is_default(&self) -> bool {
+        *self == StepPredictor::default()
+    }
+}
 
 /// Where the kept Newton matrix came from: the step problem (its key, start
 /// time t, size h, q_n and for BDF2 q_{n-1}) and the iterate it was assembled
@@ -135,13 +192,6 @@ pub struct ErrorControl {
     pub h_max: f64,
 }
 
-impl ErrorControl {
-    /// The error control of `time.tol` (None: fixed steps of `time.dt`).
-    pub fn of(t: &crate::case::TimeSection) -> Option<Self> {
-        t.tol.map(|tol| ErrorControl { tol, h_min: t.dt_min.unwrap_or(t.dt * 1e-6), h_max: t.dt_max.unwrap_or(t.dt * 64.0) })
-    }
-}
-
 /// How far a run goes: `steps` fixed steps, or error-controlled steps to
 /// `t_end` (`control`).
 #[derive(Debug, Clone, Copy)]
@@ -201,19 +251,6 @@ impl Default for StepSettings {
             newton_tol: None,
             predictor: StepPredictor::Previous,
             anderson: 0,
-        }
-    }
-}
-
-impl From<&crate::case::TimeSection> for StepSettings {
-    fn from(t: &crate::case::TimeSection) -> Self {
-        StepSettings {
-            newton: t.newton,
-            refactor_rate: t.refactor_rate,
-            max_splits: t.max_splits,
-            newton_tol: t.newton_tol,
-            predictor: t.predictor,
-            anderson: t.anderson,
         }
     }
 }

@@ -22,9 +22,18 @@ use crate::assembly::{Assembled, Want};
 use crate::error::Result;
 use crate::system::Parametric;
 use faer::c64;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-pub use crate::case::Refine;
+/// How `velum track` refines the bracket of the first sign change (`track.refine`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Refine {
+    /// Newton on sigma(Re) = 0 with the exact eigenvalue derivative, safeguarded by the bracket.
+    #[default]
+    Newton,
+    /// The Illinois variant of regula falsi on the bracket.
+    Illinois,
+}
 
 /// Settings of a track.
 #[derive(Debug, Clone, Copy)]

@@ -81,6 +81,7 @@ use crate::solvers::newton::NewtonSettings;
 use crate::solvers::normal_form::Criticality;
 use crate::solvers::onset::{onset_newton, OnsetSettings, OnsetStart};
 use crate::studies::fsi::{continuation_settings, criticality_at, fsi_shifts, label_pair, steady_base, track_fsi, FsiCriticality};
+use crate::studies::settings::OfCase;
 use crate::studies::validation::CaseSource;
 use crate::system::System;
 use faer::c64;

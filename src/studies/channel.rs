@@ -30,6 +30,7 @@ use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::NewtonSettings;
 use crate::solvers::time::{StepCounts, StepSettings, Stepper};
 use crate::studies::pipeline::{assemble_at, continuation_message, factor_and_scan, scan_assembled};
+use crate::studies::settings::OfCase;
 use crate::system::System;
 use faer::c64;
 use serde::Serialize;

@@ -15,6 +15,7 @@ use crate::solvers::eigen::{EigenPair, EigenSettings};
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::{self, NewtonSettings};
 use crate::solvers::time::{SteadyProblem, StepCounts, StepSettings, Stepper};
+use crate::studies::settings::OfCase;
 use faer::c64;
 use serde::Serialize;
 use std::time::Instant;

@@ -26,6 +26,7 @@ use crate::solvers::eigen::EigenSettings;
 use crate::solvers::linear::SymbolicFactor;
 use crate::solvers::memory::{estimate, extrapolate, resident_bytes, MemoryEstimate, Workload};
 use crate::studies::run_control::RunControl;
+use crate::studies::settings::OfCase;
 use crate::system::System;
 
 /// What [`steady`] computed, by kind.

@@ -42,6 +42,7 @@ pub mod invacuo;
 mod kinds;
 pub mod pipeline;
 pub mod run_control;
+pub mod settings;
 pub mod turek_hron;
 pub mod validation;
 

@@ -50,15 +50,15 @@ use crate::error::{Result, VelumError};
 use crate::io::Progress;
 use crate::mesh::turek_hron::TurekHronMesh;
 use crate::models::turek_hron::{
-    published_periodic, published_steady, solve_cfd, solve_fsi, steady_from_case, PublishedPeriodic, PublishedSteady, SteadyOutcome,
-    TurekHronCfd, TurekHronCsm, TurekHronFsi, TurekHronGroups, TurekHronObservables, TurekHronParams, TurekHronScene, TurekHronSetup,
-    TurekHronSteady, LENGTH_SCALE,
+    published_periodic, published_steady, relative_errors, PublishedPeriodic, PublishedSteady, TurekHronCfd, TurekHronCsm, TurekHronFsi,
+    TurekHronGroups, TurekHronObservables, TurekHronParams, TurekHronScene, TurekHronSetup, LENGTH_SCALE,
 };
 use crate::models::ModelInfo;
-use crate::solvers::continuation::{solve_here, ContinuationSettings};
+use crate::solvers::continuation::{solve_and_continue, solve_here, ContinuationReport, ContinuationSettings};
 use crate::solvers::eigen::{tracked_pair, EigenPair, EigenSettings};
 use crate::solvers::jacobian_check::wiggle;
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
+use crate::solvers::max_norm;
 use crate::solvers::newton::NewtonSettings;
 use crate::solvers::onset::{onset_newton, OnsetNewton, OnsetSettings, OnsetStart};
 use crate::solvers::time::{discrete_eigenvalue, ErrorControl, StepCounts, StepPlan, StepSeconds, StepSettings, Stepper};
@@ -66,6 +66,8 @@ use crate::solvers::track::{track as track_branches, TrackResult, TrackSettings}
 use crate::studies::check::CheckSettings;
 use crate::studies::pipeline::{factor_and_scan, labelled_scan};
 use crate::studies::run_control::{Checkpoint, CheckpointClock, CheckpointHeader, RunControl};
+use crate::studies::settings::OfCase;
+use crate::system::Parametric;
 use crate::system::System;
 use faer::c64;
 use serde::Serialize;
@@ -1172,7 +1174,8 @@ pub fn run_controlled(case: &Case, progress: &dyn Progress, control: &RunControl
     progress.inc(steps_done as u64);
     let t0 = Instant::now();
     // fixed steps, or error-controlled ones to the same end time (time.tol; steps in seconds)
-    let control_err = ErrorControl::of(tc).map(|e| ErrorControl { tol: e.tol, h_min: e.h_min / ts, h_max: e.h_max / ts });
+    let control_err =
+        crate::studies::settings::error_control(tc).map(|e| ErrorControl { tol: e.tol, h_min: e.h_min / ts, h_max: e.h_max / ts });
     let plan_steps = StepPlan { steps: tc.steps, t_end: tc.steps as f64 * dt, control: control_err };
     let mut i = steps_done;
     while !plan_steps.finished(i, stepper.t) {
@@ -1464,4 +1467,134 @@ pub fn checked_state(case: &Case, perturb: f64) -> Result<(Box<dyn System>, Vec<
 /// The scene's model information for a case (summaries of studies that build several models).
 pub fn model_info(case: &Case) -> Result<ModelInfo> {
     Ok(TurekHronScene::from_case(case)?.info())
+}
+
+// ---------------------------------------------------------------- steady solves
+
+/// What a steady solve did.
+#[derive(Debug, Clone, Serialize)]
+pub struct SteadyOutcome {
+    /// Newton iterations of the first solve (at `start`).
+    pub first_newton_iterations: usize,
+    pub continuation: ContinuationReport,
+    /// Max-norm of the final residual.
+    pub residual: f64,
+    pub seconds: f64,
+}
+
+/// Steady state by Newton at `start` (from the guess in `q`) and natural
+/// continuation in the system's parameter to `target`.
+pub fn steady_by_continuation<S: Parametric>(
+    sys: &mut S,
+    q: &mut Vec<f64>,
+    start: f64,
+    target: f64,
+    cs: &ContinuationSettings,
+    ns: &NewtonSettings,
+) -> Result<SteadyOutcome> {
+    let t0 = std::time::Instant::now();
+    let sym = SymbolicFactor::new(sys.pattern())?;
+    let done = solve_and_continue(sys, q, start, target, cs, ns, &sym, |_| {})?;
+    let (first, continuation) = (done.first_newton_iterations, done.continuation);
+    let mut a = Assembled::default();
+    sys.assemble(0.0, q, &vec![0.0; q.len()], Want::RESIDUAL, &mut a)?;
+    Ok(SteadyOutcome { first_newton_iterations: first, continuation, residual: max_norm(&a.r), seconds: t0.elapsed().as_secs_f64() })
+}
+
+/// Newton settings of the scene (the case files' `[newton]`): a tight
+/// residual test (the structure's rows carry the fluid traction times Q,
+/// orders of magnitude below the fluid's), convergence normally by the
+/// scale-free step test.
+pub fn newton_settings() -> NewtonSettings {
+    NewtonSettings { tol: 1e-13, step_tol: 1e-12, max_iter: 30, ..Default::default() }
+}
+
+/// Steady CSM state under the full gravity in `increments` equal load steps.
+/// The residual lives on the stress scale E_s, where the gravity load is
+/// |b| = rho_s g D / E_s (about 1e-4 of it), so `ns.tol` is taken relative to
+/// |b| (absolute tolerance ns.tol |b|).
+pub fn solve_csm(m: &mut TurekHronCsm, increments: usize, ns: &NewtonSettings) -> Result<(Vec<f64>, SteadyOutcome)> {
+    let mut q = m.initial_state();
+    let n = increments.max(1) as f64;
+    let cs = ContinuationSettings { initial_step: 1.0 / n, min_step: 1e-4 / n, max_step: 1.0 / n, grow: 1.0, easy_iterations: 0 };
+    let b = m.groups.gravity_body_force.abs();
+    let ns = NewtonSettings { tol: ns.tol * if b > 0.0 { b } else { 1.0 }, ..*ns };
+    let out = steady_by_continuation(m, &mut q, 0.0, 1.0, &cs, &ns)?;
+    Ok((q, out))
+}
+
+/// Continuation settings in U for the flow models: steps of `step` m/s.
+fn flow_continuation(step: f64) -> ContinuationSettings {
+    ContinuationSettings { initial_step: step, min_step: 1e-4 * step, max_step: 4.0 * step, grow: 1.5, easy_iterations: 4 }
+}
+
+/// Mean inflow speed [m/s] at which Re = 20 for these parameters (the start of the continuation).
+fn u_start(p: &TurekHronParams) -> f64 {
+    20.0 * p.nu_f / LENGTH_SCALE
+}
+
+/// Steady CFD state at the model's U: Newton from the inflow profile at
+/// min(U, U(Re = 20)), then continuation in U.
+pub fn solve_cfd(m: &mut TurekHronCfd, ns: &NewtonSettings) -> Result<(Vec<f64>, SteadyOutcome)> {
+    let target = m.params.u_mean;
+    let start = target.min(u_start(&m.params));
+    let mut q = m.initial_guess();
+    let out = steady_by_continuation(m, &mut q, start, target, &flow_continuation(start), ns)?;
+    Ok((q, out))
+}
+
+/// Steady FSI state at the model's U (as [`solve_cfd`]).
+pub fn solve_fsi(m: &mut TurekHronFsi, ns: &NewtonSettings) -> Result<(Vec<f64>, SteadyOutcome)> {
+    let target = m.params.u_mean;
+    let start = target.min(u_start(&m.params));
+    let mut q = m.initial_guess();
+    let out = steady_by_continuation(m, &mut q, start, target, &flow_continuation(start), ns)?;
+    Ok((q, out))
+}
+
+/// Build the case's model, solve its steady state and compare with the
+/// published values (the library function behind `velum steady` for this kind).
+pub fn steady_from_case(case: &Case) -> Result<(TurekHronScene, Vec<f64>, TurekHronSteady)> {
+    let setup = TurekHronSetup::from_case(case)?;
+    let mut scene = TurekHronScene::from_case(case)?;
+    let (q, solve) = solve_scene(&mut scene, case.load.increments, &NewtonSettings::from(&case.newton))?;
+    let values = scene.observables(&q);
+    let published = published_steady(setup.benchmark);
+    let relative_error = relative_errors(&values, published.as_ref());
+    let st = TurekHronSteady {
+        model: setup.model,
+        benchmark: setup.benchmark,
+        level: setup.level,
+        unknowns: scene.system().n_dofs(),
+        u_mean: setup.params.u_mean,
+        values,
+        published,
+        relative_error,
+        solve,
+    };
+    Ok((scene, q, st))
+}
+
+/// Steady state of a scene at the case's parameters (CSM: gravity in `increments` load steps).
+pub fn solve_scene(scene: &mut TurekHronScene, increments: usize, ns: &NewtonSettings) -> Result<(Vec<f64>, SteadyOutcome)> {
+    match scene {
+        TurekHronScene::Csm(m) => solve_csm(m, increments, ns),
+        TurekHronScene::Cfd(m) => solve_cfd(m, ns),
+        TurekHronScene::Fsi(m) => solve_fsi(m, ns),
+    }
+}
+
+/// A steady solution of a case against the published values.
+#[derive(Debug, Clone, Serialize)]
+pub struct TurekHronSteady {
+    pub model: TurekHronModel,
+    pub benchmark: TurekHronTest,
+    pub level: u32,
+    pub unknowns: usize,
+    pub u_mean: f64,
+    pub values: TurekHronObservables,
+    pub published: Option<PublishedSteady>,
+    /// value / published - 1 where both exist.
+    pub relative_error: TurekHronObservables,
+    pub solve: SteadyOutcome,
 }

@@ -27,6 +27,7 @@ use crate::models::fsi::Fsi;
 use crate::solvers::eigen::EigenSettings;
 use crate::solvers::newton::NewtonSettings;
 use crate::studies::fsi::{fsi_eigen, fsi_shifts, run_fsi, steady_base, track_fsi};
+use crate::studies::settings::OfCase;
 use crate::system::System;
 use serde::Serialize;
 use std::time::Instant;

@@ -24,6 +24,7 @@ use crate::solvers::continuation::{solve_and_continue, solve_here, ContinuationR
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::NewtonSettings;
 use crate::studies::pipeline::continuation_message;
+use crate::studies::settings::OfCase;
 use crate::system::System;
 use serde::Serialize;
 use std::time::Instant;

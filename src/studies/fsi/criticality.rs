@@ -29,6 +29,7 @@ use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::NewtonSettings;
 use crate::solvers::normal_form::{hopf_normal_form, Criticality, HopfPoint, NormalForm, NormalFormSettings};
 use crate::solvers::onset::{eigen_derivative, state_sensitivity};
+use crate::studies::settings::OfCase;
 use crate::system::Parametric;
 use crate::system::System;
 use faer::c64;

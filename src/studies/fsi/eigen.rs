@@ -15,6 +15,7 @@ use crate::models::fsi::Fsi;
 use crate::solvers::continuation::ContinuationReport;
 use crate::solvers::eigen::{EigenPair, EigenSettings};
 use crate::solvers::newton::NewtonSettings;
+use crate::studies::settings::OfCase;
 use faer::c64;
 use serde::{Serialize, Serializer};
 use std::time::Instant;

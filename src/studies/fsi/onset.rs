@@ -16,6 +16,7 @@ use crate::solvers::eigen::{EigenPair, EigenSettings};
 use crate::solvers::newton::NewtonSettings;
 use crate::solvers::onset::{onset_newton, OnsetIterate, OnsetSettings, OnsetStart};
 use crate::solvers::track::{track_until, TrackResult, TrackSettings};
+use crate::studies::settings::OfCase;
 use crate::system::System;
 use serde::Serialize;
 use std::time::Instant;

@@ -23,8 +23,9 @@ use crate::physics::loads::{cantilever_mode, cantilever_mode_slope};
 use crate::solvers::eigen::EigenSettings;
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::NewtonSettings;
-use crate::solvers::time::{discrete_eigenvalue, ErrorControl, StepCounts, StepPlan, StepSeconds, StepSettings, Stepper};
+use crate::solvers::time::{discrete_eigenvalue, StepCounts, StepPlan, StepSeconds, StepSettings, Stepper};
 use crate::studies::run_control::{Checkpoint, CheckpointClock, CheckpointHeader, RunControl};
+use crate::studies::settings::OfCase;
 use crate::system::System;
 use faer::c64;
 use serde::Serialize;
@@ -348,7 +349,7 @@ pub fn run_fsi_controlled(m: &mut Fsi, case: &Case, progress: &dyn Progress, pla
         };
     let t0 = Instant::now();
     // fixed steps, or error-controlled ones to the same end time (time.tol)
-    let plan_steps = StepPlan { steps: tc.steps, t_end: tc.steps as f64 * dt, control: ErrorControl::of(tc) };
+    let plan_steps = StepPlan { steps: tc.steps, t_end: tc.steps as f64 * dt, control: crate::studies::settings::error_control(tc) };
     let mut i = steps_done;
     while !plan_steps.finished(i, stepper.t) {
         i += 1;
