@@ -8,18 +8,30 @@
 //!   cli (feature "cli": the velum binary's verbs)
 //!    |        \
 //!    v         v
-//!   bench    figures          (feature "plots")
+//!   bench    figures          (feature "plots"; both use plots)
 //!     \        |
 //!      v       v
-//!       studies               the library API: case in, typed result out
-//!          |
-//!          v
-//!   models  solvers  analysis
-//!      |   \    |
-//!      v    v   v
-//!   physics  mesh  assembly   kernels, block meshes, dof maps and scatter
+//!       studies               the library API: case in, typed result out;
+//!      /   |    \              solver settings from the case (studies::settings)
+//!     v    v     v
+//!  models analysis |          models: meshes + kernels + constraints per scene
+//!   |   \   |      |
+//!   v    v  v      |
+//!  mesh  physics   |          block meshes and node updates; element kernels
+//!    \    /        |
+//!     v  v         v
+//!     case ----> solvers      case names the solvers' option enums (LuKind, ...)
+//!                  |
+//!                  v
+//!   (models) --> system       the System and Parametric traits
+//!                  |
+//!                  v
+//!   (models) --> assembly     dofs, constraints, pattern, scatter
+//!                  |
+//!                  v
+//!   (mesh, physics) --> elements   shape functions, quadrature, kernel interface
 //!
-//!   case, error, io, plots: leaves used from anywhere above them
+//!   error, io: leaves used from anywhere; plots uses io
 //! ```
 //!
 //! Physics kernels compute element residuals r_e, K_e = dr_e/dq_e and
