@@ -4,6 +4,7 @@
 use velum::assembly::{DofMapBuilder, Offsets};
 use velum::case::{ChannelSection, TimeScheme};
 use velum::mesh::channel::{Boundary, CantileverShape, ChannelMesh, ChannelMeshOpts, ChannelVariant, BOUNDARIES};
+use velum::mesh::node_update::MovingMesh;
 use velum::mesh::rect::RectMesh;
 use velum::models::channel::*;
 use velum::physics::fluid::FluidKernel;

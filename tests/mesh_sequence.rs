@@ -7,6 +7,7 @@
 use velum::case::{Case, ChannelSection};
 use velum::error::VelumError;
 use velum::mesh::channel::{CantileverShape, ChannelMesh, ChannelMeshOpts, ChannelVariant, MeshSequence};
+use velum::mesh::node_update::MovingMesh;
 use velum::models::channel::mesh_opts;
 use velum::models::fsi::Fsi;
 use velum::system::System;

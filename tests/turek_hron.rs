@@ -14,6 +14,7 @@
 use std::path::Path;
 use velum::case::{Case, Outflow, TurekHronTest};
 use velum::mesh::channel::CantileverShape;
+use velum::mesh::node_update::MovingMesh;
 use velum::mesh::turek_hron::{ThBoundary, TurekHronGeometry, TurekHronMesh, TurekHronMeshOpts};
 use velum::models::turek_hron::*;
 use velum::solvers::jacobian_check::{check, wiggle};

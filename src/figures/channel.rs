@@ -13,6 +13,7 @@ use crate::elements::shape::q9_shape;
 use crate::error::Result;
 use crate::io::{OutDir, Silent};
 use crate::mesh::channel::{CantileverShape, ChannelMesh, ChannelMeshOpts, ChannelVariant, FluidMesh};
+use crate::mesh::node_update::MovingMesh;
 use crate::models::channel::{ChannelFlow, PlateMotion};
 use crate::plots::{colorbar, render, Area, Cmap, Colorbar};
 use crate::solvers::newton::NewtonSettings;

@@ -100,6 +100,7 @@ use crate::elements::hermite::gauss_legendre;
 use crate::elements::shape::geometry;
 use crate::elements::shape::q9_shape;
 use crate::error::{Result, VelumError};
+use crate::mesh::node_update::{Affine, MovingMesh, NodeUpdate};
 
 /// A mesh of nine-node quadrilaterals with continuous bilinear pressure on the
 /// element corners (Taylor-Hood). Local node ordering a = 3j + i (corners 0, 2, 6, 8).
@@ -517,35 +518,9 @@ pub struct ChannelMesh {
     solid_y: Vec<f64>,
     boundaries: Vec<Vec<usize>>,
     controls: Vec<ControlPoint>,
-    node_control: Vec<usize>,
-    upd_ptr: Vec<usize>,
-    upd_w: Vec<(usize, f64)>,
-    upd_c: Vec<[f64; 2]>,
+    update: NodeUpdate,
     /// Logical grid index (I, J) of every node.
     grid: Vec<(usize, usize)>,
-}
-
-/// An affine expression c + sum w_k P_k.
-#[derive(Debug, Clone, Default)]
-struct Affine {
-    w: Vec<(usize, f64)>,
-    c: [f64; 2],
-}
-
-impl Affine {
-    fn constant(c: [f64; 2]) -> Self {
-        Affine { w: vec![], c }
-    }
-    fn control(k: usize) -> Self {
-        Affine { w: vec![(k, 1.0)], c: [0.0, 0.0] }
-    }
-    /// (1 - s) self + s * point
-    fn blend(&self, s: f64, pt: [f64; 2]) -> Self {
-        Affine {
-            w: self.w.iter().map(|&(k, w)| (k, (1.0 - s) * w)).filter(|p| p.1 != 0.0).collect(),
-            c: [(1.0 - s) * self.c[0] + s * pt[0], (1.0 - s) * self.c[1] + s * pt[1]],
-        }
-    }
 }
 
 impl ChannelMesh {
@@ -823,14 +798,7 @@ impl ChannelMesh {
             };
             exprs.push(e);
         }
-        let mut upd_ptr = vec![0usize];
-        let mut upd_w = Vec::new();
-        let mut upd_c = Vec::with_capacity(nn);
-        for e in exprs {
-            upd_w.extend_from_slice(&e.w);
-            upd_ptr.push(upd_w.len());
-            upd_c.push(e.c);
-        }
+        let update = NodeUpdate::new(&exprs, node_control);
         let solid_x = split_stations(&plate_x, opts.solid_split[0]);
         let solid_y = split_stations(&plate_y, opts.solid_split[1]);
         let mut mesh = ChannelMesh {
@@ -847,10 +815,7 @@ impl ChannelMesh {
             solid_y,
             boundaries: bnd,
             controls,
-            node_control,
-            upd_ptr,
-            upd_w,
-            upd_c,
+            update,
             grid,
         };
         // reference positions of the moving block: the node update at the
@@ -911,50 +876,9 @@ impl ChannelMesh {
     pub fn control_points(&self) -> &[ControlPoint] {
         &self.controls
     }
-    /// The control point a (plate) node sits on.
-    pub fn node_control(&self, n: usize) -> Option<usize> {
-        let k = self.node_control[n];
-        (k != usize::MAX).then_some(k)
-    }
     /// Control point at a reference position (within tol).
     pub fn find_control(&self, r: [f64; 2], tol: f64) -> Option<usize> {
         self.controls.iter().position(|c| (c.reference[0] - r[0]).abs() <= tol && (c.reference[1] - r[1]).abs() <= tol)
-    }
-    /// Node update of node n: x_n = c + sum_(k, w) w P_k. Returns (weights, c).
-    pub fn update_weights(&self, n: usize) -> (&[(usize, f64)], [f64; 2]) {
-        (&self.upd_w[self.upd_ptr[n]..self.upd_ptr[n + 1]], self.upd_c[n])
-    }
-    /// Reference positions of the control points.
-    pub fn reference_controls(&self) -> Vec<[f64; 2]> {
-        self.controls.iter().map(|c| c.reference).collect()
-    }
-    /// Node positions for control positions `p` (the node update).
-    pub fn positions(&self, p: &[[f64; 2]]) -> Vec<[f64; 2]> {
-        (0..self.fluid.n_nodes())
-            .map(|n| {
-                let (w, c) = self.update_weights(n);
-                let mut x = c;
-                for &(k, wk) in w {
-                    x[0] += wk * p[k][0];
-                    x[1] += wk * p[k][1];
-                }
-                x
-            })
-            .collect()
-    }
-    /// Rates of the node positions for control rates `pd` (linear part of the update).
-    pub fn position_rates(&self, pd: &[[f64; 2]]) -> Vec<[f64; 2]> {
-        (0..self.fluid.n_nodes())
-            .map(|n| {
-                let (w, _) = self.update_weights(n);
-                let mut x = [0.0; 2];
-                for &(k, wk) in w {
-                    x[0] += wk * pd[k][0];
-                    x[1] += wk * pd[k][1];
-                }
-                x
-            })
-            .collect()
     }
     /// Logical grid index (I, J) of node n (node columns I = 0..=2 nx, rows J = 0..=2 ny).
     pub fn grid_index(&self, n: usize) -> (usize, usize) {
@@ -979,6 +903,15 @@ impl ChannelMesh {
                 [r[0] + eta * nrm[0], r[1] + eta * nrm[1]]
             })
             .collect()
+    }
+}
+
+impl MovingMesh for ChannelMesh {
+    fn node_update(&self) -> &NodeUpdate {
+        &self.update
+    }
+    fn reference_controls(&self) -> Vec<[f64; 2]> {
+        self.controls.iter().map(|c| c.reference).collect()
     }
 }
 

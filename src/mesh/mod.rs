@@ -3,6 +3,7 @@
 
 pub mod channel;
 pub mod grading;
+pub mod node_update;
 pub mod plate;
 pub mod prolong;
 pub mod rect;

@@ -66,6 +66,7 @@
 
 use crate::error::{Result, VelumError};
 use crate::mesh::channel::{graded, Fine, FluidMesh, JacobianStats};
+use crate::mesh::node_update::{Affine, MovingMesh, NodeUpdate};
 use crate::mesh::plate::PlateMesh;
 use std::collections::HashMap;
 
@@ -343,49 +344,6 @@ pub struct BlockInfo {
     pub moving: bool,
 }
 
-/// An affine expression c + sum w_k P_k of the control points.
-#[derive(Debug, Clone, Default)]
-struct Affine {
-    w: Vec<(usize, f64)>,
-    c: [f64; 2],
-}
-
-impl Affine {
-    fn constant(c: [f64; 2]) -> Self {
-        Affine { w: vec![], c }
-    }
-    fn control(k: usize) -> Self {
-        Affine { w: vec![(k, 1.0)], c: [0.0; 2] }
-    }
-    /// self += s other
-    fn add(&mut self, other: &Affine, s: f64) {
-        if s == 0.0 {
-            return;
-        }
-        self.c[0] += s * other.c[0];
-        self.c[1] += s * other.c[1];
-        for &(k, w) in &other.w {
-            match self.w.iter_mut().find(|p| p.0 == k) {
-                Some(p) => p.1 += s * w,
-                None => self.w.push((k, s * w)),
-            }
-        }
-    }
-    /// Drop weights cancelled to round-off, sort by control.
-    fn compact(&mut self) {
-        self.w.retain(|p| p.1.abs() > 1e-14);
-        self.w.sort_by_key(|p| p.0);
-    }
-    fn eval(&self, p: &[[f64; 2]]) -> [f64; 2] {
-        let mut x = self.c;
-        for &(k, w) in &self.w {
-            x[0] += w * p[k][0];
-            x[1] += w * p[k][1];
-        }
-        x
-    }
-}
-
 /// A block side: its nodes from the start vertex to the end vertex and their parameters.
 #[derive(Debug, Clone)]
 struct Edge {
@@ -624,10 +582,7 @@ pub struct TurekHronMesh {
     pub flag: PlateMesh,
     pub blocks: Vec<BlockInfo>,
     controls: Vec<FlagControl>,
-    node_control: Vec<usize>,
-    upd_ptr: Vec<usize>,
-    upd_w: Vec<(usize, f64)>,
-    upd_c: Vec<[f64; 2]>,
+    update: NodeUpdate,
     boundaries: Vec<Vec<usize>>,
     point_a: usize,
 }
@@ -809,33 +764,13 @@ impl TurekHronMesh {
         for (k, c) in controls.iter().enumerate() {
             node_control[c.fluid_node] = k;
         }
-        let mut upd_ptr = vec![0usize];
-        let mut upd_w = Vec::new();
-        let mut upd_c = Vec::with_capacity(nn);
-        for e in &b.exprs {
-            upd_w.extend_from_slice(&e.w);
-            upd_ptr.push(upd_w.len());
-            upd_c.push(e.c);
-        }
+        let update = NodeUpdate::new(&b.exprs, node_control);
         let pa = flag.node(ncol - 1, (nrow - 1) / 2);
         if (flag.coords(pa)[1] - cy).abs() > 1e-12 || (flag.coords(pa)[0] - xt).abs() > 1e-12 {
             return Err(VelumError::solver("turek-hron mesh", format!("no flag node at point A (nearest {:?})", flag.coords(pa))));
         }
-        let mesh = TurekHronMesh {
-            geom: g,
-            level,
-            opts: opts.clone(),
-            fluid,
-            flag,
-            blocks: b.blocks,
-            controls,
-            node_control,
-            upd_ptr,
-            upd_w,
-            upd_c,
-            boundaries,
-            point_a: pa,
-        };
+        let mesh =
+            TurekHronMesh { geom: g, level, opts: opts.clone(), fluid, flag, blocks: b.blocks, controls, update, boundaries, point_a: pa };
         let stat = mesh.fluid.min_jacobian(&mesh.fluid.nodes);
         if !(stat.min_det > 0.0) {
             return Err(VelumError::solver("turek-hron mesh", format!("reference mesh has an inverted element ({})", stat.element)));
@@ -864,33 +799,6 @@ impl TurekHronMesh {
     pub fn control_points(&self) -> &[FlagControl] {
         &self.controls
     }
-    /// The control point a fluid node sits on.
-    pub fn node_control(&self, n: usize) -> Option<usize> {
-        let k = self.node_control[n];
-        (k != usize::MAX).then_some(k)
-    }
-    /// Node update of fluid node n: x_n = c + sum_(k, w) w P_k. Returns (weights, c).
-    pub fn update_weights(&self, n: usize) -> (&[(usize, f64)], [f64; 2]) {
-        (&self.upd_w[self.upd_ptr[n]..self.upd_ptr[n + 1]], self.upd_c[n])
-    }
-    /// Reference positions of the control points.
-    pub fn reference_controls(&self) -> Vec<[f64; 2]> {
-        self.controls.iter().map(|c| c.reference).collect()
-    }
-    /// Fluid node positions for control positions `p` (the node update).
-    pub fn positions(&self, p: &[[f64; 2]]) -> Vec<[f64; 2]> {
-        (0..self.fluid.n_nodes())
-            .map(|n| {
-                let (w, c) = self.update_weights(n);
-                let mut x = c;
-                for &(k, wk) in w {
-                    x[0] += wk * p[k][0];
-                    x[1] += wk * p[k][1];
-                }
-                x
-            })
-            .collect()
-    }
     /// Control positions for a displacement field of the flag, P_k = X_k + u(X_k).
     pub fn controls_for_displacement(&self, u: impl Fn([f64; 2]) -> [f64; 2]) -> Vec<[f64; 2]> {
         self.controls
@@ -911,7 +819,7 @@ impl TurekHronMesh {
     }
     /// Number of fluid nodes that move with the flag.
     pub fn n_moving_nodes(&self) -> usize {
-        (0..self.fluid.n_nodes()).filter(|&n| self.upd_ptr[n + 1] > self.upd_ptr[n]).count()
+        self.update.n_moving()
     }
     /// Sum of the element areas for fluid node positions `pos` (3 x 3 Gauss, exact for Q9 geometry).
     pub fn fluid_area(&self, pos: &[[f64; 2]]) -> f64 {
@@ -921,6 +829,15 @@ impl TurekHronMesh {
     pub fn flag_area(&self) -> f64 {
         let elems: Vec<[usize; 9]> = self.flag.elements.clone();
         element_area_sum(&elems, &self.flag.nodes)
+    }
+}
+
+impl MovingMesh for TurekHronMesh {
+    fn node_update(&self) -> &NodeUpdate {
+        &self.update
+    }
+    fn reference_controls(&self) -> Vec<[f64; 2]> {
+        self.controls.iter().map(|c| c.reference).collect()
     }
 }
 

@@ -46,6 +46,7 @@ use crate::error::{Result, VelumError};
 use crate::mesh::channel::ChannelMeshOpts;
 use crate::mesh::channel::MeshSequence;
 use crate::mesh::channel::{Boundary, ChannelMesh, FluidMesh};
+use crate::mesh::node_update::MovingMesh;
 use crate::mesh::rect::RectMesh;
 use crate::models::{ModelInfo, ModelParameters};
 use crate::physics::fluid::{lp, lu, lx, FluidKernel, CORNERS, N_LOCAL};
