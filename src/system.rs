@@ -57,3 +57,40 @@ pub trait Parametric: System {
         "Re"
     }
 }
+
+/// `impl System for $ty` by handing n_dofs, pattern, assemble, algebraic,
+/// field_names and dof_field to its field `$field` (itself a [`System`]);
+/// the diagnostics (`diagnose`, `inadmissible`, `error_controlled`) keep the
+/// trait's defaults.
+macro_rules! delegate_system {
+    ($ty:ty, $field:ident) => {
+        impl $crate::system::System for $ty {
+            fn n_dofs(&self) -> usize {
+                $crate::system::System::n_dofs(&self.$field)
+            }
+            fn pattern(&self) -> &faer::sparse::SymbolicSparseColMat<usize> {
+                $crate::system::System::pattern(&self.$field)
+            }
+            fn assemble(
+                &self,
+                t: f64,
+                q: &[f64],
+                qdot: &[f64],
+                want: $crate::assembly::Want,
+                out: &mut $crate::assembly::Assembled,
+            ) -> $crate::error::Result<()> {
+                $crate::system::System::assemble(&self.$field, t, q, qdot, want, out)
+            }
+            fn algebraic(&self) -> &[bool] {
+                $crate::system::System::algebraic(&self.$field)
+            }
+            fn field_names(&self) -> Vec<&'static str> {
+                $crate::system::System::field_names(&self.$field)
+            }
+            fn dof_field(&self, j: usize) -> usize {
+                $crate::system::System::dof_field(&self.$field, j)
+            }
+        }
+    };
+}
+pub(crate) use delegate_system;

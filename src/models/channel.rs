@@ -733,26 +733,7 @@ impl crate::system::Parametric for ChannelFlow {
     }
 }
 
-impl System for ChannelFlow {
-    fn n_dofs(&self) -> usize {
-        self.model.n_dofs()
-    }
-    fn pattern(&self) -> &SymbolicSparseColMat<usize> {
-        self.model.pattern()
-    }
-    fn assemble(&self, t: f64, q: &[f64], qdot: &[f64], want: Want, out: &mut Assembled) -> Result<()> {
-        self.model.assemble(t, q, qdot, want, out)
-    }
-    fn algebraic(&self) -> &[bool] {
-        self.model.algebraic()
-    }
-    fn field_names(&self) -> Vec<&'static str> {
-        self.model.field_names()
-    }
-    fn dof_field(&self, j: usize) -> usize {
-        self.model.dof_field(j)
-    }
-}
+crate::system::delegate_system!(ChannelFlow, model);
 
 /// Streamwise-periodic straight channel y in [-1, 1], x in [0, 2 pi / alpha]
 /// (half-width and centreline-velocity units), plane Poiseuille base flow
@@ -852,23 +833,4 @@ impl PeriodicChannel {
     }
 }
 
-impl System for PeriodicChannel {
-    fn n_dofs(&self) -> usize {
-        self.model.n_dofs()
-    }
-    fn pattern(&self) -> &SymbolicSparseColMat<usize> {
-        self.model.pattern()
-    }
-    fn assemble(&self, t: f64, q: &[f64], qdot: &[f64], want: Want, out: &mut Assembled) -> Result<()> {
-        self.model.assemble(t, q, qdot, want, out)
-    }
-    fn algebraic(&self) -> &[bool] {
-        self.model.algebraic()
-    }
-    fn field_names(&self) -> Vec<&'static str> {
-        self.model.field_names()
-    }
-    fn dof_field(&self, j: usize) -> usize {
-        self.model.dof_field(j)
-    }
-}
+crate::system::delegate_system!(PeriodicChannel, model);

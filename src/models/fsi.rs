@@ -847,22 +847,16 @@ impl System for Fsi {
         self.asm.map.algebraic()
     }
     fn field_names(&self) -> Vec<&'static str> {
-        vec!["fluid velocity", "fluid pressure", "mesh", "structure position", "structure velocity"]
+        super::FSI_FIELDS.to_vec()
     }
     fn dof_field(&self, j: usize) -> usize {
         self.raw_field(self.asm.map.raw_index(j))
     }
     fn error_controlled(&self, field: usize) -> bool {
-        // not the mesh: its rows are the node update's constraints
-        field != 2
+        super::fsi_error_controlled(field)
     }
     fn inadmissible(&self, q: &[f64]) -> Option<String> {
-        let st = self.mesh.fluid.min_jacobian(&self.sample_fields(0.0, q).pos);
-        if st.min_det > 0.0 {
-            None
-        } else {
-            Some(format!("the fluid mesh's element {} is inverted (det J = {:.3e})", st.element, st.min_det))
-        }
+        super::inverted_element(&self.mesh.fluid, &self.sample_fields(0.0, q).pos)
     }
     fn diagnose(&self, q: &[f64]) -> Option<String> {
         let st = self.mesh.fluid.min_jacobian(&self.sample_fields(0.0, q).pos);

@@ -8,9 +8,30 @@ pub mod fsi;
 pub mod solid2d;
 pub mod turek_hron;
 
+use crate::mesh::channel::FluidMesh;
 use crate::system::System;
 use faer::c64;
 use serde::Serialize;
+
+/// The fields of a monolithic FSI system (a fluid on a moving mesh and a
+/// structure), in the order of their raw dofs: both scenes' FSI models.
+pub(crate) const FSI_FIELDS: [&str; 5] = ["fluid velocity", "fluid pressure", "mesh", "structure position", "structure velocity"];
+
+/// Whether field `field` of an FSI system counts in error-controlled steps:
+/// not the mesh (2), whose rows are the node update's constraints.
+pub(crate) fn fsi_error_controlled(field: usize) -> bool {
+    field != 2
+}
+
+/// Why fluid node positions `pos` are not admissible: an inverted element.
+pub(crate) fn inverted_element(fluid: &FluidMesh, pos: &[[f64; 2]]) -> Option<String> {
+    let st = fluid.min_jacobian(pos);
+    if st.min_det > 0.0 {
+        None
+    } else {
+        Some(format!("the fluid mesh's element {} is inverted (det J = {:.3e})", st.element, st.min_det))
+    }
+}
 
 /// What an unknown is: the field, the node (of the field's own mesh or
 /// station list) and the component, for exported matrices.

@@ -511,26 +511,7 @@ impl TurekHronCsm {
     }
 }
 
-impl System for TurekHronCsm {
-    fn n_dofs(&self) -> usize {
-        self.solid.n_dofs()
-    }
-    fn pattern(&self) -> &SymbolicSparseColMat<usize> {
-        self.solid.pattern()
-    }
-    fn assemble(&self, t: f64, q: &[f64], qdot: &[f64], want: Want, out: &mut Assembled) -> Result<()> {
-        self.solid.assemble(t, q, qdot, want, out)
-    }
-    fn algebraic(&self) -> &[bool] {
-        self.solid.algebraic()
-    }
-    fn field_names(&self) -> Vec<&'static str> {
-        self.solid.field_names()
-    }
-    fn dof_field(&self, j: usize) -> usize {
-        self.solid.dof_field(j)
-    }
-}
+crate::system::delegate_system!(TurekHronCsm, solid);
 
 impl Parametric for TurekHronCsm {
     fn parameter(&self) -> f64 {
@@ -1004,22 +985,16 @@ impl System for TurekHronFsi {
         self.asm.map.algebraic()
     }
     fn field_names(&self) -> Vec<&'static str> {
-        vec!["fluid velocity", "fluid pressure", "mesh", "structure position", "structure velocity"]
+        super::FSI_FIELDS.to_vec()
     }
     fn dof_field(&self, j: usize) -> usize {
         self.raw_field(self.asm.map.raw_index(j))
     }
     fn error_controlled(&self, field: usize) -> bool {
-        // not the mesh: its rows are the node update's constraints
-        field != 2
+        super::fsi_error_controlled(field)
     }
     fn inadmissible(&self, q: &[f64]) -> Option<String> {
-        let st = self.mesh.fluid.min_jacobian(&self.fluid_positions(q));
-        if st.min_det > 0.0 {
-            None
-        } else {
-            Some(format!("the fluid mesh's element {} is inverted (det J = {:.3e})", st.element, st.min_det))
-        }
+        super::inverted_element(&self.mesh.fluid, &self.fluid_positions(q))
     }
     fn diagnose(&self, q: &[f64]) -> Option<String> {
         let st = self.mesh.fluid.min_jacobian(&self.fluid_positions(q));
