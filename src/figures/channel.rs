@@ -9,7 +9,6 @@
 //! Each figure writes its key numbers as CSV beside the PNG.
 
 use crate::case::{Case, ChannelSection};
-use crate::elements::shape::q9_shape;
 use crate::error::Result;
 use crate::io::{OutDir, Silent};
 use crate::mesh::channel::{CantileverShape, ChannelMesh, ChannelMeshOpts, ChannelVariant, FluidMesh};
@@ -53,26 +52,6 @@ pub fn draw(name: &str, out: &Path, opts: &super::FigureOptions) -> Result<()> {
 /// Viridis-like colour map on t in [0, 1].
 pub fn colormap(t: f64) -> RGBColor {
     Cmap::Viridis.color(t)
-}
-
-/// Points along the boundary of element `el` (curved Q2 edges, 6 points per edge).
-fn element_outline(el: &[usize; 9], pos: &[[f64; 2]]) -> Vec<(f64, f64)> {
-    let mut pts = Vec::new();
-    let path: [(f64, f64, f64, f64); 4] = [(-1.0, -1.0, 1.0, 0.0), (1.0, -1.0, 0.0, 1.0), (1.0, 1.0, -1.0, 0.0), (-1.0, 1.0, 0.0, -1.0)];
-    for &(s0, t0, ds, dt) in &path {
-        for k in 0..6 {
-            let a = 2.0 * k as f64 / 6.0;
-            let (n, _) = q9_shape(s0 + a * ds, t0 + a * dt);
-            let mut x = [0.0; 2];
-            for b in 0..9 {
-                x[0] += n[b] * pos[el[b]][0];
-                x[1] += n[b] * pos[el[b]][1];
-            }
-            pts.push((x[0], x[1]));
-        }
-    }
-    pts.push(pts[0]);
-    pts
 }
 
 /// A panel of the channel in x / H, y / H with its axes drawn (mesh and field figures).
@@ -123,7 +102,7 @@ fn draw_mesh(
     }
     let col = RGBColor(31, 90, 160);
     chart
-        .draw_series(mesh.elems.iter().map(|el| PathElement::new(element_outline(el, pos), col.stroke_width(1))))
+        .draw_series(mesh.elems.iter().map(|el| PathElement::new(super::element_outline(el, pos, 1.0), col.stroke_width(1))))
         .map_err(|e| e.to_string())?;
     Ok(())
 }

@@ -66,3 +66,23 @@ pub fn draw(figure: &str, out: &Path, opts: &FigureOptions) -> Result<()> {
     }
     Err(VelumError::case("figure", format!("unknown figure `{figure}`; known: {}, all", all_figures().join(", "))))
 }
+
+/// Points along the boundary of a nine-node element at node positions `pos`
+/// (its curved Q2 edges, 6 points per edge, closed), times `scale`.
+pub(crate) fn element_outline(el: &[usize; 9], pos: &[[f64; 2]], scale: f64) -> Vec<(f64, f64)> {
+    let mut pts = Vec::with_capacity(25);
+    for &(s0, t0, ds, dt) in &[(-1.0, -1.0, 1.0, 0.0), (1.0, -1.0, 0.0, 1.0), (1.0, 1.0, -1.0, 0.0), (-1.0, 1.0, 0.0, -1.0)] {
+        for k in 0..6 {
+            let a = 2.0 * k as f64 / 6.0;
+            let (n, _) = crate::elements::shape::q9_shape(s0 + a * ds, t0 + a * dt);
+            let mut x = [0.0; 2];
+            for b in 0..9 {
+                x[0] += n[b] * pos[el[b]][0];
+                x[1] += n[b] * pos[el[b]][1];
+            }
+            pts.push((scale * x[0], scale * x[1]));
+        }
+    }
+    pts.push(pts[0]);
+    pts
+}

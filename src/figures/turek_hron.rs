@@ -13,13 +13,12 @@
 
 use super::FigureOptions;
 use crate::case::Case;
-use crate::elements::shape::q9_shape;
 use crate::error::{Result, VelumError};
 use crate::figures::channel::colormap;
 use crate::io::{OutDir, Progress};
 use crate::mesh::turek_hron::TurekHronMesh;
 use crate::models::turek_hron::{TurekHronCfd, TurekHronFsi, LENGTH_SCALE};
-use crate::plots::{init_fonts, panels, Axes, Series, Style};
+use crate::plots::{panels, render, Axes, Series, Style};
 use crate::solvers::eigen::EigenSettings;
 use crate::solvers::newton::NewtonSettings;
 use crate::studies::settings::OfCase;
@@ -39,10 +38,6 @@ pub const FIGURE_LEVEL: u32 = 2;
 
 type Area<DB> = DrawingArea<DB, Shift>;
 
-fn perr<E: std::fmt::Display>(what: &Path) -> impl Fn(E) -> VelumError + '_ {
-    move |e| VelumError::Plot { what: what.display().to_string(), detail: e.to_string() }
-}
-
 /// Draw figure `name` into `out`.
 pub fn draw(name: &str, out: &Path, opts: &FigureOptions) -> Result<()> {
     let dir = OutDir::create(out)?;
@@ -55,65 +50,9 @@ pub fn draw(name: &str, out: &Path, opts: &FigureOptions) -> Result<()> {
     }
 }
 
-/// PNG and SVG of the same drawing: the body is expanded once per backend,
-/// with `$root` the white drawing area (a closure cannot be generic over it).
-macro_rules! both {
-    ($dir:expr, $stem:expr, $size:expr, |$root:ident| $body:block) => {{
-        init_fonts();
-        // each file is drawn under a temporary name beside it and renamed when complete
-        let png = $dir.file(&format!("{}.png", $stem));
-        let tmp = crate::io::temp_path(&png);
-        #[allow(clippy::redundant_closure_call)]
-        let r = (|| {
-            let $root = BitMapBackend::new(&tmp, $size).into_drawing_area();
-            $root.fill(&WHITE).map_err(perr(&png))?;
-            // the closure lets `$body` use `?` on String errors
-            let r: std::result::Result<(), String> = (|| $body)();
-            r.map_err(perr(&png))?;
-            $root.present().map_err(perr(&png))
-        })();
-        if let Err(e) = r {
-            let _ = std::fs::remove_file(&tmp);
-            return Err(e);
-        }
-        crate::io::commit_temp(&tmp, &png)?;
-        let svg = $dir.file(&format!("{}.svg", $stem));
-        let tmp = crate::io::temp_path(&svg);
-        #[allow(clippy::redundant_closure_call)]
-        let r = (|| {
-            let $root = SVGBackend::new(&tmp, $size).into_drawing_area();
-            $root.fill(&WHITE).map_err(perr(&svg))?;
-            // the closure lets `$body` use `?` on String errors
-            let r: std::result::Result<(), String> = (|| $body)();
-            r.map_err(perr(&svg))?;
-            $root.present().map_err(perr(&svg))
-        })();
-        if let Err(e) = r {
-            let _ = std::fs::remove_file(&tmp);
-            return Err(e);
-        }
-        crate::io::commit_temp(&tmp, &svg)?;
-        Ok::<(), VelumError>(())
-    }};
-}
-
-/// Points along the boundary of a nine-node element (curved edges, 6 points per edge), in metres.
+/// Points along the boundary of a nine-node element (curved edges), in metres.
 fn outline(el: &[usize; 9], pos: &[[f64; 2]]) -> Vec<(f64, f64)> {
-    let mut pts = Vec::with_capacity(25);
-    for &(s0, t0, ds, dt) in &[(-1.0, -1.0, 1.0, 0.0), (1.0, -1.0, 0.0, 1.0), (1.0, 1.0, -1.0, 0.0), (-1.0, 1.0, 0.0, -1.0)] {
-        for k in 0..6 {
-            let a = 2.0 * k as f64 / 6.0;
-            let (n, _) = q9_shape(s0 + a * ds, t0 + a * dt);
-            let mut x = [0.0; 2];
-            for b in 0..9 {
-                x[0] += n[b] * pos[el[b]][0];
-                x[1] += n[b] * pos[el[b]][1];
-            }
-            pts.push((LENGTH_SCALE * x[0], LENGTH_SCALE * x[1]));
-        }
-    }
-    pts.push(pts[0]);
-    pts
+    super::element_outline(el, pos, LENGTH_SCALE)
 }
 
 fn mesh_panel<DB: DrawingBackend>(
@@ -154,7 +93,7 @@ pub fn mesh_figure(dir: &OutDir, level: u32) -> Result<()> {
     let fpos: Vec<[f64; 2]> = (0..m.flag.n_nodes()).map(|i| m.flag.coords(i)).collect();
     let flag: Vec<Vec<(f64, f64)>> = m.flag.elements.iter().map(|e| outline(e, &fpos)).collect();
     let title = format!("Turek-Hron mesh, level {level}: {} fluid Q9 elements, flag {} x {}", m.fluid.n_elems(), m.flag.nx, m.flag.ny);
-    both!(dir, "turek_hron_mesh", (1600, 1150), |root| {
+    render(&dir.file("turek_hron_mesh.png"), (1600, 1150), |root| {
         let (a, b) = root.split_vertically(330);
         mesh_panel(&a, &title, &fluid, &flag, (0.0, 2.5), (0.0, 0.41))?;
         mesh_panel(&b, "zoom: cylinder (D = 0.1 m) and flag (0.35 x 0.02 m)", &fluid, &flag, (0.1, 0.7), (0.08, 0.33))
@@ -291,7 +230,7 @@ pub fn flow_figure(stem: &Path, m: &TurekHronCfd, q: &[f64]) -> Result<f64> {
     let name = stem.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "flow".into());
     let title = format!("steady flow, U = {u} m/s (Re = {:.0}), rigid cylinder and flag, level {}: speed |u|", m.groups.re, mesh.level);
     let pos = &mesh.fluid.nodes;
-    both!(dir, name, (1700, 1000), |root| {
+    render(&dir.file(&format!("{name}.png")), (1700, 1000), |root| {
         let (a, b) = root.split_vertically(360);
         field_panel(&a, &title, "|u| [m/s]", pos, &tris, &speed, (0.0, smax), &solid, (0.0, 2.5), (0.0, 0.41))?;
         field_panel(
@@ -384,7 +323,7 @@ fn flutter_mode_figure(dir: &OutDir, level: u32, sets: &[String], progress: &dyn
         }
         modes.push((tag, m, q, d, x));
     }
-    both!(dir, "turek_hron_flutter_mode", (1700, 1250), |root| {
+    render(&dir.file("turek_hron_flutter_mode.png"), (1700, 1250), |root| {
         let areas = root.split_evenly((2, 1));
         for (area, (tag, m, q, d, x)) in areas.iter().zip(&modes) {
             mode_panel(area, tag, m, q, d, x)?;
@@ -400,7 +339,7 @@ fn flutter_mode_figure(dir: &OutDir, level: u32, sets: &[String], progress: &dyn
 /// state `q` as one panel of the flutter-mode figure, into `<stem>.png/.svg`.
 pub fn eigen_mode_figure(dir: &OutDir, stem: &str, tag: &str, m: &TurekHronFsi, q: &[f64], d: &ThPair) -> Result<()> {
     let x = phase_aligned(m, &d.vector);
-    both!(dir, stem, (1700, 625), |root| { mode_panel(&root, tag, m, q, d, &x) })
+    render(&dir.file(&format!("{stem}.png")), (1700, 625), |root| mode_panel(root, tag, m, q, d, &x))
 }
 
 /// One case of the flutter-mode figure: |Re u'| normalised, the steady flag
