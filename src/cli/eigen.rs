@@ -1,5 +1,6 @@
 //! `velum eigen <case>`: eigenvalues about the steady state of any kind.
 
+use super::turek_hron::th_name;
 use super::Job;
 use crate::assembly::{Assembled, Want};
 use crate::case::ProblemKind;
@@ -7,8 +8,10 @@ use crate::error::Result;
 use crate::io::matrix_market::{export_eigenproblem, SCIPY_RECIPE};
 use crate::io::OutDir;
 use crate::models::fsi::Fsi;
+use crate::models::turek_hron::{TurekHronFsi, LENGTH_SCALE};
 use crate::models::DofLabel;
 use crate::studies::fsi::{label_warning, mode_shape, EigenStudy};
+use crate::studies::turek_hron::{self as th, phase_aligned, ModeKind};
 use crate::studies::{self, channel, invacuo, Eigen};
 use crate::system::System;
 use serde::Serialize;
@@ -350,7 +353,7 @@ pub fn run(job: &Job, export_dir: Option<&Path>) -> Result<()> {
             }
             Ok(())
         }
-        Eigen::TurekHron { model, result } => super::turek_hron::eigen(job, export_dir, model, result),
+        Eigen::TurekHron { model, result } => turek_hron(job, export_dir, model, result),
         Eigen::Fsi { model: m, result: st } => {
             if let Some(dir) = export_dir {
                 let ev = converged(st.eigen.eigenvalues.iter().map(|p| (p.re, p.im, p.converged)));
@@ -468,6 +471,162 @@ fn write_fsi_outputs(m: &Fsi, st: &EigenStudy, out: &OutDir, job: &Job) -> Resul
                 job.write_vtk(g, &out.file(&file))?;
             }
         }
+    }
+    Ok(())
+}
+
+#[derive(Serialize)]
+struct ThEigenTimings {
+    base_state_seconds: f64,
+    assembly_seconds: f64,
+    eigen_seconds: f64,
+    mode_origin_seconds: Option<f64>,
+    rigid_obstacle_seconds: Option<f64>,
+    total_seconds: f64,
+}
+
+/// One row of a Turek-Hron eigenvalues.csv.
+#[derive(Serialize)]
+struct ThPairRow<'a> {
+    sigma: f64,
+    omega: f64,
+    growth_rate_per_s: f64,
+    frequency_hz: f64,
+    residual_rel: f64,
+    converged: bool,
+    structure_share: f64,
+    kind: ModeKind,
+    bending_mode: Option<usize>,
+    bending_overlap: Option<f64>,
+    tip_ratio_ux_uy: Option<f64>,
+    label: &'a str,
+}
+
+#[derive(Serialize)]
+struct PathRow {
+    s: f64,
+    sigma: f64,
+    omega: f64,
+}
+
+#[derive(Serialize)]
+struct ShapeRow {
+    x_m: f64,
+    dx_re: f64,
+    dy_re: f64,
+    dx_im: f64,
+    dy_im: f64,
+}
+
+/// `velum eigen` of a Turek-Hron case: eigenvalues.csv (sigma, omega in U/D,
+/// growth [1/s], f [Hz], flag energy share, bending shape), in_vacuo.csv,
+/// mode_origin.csv (the coupling homotopy of the dominant pair),
+/// eigenvector_dominant.csv (flag centreline); figure: the dominant mode.
+fn turek_hron(job: &Job, export_dir: Option<&Path>, m: TurekHronFsi, st: th::EigenStudy) -> Result<()> {
+    if let Some(dir) = export_dir {
+        let mut a = Assembled::default();
+        m.assemble(0.0, &st.state, &vec![0.0; st.state.len()], Want::MATRICES, &mut a)?;
+        let c = [format!("velum eigen {}, U = {} m/s, lambda in U/D", job.args.case.display(), m.params.u_mean)];
+        export_eigenproblem(dir, m.pattern(), &a.k, &a.c, &c)?;
+    }
+    let out = job.dir()?;
+    let rows: Vec<ThPairRow> = st
+        .scan
+        .eigenvalues
+        .iter()
+        .map(|p| ThPairRow {
+            sigma: p.re,
+            omega: p.im,
+            growth_rate_per_s: p.growth_rate_per_s,
+            frequency_hz: p.frequency_hz,
+            residual_rel: p.residual_rel,
+            converged: p.converged,
+            structure_share: p.structure_share,
+            kind: p.kind,
+            bending_mode: p.bending_mode,
+            bending_overlap: p.bending_overlap,
+            tip_ratio_ux_uy: p.tip_ratio_ux_uy,
+            label: &p.label,
+        })
+        .collect();
+    out.write_records("eigenvalues.csv", &rows)?;
+    out.write_records("in_vacuo.csv", &st.in_vacuo)?;
+    if let Some(o) = &st.dominant_origin {
+        let rows: Vec<PathRow> = o.path.iter().map(|p| PathRow { s: p[0], sigma: p[1], omega: p[2] }).collect();
+        out.write_records("mode_origin.csv", &rows)?;
+    }
+    if let Some(d) = &st.dominant {
+        let x = phase_aligned(&m, &d.vector);
+        let a = m.point_a_perturbation(&x)[1].norm().max(1e-300);
+        let rows: Vec<ShapeRow> = m
+            .centreline_perturbation(&x)
+            .iter()
+            .map(|(xr, p)| ShapeRow {
+                x_m: LENGTH_SCALE * xr,
+                dx_re: p[0].re / a,
+                dy_re: p[1].re / a,
+                dx_im: p[0].im / a,
+                dy_im: p[1].im / a,
+            })
+            .collect();
+        out.write_records("eigenvector_dominant.csv", &rows)?;
+    }
+    let mut warnings: Vec<String> = st
+        .scan
+        .eigenvalues
+        .iter()
+        .filter(|p| !p.converged)
+        .map(|p| format!("eigenvalue {:.6e}{:+.6e}i not converged (residual_rel {:.1e})", p.re, p.im, p.residual_rel))
+        .collect();
+    if let Some(o) = &st.dominant_origin {
+        warnings.extend(o.warnings.iter().cloned());
+    }
+    if st.dominant.is_none() {
+        warnings.push("no converged oscillating eigenvalue; add shifts or raise eigen.nev".into());
+    }
+    if job.args.figures {
+        match &st.dominant {
+            Some(d) => crate::figures::turek_hron::eigen_mode_figure(&out, "dominant_mode", &th_name(&job.case), &m, &st.state, d)?,
+            None => warnings.push("--figures: no dominant pair to draw".into()),
+        }
+    }
+    if job.args.vtk {
+        warnings.push("--vtk: the turek_hron kind has no VTK output yet".into());
+    }
+    let timings = ThEigenTimings {
+        base_state_seconds: st.base_state.solve.seconds,
+        assembly_seconds: st.scan.assembly_seconds,
+        eigen_seconds: st.scan.eigen_seconds,
+        mode_origin_seconds: st.dominant_origin.as_ref().map(|o| o.seconds),
+        rigid_obstacle_seconds: st.rigid_obstacle.as_ref().map(|r| r.seconds),
+        total_seconds: st.total_seconds,
+    };
+    out.write_json("summary.json", &job.summary("eigen", m.info(), timings, warnings, &st))?;
+    let name = th_name(&job.case);
+    match &st.dominant {
+        Some(d) => println!(
+            "{name} level {} ({} unknowns), U = {} m/s: {}: lambda = {:.6} {:+.6}i U/D (growth {:+.4} 1/s, {:.4} Hz{}), {}; {}; {:.1} s",
+            st.level,
+            st.unknowns,
+            m.params.u_mean,
+            if d.re > 0.0 { "UNSTABLE" } else { "stable" },
+            d.re,
+            d.im,
+            d.growth_rate_per_s,
+            d.frequency_hz,
+            st.published
+                .as_ref()
+                .map(|p| format!(
+                    "; published uy(A) {} Hz, ux(A) {} Hz",
+                    p.uy_frequency,
+                    p.ux_frequency.map(|f| f.to_string()).unwrap_or("-".into())
+                ))
+                .unwrap_or_default(),
+            d.label,
+            st.dominant_origin.as_ref().map(|o| o.description.as_str()).unwrap_or("origin not traced"),
+            st.total_seconds
+        ),
+        None => println!("{name} level {}: no converged oscillating eigenvalue (see summary.json)", st.level),
     }
     Ok(())
 }

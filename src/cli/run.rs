@@ -1,14 +1,17 @@
 //! `velum run <case>`: a transient of any kind.
 
+use super::turek_hron::{th_name, th_pct};
 use super::Job;
 use crate::analysis::reference::euler_bernoulli_omega;
 use crate::case::TimeScheme;
 use crate::error::Result;
 use crate::io::vtk::write_pvd;
 use crate::models::fsi::FsiParams;
+use crate::models::turek_hron::{TurekHronFsi, LENGTH_SCALE};
 use crate::studies::fsi::{FsiRun, Trace};
 use crate::studies::invacuo::{RunResult, RUN_TRACE_HEADER};
 use crate::studies::run_control::RunControl;
+use crate::studies::turek_hron::{self as th, hertz};
 use crate::studies::{self, Run};
 use serde::Serialize;
 
@@ -172,7 +175,7 @@ pub fn run(job: &Job, resume: bool) -> Result<i32> {
             );
             Ok(0)
         }
-        Run::TurekHron { model, result } => super::turek_hron::run(job, model, result),
+        Run::TurekHron { model, result } => turek_hron(job, model, result),
         Run::Fsi { model: m, result: res } => {
             let out = job.dir()?;
             out.write_csv("trace.csv", &Trace::HEADER, &res.trace.to_rows())?;
@@ -245,4 +248,93 @@ pub fn run(job: &Job, resume: bool) -> Result<i32> {
             Ok(0)
         }
     }
+}
+
+/// `velum run` of a Turek-Hron case: trace.csv (t [s], ux, uy [m], drag, lift
+/// [N/m]), periodic.csv; exit 1 when the run stopped early (trace and summary kept).
+fn turek_hron(job: &Job, m: TurekHronFsi, st: th::RunStudy) -> Result<i32> {
+    let out = job.dir()?;
+    out.write_records("trace.csv", &st.trace)?;
+    out.write_records("periodic.csv", &st.periodic)?;
+    if job.args.figures {
+        crate::figures::turek_hron::run_figure(
+            &out,
+            &st,
+            &format!("{} level {}, start {}", th_name(&job.case), st.level, st.start.name()),
+        )?;
+    }
+    let mut warnings = Vec::new();
+    if let Some(s) = &st.stopped_early {
+        warnings.push(format!("run stopped early: {s}"));
+    }
+    if let Some(g) = &st.growth {
+        match &g.fit {
+            Some(f) if !f.trustworthy => warnings.push(format!("growth-rate fit not trustworthy: {}", f.reasons.join("; "))),
+            None => warnings.push(format!("no growth-rate fit: {}", g.fit_method)),
+            _ => {}
+        }
+    }
+    if st.periodic.is_empty() {
+        warnings.push("fewer than three mean crossings in the last periods: no periodic statistics".into());
+    }
+    if !st.periodicity.periodic {
+        warnings.push(format!("uy(A) {}: no comparison with the published limit cycle", st.periodicity.verdict));
+    }
+    if job.args.vtk {
+        warnings.push("--vtk: the turek_hron kind has no VTK output yet".into());
+    }
+    let timings =
+        FsiRunTimings { total_seconds: st.total_seconds, seconds_per_step: st.seconds_per_step, base_state_seconds: st.base_state_seconds };
+    out.write_json("summary.json", &job.summary("run", m.info(), timings, warnings, &st))?;
+    let per = st
+        .periodic
+        .iter()
+        .filter(|p| p.quantity == "uy(A)" || p.quantity == "ux(A)")
+        .map(|p| {
+            format!(
+                "{} {:.4e} +- {:.4e} m [{:.3} Hz]{}",
+                p.quantity,
+                p.mean,
+                p.amplitude,
+                p.frequency_hz,
+                p.published_amplitude
+                    .filter(|_| st.periodicity.periodic)
+                    .map(|a| format!(
+                        " (published +- {a:.4e} [{}], {})",
+                        p.published_frequency_hz.unwrap_or(f64::NAN),
+                        th_pct(p.relative_error_amplitude)
+                    ))
+                    .unwrap_or_default()
+            )
+        })
+        .collect::<Vec<_>>()
+        .join(", ");
+    let growth = st
+        .growth
+        .as_ref()
+        .map(|g| {
+            format!(
+                "; early growth {} 1/s at {} Hz against the eigenvalue through the stepper {:.4} 1/s, {:.4} Hz",
+                g.fit_growth_per_s.map(|x| format!("{x:.4}")).unwrap_or("-".into()),
+                g.fit_frequency_hz.map(|x| format!("{x:.4}")).unwrap_or("-".into()),
+                g.eigenvalue_discrete[0] * m.params.u_mean / LENGTH_SCALE,
+                hertz(g.eigenvalue_discrete[1], LENGTH_SCALE / m.params.u_mean)
+            )
+        })
+        .unwrap_or_default();
+    println!(
+        "{} level {}, start {}, {} steps of {} s to t = {:.3} s{}: {}{}{}; {:.3} s/step",
+        th_name(&job.case),
+        st.level,
+        st.start.name(),
+        st.steps_done,
+        st.dt_s,
+        st.t_end_s,
+        if st.stopped_early.is_some() { " (STOPPED EARLY)" } else { "" },
+        if per.is_empty() { "no periodic statistics".to_string() } else { per },
+        if st.periodicity.periodic { String::new() } else { format!(" ({})", st.periodicity.verdict) },
+        growth,
+        st.seconds_per_step
+    );
+    Ok(run_exit(st.stopped_early.is_some(), st.interrupted))
 }

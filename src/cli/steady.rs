@@ -1,7 +1,10 @@
 //! `velum steady <case>`: the steady state of any kind.
 
+use super::turek_hron::{th_name, th_pct};
 use super::Job;
 use crate::error::Result;
+use crate::models::turek_hron::TurekHronScene;
+use crate::studies::turek_hron as th;
 use crate::studies::{self, channel, Steady};
 use crate::system::System;
 use serde::Serialize;
@@ -133,7 +136,7 @@ pub fn run(job: &Job) -> Result<()> {
             println!("plane Poiseuille base flow: {its} Newton iterations, residual {res:.2e}, max u {umax:.12}");
             Ok(())
         }
-        Steady::TurekHron { scene, result } => super::turek_hron::steady(job, scene, result),
+        Steady::TurekHron { scene, result } => turek_hron(job, scene, result),
         Steady::Fsi { model: m, result: res } => {
             let out = job.dir()?;
             let rep = &res.continuation;
@@ -168,4 +171,53 @@ pub fn run(job: &Job) -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// `velum steady` of a Turek-Hron case: quantities.csv (value, published,
+/// value/published - 1); figures: the mesh, the flow (CFD model).
+fn turek_hron(job: &Job, scene: TurekHronScene, st: th::SteadyStudy) -> Result<()> {
+    let out = job.dir()?;
+    out.write_records("quantities.csv", &st.quantities)?;
+    let mut warnings = Vec::new();
+    if job.args.vtk {
+        warnings.push("--vtk: the turek_hron kind has no VTK output yet".into());
+    }
+    if job.args.figures {
+        crate::figures::turek_hron::mesh_figure(&out, st.steady.level)?;
+        if let TurekHronScene::Cfd(m) = &scene {
+            crate::figures::turek_hron::flow_figure(&out.file("flow"), m, &st.state)?;
+        } else {
+            warnings.push("--figures: the mesh is drawn; a flow figure is drawn for the CFD model only".into());
+        }
+    }
+    let halvings = st.steady.solve.continuation.halvings;
+    if halvings > 0 {
+        warnings.push(format!("continuation halved its step {halvings} times"));
+    }
+    out.write_json(
+        "summary.json",
+        &job.summary("steady", scene.info(), Seconds { total_seconds: st.steady.solve.seconds }, warnings, &st),
+    )?;
+    let q: Vec<String> = st
+        .quantities
+        .iter()
+        .map(|r| {
+            format!(
+                "{} = {:.6e} {}{}",
+                r.quantity,
+                r.value,
+                r.unit,
+                r.published.map(|p| format!(" (published {p:.4e}, {})", th_pct(r.relative_error))).unwrap_or_default()
+            )
+        })
+        .collect();
+    println!(
+        "{} level {} ({} unknowns): {}; {:.2} s",
+        th_name(&job.case),
+        st.steady.level,
+        st.steady.unknowns,
+        q.join(", "),
+        st.steady.solve.seconds
+    );
+    Ok(())
 }

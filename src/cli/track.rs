@@ -10,10 +10,13 @@
 //! `onset` holds `criticality`, `l1`, `normal_form`, `c1_change` and the
 //! `sign_convention`.
 
+use super::turek_hron::th_name;
 use super::Job;
 use crate::error::Result;
 use crate::io::OutDir;
+use crate::models::turek_hron::{TurekHronFsi, LENGTH_SCALE};
 use crate::studies::fsi::{AccurateOnset, FsiTrack};
+use crate::studies::turek_hron::{self as th, hertz};
 use crate::studies::{self, Track};
 use crate::system::System;
 use serde::Serialize;
@@ -127,7 +130,7 @@ fn write_loci(out: &OutDir, t: &FsiTrack) -> Result<()> {
 pub fn run(job: &Job) -> Result<i32> {
     let (case, args) = (&job.case, &job.args);
     let (m, res, acc) = match studies::track(case, &job.progress)? {
-        Track::TurekHron { model, result } => return super::turek_hron::track(job, model, result),
+        Track::TurekHron { model, result } => return turek_hron(job, model, result),
         Track::Fsi { model, sweep, accuracy } => (model, sweep, accuracy),
     };
     let out = job.dir()?;
@@ -252,4 +255,91 @@ pub fn run(job: &Job) -> Result<i32> {
         }
     }
     Ok(0)
+}
+
+/// One row of a Turek-Hron loci.csv.
+#[derive(Serialize)]
+struct ThLocusRow<'a> {
+    branch: usize,
+    label: &'a str,
+    u_mean: f64,
+    re: f64,
+    sigma: f64,
+    omega: f64,
+    growth_rate_per_s: f64,
+    frequency_hz: f64,
+    residual_rel: f64,
+    overlap: f64,
+}
+
+/// `velum track` of a Turek-Hron case: loci.csv (U, Re, sigma, omega, growth
+/// [1/s], f [Hz]), onset_newton.csv; exit 3 when no tracked branch changes sign.
+fn turek_hron(job: &Job, m: TurekHronFsi, st: th::TrackStudy) -> Result<i32> {
+    let out = job.dir()?;
+    let nu = st.materials.nu_f;
+    let rows: Vec<ThLocusRow> = st
+        .track
+        .branches
+        .iter()
+        .flat_map(|b| {
+            b.points.iter().map(move |p| {
+                let ts = LENGTH_SCALE / p.p;
+                ThLocusRow {
+                    branch: b.id,
+                    label: &b.label,
+                    u_mean: p.p,
+                    re: p.p * LENGTH_SCALE / nu,
+                    sigma: p.re,
+                    omega: p.im,
+                    growth_rate_per_s: p.re / ts,
+                    frequency_hz: hertz(p.im, ts),
+                    residual_rel: p.residual_rel,
+                    overlap: p.overlap,
+                }
+            })
+        })
+        .collect();
+    out.write_records("loci.csv", &rows)?;
+    if let Some(n) = &st.onset_newton {
+        out.write_records("onset_newton.csv", &n.history)?;
+    }
+    if job.args.figures {
+        crate::figures::turek_hron::track_figure(&out, &st, &format!("{} materials, level {}", th_name(&job.case), st.level))?;
+    }
+    let mut warnings = st.warnings.clone();
+    // without a sign change: unstable throughout if a tracked branch starts unstable
+    let unstable_at_start = st.track.branches.iter().any(|b| b.points.first().is_some_and(|p| p.re > 0.0));
+    let verdict = if unstable_at_start { "unstable throughout" } else { "stable throughout" };
+    if st.onset.is_none() {
+        warnings.push(format!("no onset: no sign change of Re(lambda) on any tracked branch in the sweep ({verdict})"));
+    }
+    let timings =
+        TrackTimings { total_seconds: st.total_seconds, base_seconds: st.track.seconds_base, eigen_seconds: st.track.seconds_eigen };
+    out.write_json("summary.json", &job.summary("track", m.info(), timings, warnings, &st))?;
+    match &st.onset {
+        Some(o) => println!(
+            "{} materials, level {} ({} unknowns): onset U_c = {:.8} m/s (Re_c = {:.6}), f_c = {:.5} Hz (omega_c = {:.6} U/D), branch {}, {}, sweep bracket U in [{:.4}, {:.4}] m/s; {:.1} s",
+            th_name(&job.case),
+            st.level,
+            st.unknowns,
+            o.u_c,
+            o.re_c,
+            o.frequency_hz,
+            o.omega_c,
+            o.branch,
+            if o.converged { format!("Newton converged in {} iterates", o.newton_iterations) } else { "NOT converged".into() },
+            o.bracket[0],
+            o.bracket[1],
+            st.total_seconds
+        ),
+        None => println!(
+            "{} materials, level {}: no onset in [{}, {}] (Re): {verdict} ({} branches tracked)",
+            th_name(&job.case),
+            st.level,
+            st.re_values.first().copied().unwrap_or(f64::NAN),
+            st.re_values.last().copied().unwrap_or(f64::NAN),
+            st.track.branches.len()
+        ),
+    }
+    Ok(if st.onset.is_some() { 0 } else { 3 })
 }
