@@ -73,11 +73,11 @@ impl VelumError {
         VelumError::Solver { what: what.into(), detail: detail.into() }
     }
     /// Shorthand for a non-convergence error.
-    pub fn not_converged(what: impl Into<String>, detail: impl Into<String>) -> Self {
+    pub(crate) fn not_converged(what: impl Into<String>, detail: impl Into<String>) -> Self {
         VelumError::NotConverged { what: what.into(), detail: detail.into() }
     }
     /// Shorthand for an unsupported command/kind pair.
-    pub fn unsupported(command: impl Into<String>, kind: impl Into<String>) -> Self {
+    pub(crate) fn unsupported(command: impl Into<String>, kind: impl Into<String>) -> Self {
         VelumError::Unsupported { command: command.into(), kind: kind.into() }
     }
     /// Shorthand for an I/O error on a path.

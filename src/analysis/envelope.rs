@@ -32,7 +32,7 @@ pub struct EnvelopePoint {
 }
 
 /// Interpolated extrema (t, y) of a uniformly or non-uniformly sampled trace.
-pub fn extrema(t: &[f64], y: &[f64]) -> Vec<(f64, f64)> {
+pub(crate) fn extrema(t: &[f64], y: &[f64]) -> Vec<(f64, f64)> {
     let mut out = Vec::new();
     for i in 1..y.len().saturating_sub(1) {
         let (d0, d1) = (y[i] - y[i - 1], y[i + 1] - y[i]);

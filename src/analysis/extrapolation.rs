@@ -7,7 +7,7 @@
 //!   two samples that bracket it.
 
 /// Richardson extrapolation of three levels with h halving: (observed order, limit).
-pub fn richardson(a: f64, b: f64, c: f64) -> Option<(f64, f64)> {
+pub(crate) fn richardson(a: f64, b: f64, c: f64) -> Option<(f64, f64)> {
     let d1 = b - a;
     let d2 = c - b;
     if d1 == 0.0 || d2 == 0.0 || d1.signum() != d2.signum() {

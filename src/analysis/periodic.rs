@@ -21,7 +21,7 @@ use serde::Serialize;
 
 /// The periodicity test's settings.
 #[derive(Debug, Clone, Copy)]
-pub struct PeriodicityTest {
+pub(crate) struct PeriodicityTest {
     /// Full periods compared (>= 2).
     pub periods: usize,
     /// Largest relative change of amplitude and of period between successive periods.
@@ -65,7 +65,7 @@ fn up_crossings(t: &[f64], y: &[f64], level: f64) -> Vec<(f64, usize)> {
 }
 
 /// Test whether `y(t)` has settled to a periodic oscillation.
-pub fn periodicity(t: &[f64], y: &[f64], test: PeriodicityTest) -> Periodicity {
+pub(crate) fn periodicity(t: &[f64], y: &[f64], test: PeriodicityTest) -> Periodicity {
     let n = t.len().min(y.len());
     let periods = test.periods.max(2);
     let none = |found: usize, why: String| Periodicity {

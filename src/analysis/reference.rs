@@ -19,7 +19,7 @@ pub fn euler_bernoulli_omega(n: usize, h: f64, l: f64, lambda_sq: f64) -> f64 {
 }
 
 /// Carlson's R_F(x, y, z).
-pub fn carlson_rf(mut x: f64, mut y: f64, mut z: f64) -> f64 {
+pub(crate) fn carlson_rf(mut x: f64, mut y: f64, mut z: f64) -> f64 {
     for _ in 0..200 {
         let lam = (x * y).sqrt() + (y * z).sqrt() + (z * x).sqrt();
         x = 0.25 * (x + lam);
@@ -40,7 +40,7 @@ pub fn carlson_rf(mut x: f64, mut y: f64, mut z: f64) -> f64 {
 }
 
 /// Carlson's R_D(x, y, z).
-pub fn carlson_rd(mut x: f64, mut y: f64, mut z: f64) -> f64 {
+pub(crate) fn carlson_rd(mut x: f64, mut y: f64, mut z: f64) -> f64 {
     let mut sum = 0.0;
     let mut fac = 1.0;
     for _ in 0..200 {
@@ -70,14 +70,14 @@ pub fn carlson_rd(mut x: f64, mut y: f64, mut z: f64) -> f64 {
 }
 
 /// Incomplete elliptic integral of the first kind F(phi, k).
-pub fn ellip_f(phi: f64, k: f64) -> f64 {
+pub(crate) fn ellip_f(phi: f64, k: f64) -> f64 {
     let s = phi.sin();
     let c = phi.cos();
     s * carlson_rf(c * c, 1.0 - k * k * s * s, 1.0)
 }
 
 /// Incomplete elliptic integral of the second kind E(phi, k).
-pub fn ellip_e(phi: f64, k: f64) -> f64 {
+pub(crate) fn ellip_e(phi: f64, k: f64) -> f64 {
     let s = phi.sin();
     let c = phi.cos();
     let q = 1.0 - k * k * s * s;

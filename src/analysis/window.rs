@@ -21,10 +21,10 @@ use serde::Serialize;
 
 /// Decaying runs: the window ends where the tip excursion falls below this
 /// fraction of its largest value in the window (Newton-tolerance noise below).
-pub const FIT_NOISE_REL: f64 = 1e-6;
+pub(crate) const FIT_NOISE_REL: f64 = 1e-6;
 /// The growth rates fitted on the two halves of the window must agree within
 /// this fraction of |sigma| plus 3 combined standard errors.
-pub const FIT_HALVES_REL: f64 = 0.1;
+pub(crate) const FIT_HALVES_REL: f64 = 0.1;
 
 /// The part of the tip trace that is fitted.
 #[derive(Debug, Clone, Serialize)]
@@ -37,7 +37,7 @@ pub struct FitWindow {
 
 /// Period of y(t) from its crossings of `level` at t >= t_from: twice the
 /// median spacing of successive crossings (None with fewer than 3 crossings).
-pub fn crossing_period(t: &[f64], y: &[f64], level: f64, t_from: f64) -> Option<f64> {
+pub(crate) fn crossing_period(t: &[f64], y: &[f64], level: f64, t_from: f64) -> Option<f64> {
     let mut c = Vec::new();
     for i in 1..t.len().min(y.len()) {
         if t[i - 1] < t_from {

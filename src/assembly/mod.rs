@@ -50,7 +50,7 @@ enum RawKind {
 }
 
 /// Number of test-scale groups (group 0 is always scale 1).
-pub const N_GROUPS: usize = 8;
+pub(crate) const N_GROUPS: usize = 8;
 
 impl DofMapBuilder {
     /// All `n_raw` raw dofs start free.
@@ -66,22 +66,22 @@ impl DofMapBuilder {
     }
     /// General affine constraint: value = sum c * raw[m] + offset; residual row
     /// distributed as sum s * (row of raw[m']).
-    pub fn constrain(&mut self, a: usize, trial: Vec<(usize, f64)>, offset: f64, test: Vec<(usize, f64)>) {
+    pub(crate) fn constrain(&mut self, a: usize, trial: Vec<(usize, f64)>, offset: f64, test: Vec<(usize, f64)>) {
         self.kind[a] = RawKind::Constrained { trial, offset, test, group: 0 };
     }
     /// As [`DofMapBuilder::constrain`], with the test coefficients multiplied at
     /// assembly time by the runtime scale of `group` (1..N_GROUPS; see
     /// [`Assembler::set_group_scale`]). Used for parameter-dependent coupling
     /// weights such as the FSI parameter Q.
-    pub fn constrain_grouped(&mut self, a: usize, trial: Vec<(usize, f64)>, offset: f64, test: Vec<(usize, f64)>, group: u8) {
+    pub(crate) fn constrain_grouped(&mut self, a: usize, trial: Vec<(usize, f64)>, offset: f64, test: Vec<(usize, f64)>, group: u8) {
         self.kind[a] = RawKind::Constrained { trial, offset, test, group };
     }
     /// Periodic / identity link: raw dof `a` is the same unknown as raw dof `m`.
-    pub fn link(&mut self, a: usize, m: usize) {
+    pub(crate) fn link(&mut self, a: usize, m: usize) {
         self.constrain(a, vec![(m, 1.0)], 0.0, vec![(m, 1.0)]);
     }
     /// Mark raw dof `a` as algebraic (its rate never appears: pressures).
-    pub fn set_algebraic(&mut self, a: usize, alg: bool) {
+    pub(crate) fn set_algebraic(&mut self, a: usize, alg: bool) {
         self.algebraic[a] = alg;
     }
     pub fn is_constrained(&self, a: usize) -> bool {
@@ -228,7 +228,7 @@ pub struct DofMap {
 
 impl DofMap {
     /// Trial expansion of raw dof `a`: (free index, coefficient) pairs.
-    pub fn trial(&self, a: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+    pub(crate) fn trial(&self, a: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
         (self.t_ptr[a]..self.t_ptr[a + 1]).map(move |k| (self.t_idx[k], self.t_val[k]))
     }
     /// Test expansion of raw dof `a` (coefficients before group scaling).
@@ -236,7 +236,7 @@ impl DofMap {
         (self.s_ptr[a]..self.s_ptr[a + 1]).map(move |k| (self.s_idx[k], self.s_val[k]))
     }
     /// Test expansion of raw dof `a` with the group of each entry.
-    pub fn test_grouped(&self, a: usize) -> impl Iterator<Item = (usize, f64, u8)> + '_ {
+    pub(crate) fn test_grouped(&self, a: usize) -> impl Iterator<Item = (usize, f64, u8)> + '_ {
         (self.s_ptr[a]..self.s_ptr[a + 1]).map(move |k| (self.s_idx[k], self.s_val[k], self.s_grp[k]))
     }
     /// Constant offset b[a] (Dirichlet values etc.) as built.
@@ -244,12 +244,12 @@ impl DofMap {
         &self.offset
     }
     /// Free index of raw dof `a`, if it is free.
-    pub fn free_index(&self, a: usize) -> Option<usize> {
+    pub(crate) fn free_index(&self, a: usize) -> Option<usize> {
         let j = self.free_of_raw[a];
         (j != usize::MAX).then_some(j)
     }
     /// Raw dof behind free unknown `j`.
-    pub fn raw_index(&self, j: usize) -> usize {
+    pub(crate) fn raw_index(&self, j: usize) -> usize {
         self.raw_of_free[j]
     }
     /// Algebraic flags of the free unknowns.
@@ -257,7 +257,7 @@ impl DofMap {
         &self.algebraic
     }
     /// Raw values from free values and an offset vector (`offsets` = None: the built ones).
-    pub fn expand(&self, q: &[f64], offsets: Option<&[f64]>) -> Vec<f64> {
+    pub(crate) fn expand(&self, q: &[f64], offsets: Option<&[f64]>) -> Vec<f64> {
         let off = offsets.unwrap_or(&self.offset);
         (0..self.n_raw).map(|a| off[a] + self.trial(a).map(|(j, c)| c * q[j]).sum::<f64>()).collect()
     }
@@ -331,7 +331,7 @@ pub struct BlockConn {
 }
 
 impl BlockConn {
-    pub fn n_elem(&self) -> usize {
+    pub(crate) fn n_elem(&self) -> usize {
         self.raw.len().checked_div(self.n_local).unwrap_or(0)
     }
 }
@@ -444,7 +444,7 @@ impl Assembler {
         self.map.n_free
     }
     /// Runtime scale of the test coefficients of `group` (group 0 stays 1).
-    pub fn set_group_scale(&mut self, group: u8, scale: f64) {
+    pub(crate) fn set_group_scale(&mut self, group: u8, scale: f64) {
         if group != 0 && (group as usize) < N_GROUPS {
             self.group_scale[group as usize] = scale;
         }
@@ -645,7 +645,7 @@ pub fn to_dense(pattern: &SymbolicSparseColMat<usize>, vals: &[f64]) -> Vec<Vec<
 }
 
 /// y = A x for a pattern matrix.
-pub fn spmv(pattern: &SymbolicSparseColMat<usize>, vals: &[f64], x: &[f64], y: &mut [f64]) {
+pub(crate) fn spmv(pattern: &SymbolicSparseColMat<usize>, vals: &[f64], x: &[f64], y: &mut [f64]) {
     y.iter_mut().for_each(|v| *v = 0.0);
     let cp = pattern.col_ptr();
     let ri = pattern.row_idx();

@@ -205,7 +205,7 @@ impl Case {
     }
 
     /// The resolved case as JSON (written into every summary.json).
-    pub fn to_json(&self) -> serde_json::Value {
+    pub(crate) fn to_json(&self) -> serde_json::Value {
         serde_json::to_value(self).unwrap_or(serde_json::Value::Null)
     }
 }
@@ -213,7 +213,7 @@ impl Case {
 /// Apply one `a.b.c=value` override to a raw TOML table. The value is parsed
 /// as a TOML value (`64`, `0.2`, `"bdf2"`, `[1, 2]`, `true`); anything that
 /// does not parse is taken as a bare string (`--set time.scheme=bdf2`).
-pub fn apply_override(table: &mut toml::Table, ov: &str) -> Result<()> {
+pub(crate) fn apply_override(table: &mut toml::Table, ov: &str) -> Result<()> {
     let (path, raw) = ov.split_once('=').ok_or_else(|| VelumError::case(ov, "override must look like section.field=value"))?;
     let path = path.trim();
     let raw = raw.trim();

@@ -162,7 +162,7 @@ impl MeshSection {
         }
         Ok(())
     }
-    pub fn validate_beam(&self) -> Result<()> {
+    pub(crate) fn validate_beam(&self) -> Result<()> {
         let n = self.elements.ok_or_else(|| VelumError::case("mesh.elements", "is required for the 1-d beam"))?;
         at_least("mesh.elements", n, 1)?;
         if n > 100_000 {
@@ -178,7 +178,7 @@ impl MeshSection {
         self.reject("sequence", self.sequence.is_some(), "invacuo_beam1d")?;
         Ok(())
     }
-    pub fn validate_solid(&self) -> Result<()> {
+    pub(crate) fn validate_solid(&self) -> Result<()> {
         let nx = self.nx.ok_or_else(|| VelumError::case("mesh.nx", "is required for the 2-d solid"))?;
         let ny = self.ny.ok_or_else(|| VelumError::case("mesh.ny", "is required for the 2-d solid"))?;
         count_in("mesh.nx", nx, 1, 10_000)?;
@@ -197,7 +197,7 @@ impl MeshSection {
         self.reject("sequence", self.sequence.is_some(), "invacuo_solid2d")?;
         Ok(())
     }
-    pub fn validate_channel(&self) -> Result<()> {
+    pub(crate) fn validate_channel(&self) -> Result<()> {
         let uniform = match self.sequence.as_deref() {
             None => self.grading.is_some(),
             Some("corner") => {

@@ -188,7 +188,7 @@ impl TurekHronSection {
     }
 
     /// `[mesh]` of a Turek-Hron case: only `level` applies.
-    pub fn validate_mesh(mesh: &MeshSection) -> Result<()> {
+    pub(crate) fn validate_mesh(mesh: &MeshSection) -> Result<()> {
         if let Some(l) = mesh.level {
             if l == 0 || l > 8 {
                 return Err(VelumError::case("mesh.level", format!("must be between 1 and 8 (got {l})")));

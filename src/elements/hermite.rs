@@ -16,7 +16,7 @@ pub struct Hermite {
 }
 
 /// Hermite functions at local coordinate s for an element of length `le`.
-pub fn hermite(s: f64, le: f64) -> Hermite {
+pub(crate) fn hermite(s: f64, le: f64) -> Hermite {
     let s2 = s * s;
     let s3 = s2 * s;
     let psi = [1.0 - 3.0 * s2 + 2.0 * s3, le * (s - 2.0 * s2 + s3), 3.0 * s2 - 2.0 * s3, le * (-s2 + s3)];
@@ -31,13 +31,13 @@ pub fn hermite(s: f64, le: f64) -> Hermite {
 }
 
 /// Gauss-Legendre points and weights on [0, 1] (n points, exact to degree 2n-1).
-pub fn gauss01(n: usize) -> (Vec<f64>, Vec<f64>) {
+pub(crate) fn gauss01(n: usize) -> (Vec<f64>, Vec<f64>) {
     let (x, w) = gauss_legendre(n);
     (x.iter().map(|x| 0.5 * (x + 1.0)).collect(), w.iter().map(|w| 0.5 * w).collect())
 }
 
 /// Gauss-Legendre points and weights on [-1, 1], by Newton on P_n.
-pub fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
+pub(crate) fn gauss_legendre(n: usize) -> (Vec<f64>, Vec<f64>) {
     let mut x = vec![0.0; n];
     let mut w = vec![0.0; n];
     for i in 0..n {

@@ -15,4 +15,4 @@ pub mod kernel;
 pub mod shape;
 
 /// Number of raw dofs per node of the 2-d solid: [X, Y, VX, VY].
-pub const SOLID_DOFS_PER_NODE: usize = 4;
+pub(crate) const SOLID_DOFS_PER_NODE: usize = 4;

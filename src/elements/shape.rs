@@ -14,14 +14,14 @@
 
 /// 1-d quadratic Lagrange functions on [-1, 1] (nodes -1, 0, 1) and their derivatives.
 #[inline]
-pub fn lagrange2(s: f64) -> ([f64; 3], [f64; 3]) {
+pub(crate) fn lagrange2(s: f64) -> ([f64; 3], [f64; 3]) {
     ([0.5 * s * (s - 1.0), 1.0 - s * s, 0.5 * s * (s + 1.0)], [s - 0.5, -2.0 * s, s + 0.5])
 }
 
 /// Biquadratic shape functions N_a(s, t) (a = 3 j + i) and their reference
 /// derivatives [dN/ds, dN/dt].
 #[inline]
-pub fn q9_shape(s: f64, t: f64) -> ([f64; 9], [[f64; 2]; 9]) {
+pub(crate) fn q9_shape(s: f64, t: f64) -> ([f64; 9], [[f64; 2]; 9]) {
     let (ls, ds) = lagrange2(s);
     let (lt, dt) = lagrange2(t);
     let mut n = [0.0; 9];
@@ -37,7 +37,7 @@ pub fn q9_shape(s: f64, t: f64) -> ([f64; 9], [[f64; 2]; 9]) {
 
 /// Bilinear functions of the corners, in the order 0, 2, 6, 8.
 #[inline]
-pub fn q1_shape(s: f64, t: f64) -> [f64; 4] {
+pub(crate) fn q1_shape(s: f64, t: f64) -> [f64; 4] {
     let (a0, a1) = (0.5 * (1.0 - s), 0.5 * (1.0 + s));
     let (b0, b1) = (0.5 * (1.0 - t), 0.5 * (1.0 + t));
     [a0 * b0, a1 * b0, a0 * b1, a1 * b1]
@@ -45,7 +45,7 @@ pub fn q1_shape(s: f64, t: f64) -> [f64; 4] {
 
 /// Reference coordinates (s, t) of the nine local nodes.
 #[inline]
-pub fn q9_node_param(a: usize) -> [f64; 2] {
+pub(crate) fn q9_node_param(a: usize) -> [f64; 2] {
     [(a % 3) as f64 - 1.0, (a / 3) as f64 - 1.0]
 }
 

@@ -21,7 +21,7 @@ use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
 /// Name of the lock file in an output folder.
-pub const LOCK_FILE: &str = ".velum.lock";
+pub(crate) const LOCK_FILE: &str = ".velum.lock";
 
 /// A held lock on an output folder (released when dropped or when the process ends).
 #[derive(Debug)]
@@ -32,7 +32,7 @@ pub struct OutLock {
 }
 
 /// Whether `d` holds no output: no file at any depth other than lock files.
-pub fn holds_no_output(d: &Path) -> bool {
+pub(crate) fn holds_no_output(d: &Path) -> bool {
     std::fs::read_dir(d)
         .map(|it| {
             it.flatten().all(|e| {

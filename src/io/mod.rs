@@ -91,7 +91,7 @@ pub fn write_json<T: Serialize>(path: &Path, v: &T) -> Result<()> {
 
 /// Pretty JSON into `path`, atomically: written to a temporary file beside it
 /// and renamed, so a reader (or a killed writer) never sees half a file.
-pub fn write_json_atomic<T: Serialize>(path: &Path, v: &T) -> Result<()> {
+pub(crate) fn write_json_atomic<T: Serialize>(path: &Path, v: &T) -> Result<()> {
     let s = serde_json::to_string_pretty(v).map_err(|e| VelumError::Io { path: path.to_path_buf(), source: std::io::Error::other(e) })?;
     write_atomic(path, s.as_bytes())
 }
@@ -106,7 +106,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 /// `.<stem>.tmp<pid>-<n>.<ext>` (the extension kept, so writers that choose
 /// the format by it, such as plotters' PNG encoder, still see it). Names that
 /// start with `.` and hold `.tmp` are what [`store`] clears on reopening.
-pub fn temp_path(path: &Path) -> PathBuf {
+pub(crate) fn temp_path(path: &Path) -> PathBuf {
     static COUNTER: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let stem = path.file_stem().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();

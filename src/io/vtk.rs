@@ -19,16 +19,16 @@ use crate::error::{Result, VelumError};
 use std::io::Write;
 use std::path::Path;
 
-pub const VTK_VERTEX: u8 = 1;
-pub const VTK_LINE: u8 = 3;
-pub const VTK_TRIANGLE: u8 = 5;
-pub const VTK_QUAD: u8 = 9;
-pub const VTK_QUADRATIC_TRIANGLE: u8 = 22;
-pub const VTK_QUADRATIC_QUAD: u8 = 23;
-pub const VTK_BIQUADRATIC_QUAD: u8 = 28;
+pub(crate) const VTK_VERTEX: u8 = 1;
+pub(crate) const VTK_LINE: u8 = 3;
+pub(crate) const VTK_TRIANGLE: u8 = 5;
+pub(crate) const VTK_QUAD: u8 = 9;
+pub(crate) const VTK_QUADRATIC_TRIANGLE: u8 = 22;
+pub(crate) const VTK_QUADRATIC_QUAD: u8 = 23;
+pub(crate) const VTK_BIQUADRATIC_QUAD: u8 = 28;
 
 /// VTK_BIQUADRATIC_QUAD node k is velum's Q9 local node Q9_TO_VTK[k] (order 3 j + i).
-pub const Q9_TO_VTK: [usize; 9] = [0, 2, 8, 6, 1, 5, 7, 3, 4];
+pub(crate) const Q9_TO_VTK: [usize; 9] = [0, 2, 8, 6, 1, 5, 7, 3, 4];
 
 fn nodes_of(cell_type: u8) -> Option<usize> {
     match cell_type {
@@ -95,15 +95,15 @@ impl UnstructuredGrid {
         UnstructuredGrid { points, ..Default::default() }
     }
     /// Grid on 2-d points.
-    pub fn from_2d(points: &[[f64; 2]]) -> Self {
+    pub(crate) fn from_2d(points: &[[f64; 2]]) -> Self {
         Self::new(points.iter().map(|p| [p[0], p[1], 0.0]).collect())
     }
-    pub fn n_cells(&self) -> usize {
+    pub(crate) fn n_cells(&self) -> usize {
         self.cell_types.len()
     }
 
     /// Add a cell (connectivity in VTK order).
-    pub fn add_cell(&mut self, cell_type: u8, nodes: &[usize]) -> Result<()> {
+    pub(crate) fn add_cell(&mut self, cell_type: u8, nodes: &[usize]) -> Result<()> {
         let n = nodes_of(cell_type).ok_or_else(|| VelumError::solver("vtk", format!("unsupported cell type {cell_type}")))?;
         if nodes.len() != n {
             return Err(VelumError::solver("vtk", format!("cell type {cell_type} needs {n} nodes, got {}", nodes.len())));
@@ -124,16 +124,16 @@ impl UnstructuredGrid {
         list.push((name.to_string(), f));
         Ok(())
     }
-    pub fn add_point_scalar(&mut self, name: &str, v: Vec<f64>) -> Result<()> {
+    pub(crate) fn add_point_scalar(&mut self, name: &str, v: Vec<f64>) -> Result<()> {
         let n = self.points.len();
         Self::add(&mut self.point_data, name, Field::Scalar(v), n, "point data")
     }
-    pub fn add_point_vector(&mut self, name: &str, v: Vec<[f64; 3]>) -> Result<()> {
+    pub(crate) fn add_point_vector(&mut self, name: &str, v: Vec<[f64; 3]>) -> Result<()> {
         let n = self.points.len();
         Self::add(&mut self.point_data, name, Field::Vector(v), n, "point data")
     }
     /// 2-d vectors are written with z = 0.
-    pub fn add_point_vector2(&mut self, name: &str, v: &[[f64; 2]]) -> Result<()> {
+    pub(crate) fn add_point_vector2(&mut self, name: &str, v: &[[f64; 2]]) -> Result<()> {
         self.add_point_vector(name, v.iter().map(|p| [p[0], p[1], 0.0]).collect())
     }
     pub fn add_cell_scalar(&mut self, name: &str, v: Vec<f64>) -> Result<()> {

@@ -169,7 +169,7 @@ impl FluidMesh {
         (p != usize::MAX).then_some(p)
     }
     /// Node carrying pressure index m.
-    pub fn pressure_nodes(&self) -> Vec<usize> {
+    pub(crate) fn pressure_nodes(&self) -> Vec<usize> {
         let mut v = vec![0; self.n_pressure];
         for (n, &p) in self.pressure.iter().enumerate() {
             if p != usize::MAX {
@@ -233,7 +233,7 @@ pub struct JacobianStats {
 pub use super::grading::{exp_graded, graded, power_graded, Fine, PowerEnd, PowerMap};
 
 /// Exponent of the column lean profile (see [`ChannelMeshOpts::column_lean`]).
-pub const LEAN_POWER: i32 = 3;
+pub(crate) const LEAN_POWER: i32 = 3;
 
 /// The two mesh variants.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -247,7 +247,7 @@ pub enum ChannelVariant {
 
 impl ChannelVariant {
     /// SLIT for thickness 0, THICK otherwise.
-    pub fn from_thickness(h: f64) -> Self {
+    pub(crate) fn from_thickness(h: f64) -> Self {
         if h == 0.0 {
             ChannelVariant::Slit
         } else {
@@ -412,7 +412,7 @@ impl ChannelMeshOpts {
         }
     }
     /// The options of a sequence.
-    pub fn for_sequence(sequence: MeshSequence) -> Self {
+    pub(crate) fn for_sequence(sequence: MeshSequence) -> Self {
         match sequence {
             MeshSequence::Uniform => Self::uniform(),
             MeshSequence::Corner => Self::corner(),
@@ -838,7 +838,7 @@ impl ChannelMesh {
     }
 
     /// Mesh from the case's `[channel]` (SLIT if thickness = 0) at `level`.
-    pub fn from_section(sec: &ChannelSection, level: u32, opts: &ChannelMeshOpts) -> Result<Self> {
+    pub(crate) fn from_section(sec: &ChannelSection, level: u32, opts: &ChannelMeshOpts) -> Result<Self> {
         Self::build(sec, ChannelVariant::from_thickness(sec.thickness), level, opts)
     }
 
@@ -881,7 +881,7 @@ impl ChannelMesh {
         self.controls.iter().position(|c| (c.reference[0] - r[0]).abs() <= tol && (c.reference[1] - r[1]).abs() <= tol)
     }
     /// Logical grid index (I, J) of node n (node columns I = 0..=2 nx, rows J = 0..=2 ny).
-    pub fn grid_index(&self, n: usize) -> (usize, usize) {
+    pub(crate) fn grid_index(&self, n: usize) -> (usize, usize) {
         self.grid[n]
     }
     /// Number of elements of the logical grid in x and y.

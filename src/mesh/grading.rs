@@ -94,7 +94,7 @@ pub struct PowerEnd {
 
 impl PowerEnd {
     /// No refinement.
-    pub const NONE: PowerEnd = PowerEnd { power: 1.0, radius: 0.0 };
+    pub(crate) const NONE: PowerEnd = PowerEnd { power: 1.0, radius: 0.0 };
     pub const fn new(power: f64, radius: f64) -> Self {
         PowerEnd { power, radius }
     }

@@ -27,7 +27,7 @@ impl Affine {
         Affine { w: vec![(k, 1.0)], c: [0.0; 2] }
     }
     /// (1 - s) self + s * point
-    pub fn blend(&self, s: f64, pt: [f64; 2]) -> Self {
+    pub(crate) fn blend(&self, s: f64, pt: [f64; 2]) -> Self {
         Affine {
             w: self.w.iter().map(|&(k, w)| (k, (1.0 - s) * w)).filter(|p| p.1 != 0.0).collect(),
             c: [(1.0 - s) * self.c[0] + s * pt[0], (1.0 - s) * self.c[1] + s * pt[1]],
@@ -48,7 +48,7 @@ impl Affine {
         }
     }
     /// Drop weights cancelled to round-off, sort by control.
-    pub fn compact(&mut self) {
+    pub(crate) fn compact(&mut self) {
         self.w.retain(|p| p.1.abs() > 1e-14);
         self.w.sort_by_key(|p| p.0);
     }

@@ -129,7 +129,7 @@ impl PlateMesh {
     /// towards both faces with ratio `grading_y` (largest / smallest; ny even
     /// when grading_y > 1). Refining at the faces and the clamp resolves the
     /// weak stress singularity of the clamped corners.
-    pub fn graded_xy(length: f64, thickness: f64, nx: usize, ny: usize, grading: f64, grading_y: f64) -> Result<Self> {
+    pub(crate) fn graded_xy(length: f64, thickness: f64, nx: usize, ny: usize, grading: f64, grading_y: f64) -> Result<Self> {
         if nx == 0 {
             return Err(VelumError::case("mesh.nx", "must be at least 1"));
         }
@@ -183,7 +183,7 @@ impl PlateMesh {
         self.nodes[i]
     }
     /// Reference coordinates of the nine nodes of element e (local order).
-    pub fn element_coords(&self, e: usize) -> [[f64; 2]; 9] {
+    pub(crate) fn element_coords(&self, e: usize) -> [[f64; 2]; 9] {
         let mut x = [[0.0; 2]; 9];
         for (a, &n) in self.elements[e].iter().enumerate() {
             x[a] = self.nodes[n];
@@ -198,12 +198,12 @@ impl PlateMesh {
         self.y_stations[self.ny] - self.y_stations[0]
     }
     /// Mid-thickness coordinate (y_0 + y_ny)/2.
-    pub fn centre_y(&self) -> f64 {
+    pub(crate) fn centre_y(&self) -> f64 {
         0.5 * (self.y_stations[0] + self.y_stations[self.ny])
     }
 
     /// Ordered node indices of a face (see module doc).
-    pub fn face_nodes(&self, face: Face) -> Vec<usize> {
+    pub(crate) fn face_nodes(&self, face: Face) -> Vec<usize> {
         let (nc, nr) = self.grid();
         match face {
             Face::Bottom => (0..nc).map(|c| self.node(c, 0)).collect(),
@@ -241,11 +241,11 @@ impl PlateMesh {
     }
 
     /// Raw dof of component k (0 X, 1 Y, 2 VX, 3 VY) of node i for a plate block starting at `base`.
-    pub fn raw_dof(base: usize, node: usize, k: usize) -> usize {
+    pub(crate) fn raw_dof(base: usize, node: usize, k: usize) -> usize {
         base + DOFS_PER_NODE * node + k
     }
     /// Raw dofs of all elements for the Q9 kernel (36 per element), block base `base`.
-    pub fn element_raw_dofs(&self, base: usize) -> Vec<usize> {
+    pub(crate) fn element_raw_dofs(&self, base: usize) -> Vec<usize> {
         let mut raw = Vec::with_capacity(self.n_elements() * 36);
         for el in &self.elements {
             for &n in el {
@@ -257,7 +257,7 @@ impl PlateMesh {
         raw
     }
     /// Raw dofs of edges for the edge kernel (12 per edge).
-    pub fn edge_raw_dofs(edges: &[[usize; 3]], base: usize) -> Vec<usize> {
+    pub(crate) fn edge_raw_dofs(edges: &[[usize; 3]], base: usize) -> Vec<usize> {
         let mut raw = Vec::with_capacity(edges.len() * 12);
         for ed in edges {
             for &n in ed {
@@ -276,7 +276,7 @@ impl PlateMesh {
     /// Element containing reference point (x, y) and its parametric coordinates
     /// (elements are axis-aligned rectangles with midside nodes at mid-stations,
     /// so the map is affine). Points outside are clamped to the mesh.
-    pub fn locate(&self, x: f64, y: f64) -> (usize, f64, f64) {
+    pub(crate) fn locate(&self, x: f64, y: f64) -> (usize, f64, f64) {
         let find = |s: &[f64], v: f64| -> (usize, f64) {
             let n = s.len() - 1;
             let mut k = s.partition_point(|&t| t <= v).saturating_sub(1);
@@ -292,7 +292,7 @@ impl PlateMesh {
     }
 
     /// Smallest and largest element length along x.
-    pub fn dx_range(&self) -> (f64, f64) {
+    pub(crate) fn dx_range(&self) -> (f64, f64) {
         self.x_stations.windows(2).map(|w| w[1] - w[0]).fold((f64::INFINITY, 0.0), |(a, b), d| (a.min(d), b.max(d)))
     }
 }

@@ -19,12 +19,12 @@ use crate::mesh::channel::ChannelMesh;
 use std::collections::HashMap;
 
 /// Quadratic Lagrange weights at the nodes -1, 0, 1.
-pub fn quadratic_weights(t: f64) -> [f64; 3] {
+pub(crate) fn quadratic_weights(t: f64) -> [f64; 3] {
     [0.5 * t * (t - 1.0), 1.0 - t * t, 0.5 * t * (t + 1.0)]
 }
 
 /// Linear weights at the nodes -1, 1.
-pub fn linear_weights(t: f64) -> [f64; 2] {
+pub(crate) fn linear_weights(t: f64) -> [f64; 2] {
     [0.5 * (1.0 - t), 0.5 * (1.0 + t)]
 }
 
@@ -54,7 +54,7 @@ fn intervals(s: &[f64], v: f64) -> Vec<(usize, f64)> {
 
 /// Locates reference points in the fluid elements of a channel mesh.
 #[derive(Debug, Clone)]
-pub struct ChannelLocator {
+pub(crate) struct ChannelLocator {
     xs: Vec<f64>,
     ys: Vec<f64>,
     /// Fluid element of the logical grid cell (ei, ej) (cells inside the solid have none).
@@ -73,7 +73,7 @@ impl ChannelLocator {
 
     /// A fluid element containing the reference point p and its parametric
     /// coordinates (xi, eta); None outside the fluid.
-    pub fn locate(&self, p: [f64; 2]) -> Option<(usize, f64, f64)> {
+    pub(crate) fn locate(&self, p: [f64; 2]) -> Option<(usize, f64, f64)> {
         for (ei, xi) in intervals(&self.xs, p[0]) {
             for &(ej, eta) in &intervals(&self.ys, p[1]) {
                 if let Some(&e) = self.cell.get(&(ei, ej)) {
@@ -86,7 +86,7 @@ impl ChannelLocator {
 }
 
 /// The Q9 field with nodal values `f(node)` of element `el` at (xi, eta).
-pub fn q9_value(el: &[usize; 9], xi: f64, eta: f64, f: impl Fn(usize) -> f64) -> f64 {
+pub(crate) fn q9_value(el: &[usize; 9], xi: f64, eta: f64, f: impl Fn(usize) -> f64) -> f64 {
     let (wx, wy) = (quadratic_weights(xi), quadratic_weights(eta));
     let mut v = 0.0;
     for j in 0..3 {
@@ -98,7 +98,7 @@ pub fn q9_value(el: &[usize; 9], xi: f64, eta: f64, f: impl Fn(usize) -> f64) ->
 }
 
 /// The Q4 field on the corners (local nodes 0, 2, 6, 8) of element `el` at (xi, eta).
-pub fn q4_value(el: &[usize; 9], xi: f64, eta: f64, f: impl Fn(usize) -> f64) -> f64 {
+pub(crate) fn q4_value(el: &[usize; 9], xi: f64, eta: f64, f: impl Fn(usize) -> f64) -> f64 {
     let (wx, wy) = (linear_weights(xi), linear_weights(eta));
     f(el[0]) * wx[0] * wy[0] + f(el[2]) * wx[1] * wy[0] + f(el[6]) * wx[0] * wy[1] + f(el[8]) * wx[1] * wy[1]
 }

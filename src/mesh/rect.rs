@@ -68,12 +68,12 @@ impl RectMesh {
     }
 
     /// Number of node columns (2 nx + 1).
-    pub fn node_columns(&self) -> usize {
+    pub(crate) fn node_columns(&self) -> usize {
         2 * (self.xs.len() - 1) + 1
     }
 
     /// (right node, left node) pairs of the same row, for streamwise periodicity.
-    pub fn periodic_pairs(&self) -> Vec<(usize, usize)> {
+    pub(crate) fn periodic_pairs(&self) -> Vec<(usize, usize)> {
         self.right.iter().copied().zip(self.left.iter().copied()).collect()
     }
 

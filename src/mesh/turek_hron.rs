@@ -99,7 +99,7 @@ impl TurekHronGeometry {
         self.centre[1] + 0.5 * self.flag_thickness
     }
     /// Angle of the flag's root corners on the circle, asin(h / (2 r)).
-    pub fn theta_attach(&self) -> f64 {
+    pub(crate) fn theta_attach(&self) -> f64 {
         (0.5 * self.flag_thickness / self.radius).asin()
     }
     /// x of the flag's root corners (on the circle).
@@ -107,11 +107,11 @@ impl TurekHronGeometry {
         self.centre[0] + (self.radius * self.radius - 0.25 * self.flag_thickness * self.flag_thickness).sqrt()
     }
     /// x of the circle at height y (right half).
-    pub fn x_arc(&self, y: f64) -> f64 {
+    pub(crate) fn x_arc(&self, y: f64) -> f64 {
         self.centre[0] + (self.radius * self.radius - (y - self.centre[1]).powi(2)).max(0.0).sqrt()
     }
     /// Right side of the box holding the O-grid, x_b = 2 x_c (the box is symmetric about the centre).
-    pub fn x_box(&self) -> f64 {
+    pub(crate) fn x_box(&self) -> f64 {
         2.0 * self.centre[0]
     }
     /// Point A: midpoint of the tip face.
@@ -296,7 +296,7 @@ pub enum ThBoundary {
 }
 
 /// All boundary labels.
-pub const TH_BOUNDARIES: [ThBoundary; 8] = [
+pub(crate) const TH_BOUNDARIES: [ThBoundary; 8] = [
     ThBoundary::Inlet,
     ThBoundary::WallBottom,
     ThBoundary::WallTop,
@@ -556,7 +556,7 @@ fn level_factor(level: u32) -> Result<usize> {
 }
 
 /// The flag's Q9 mesh (curved left face on the circle) at `level`.
-pub fn flag_mesh(geom: &TurekHronGeometry, level: u32, opts: &TurekHronMeshOpts) -> Result<PlateMesh> {
+pub(crate) fn flag_mesh(geom: &TurekHronGeometry, level: u32, opts: &TurekHronMeshOpts) -> Result<PlateMesh> {
     geom.validate()?;
     opts.validate()?;
     let m = level_factor(level)?;
@@ -784,7 +784,7 @@ impl TurekHronMesh {
     }
     /// Fluid nodes of the rigid and the elastic obstacle (cylinder and flag faces), each once:
     /// the nodes of the drag and lift sums.
-    pub fn body_nodes(&self) -> Vec<usize> {
+    pub(crate) fn body_nodes(&self) -> Vec<usize> {
         let mut v: Vec<usize> = Vec::new();
         for b in [ThBoundary::Cylinder, ThBoundary::FlagBottom, ThBoundary::FlagTip, ThBoundary::FlagTop] {
             for &n in self.boundary(b) {
@@ -843,7 +843,7 @@ impl MovingMesh for TurekHronMesh {
 
 /// Sum of the areas of nine-node elements, int det(dx/dxi) by 3 x 3 Gauss
 /// (exact: det is bicubic for a biquadratic map).
-pub fn element_area_sum(elems: &[[usize; 9]], pos: &[[f64; 2]]) -> f64 {
+pub(crate) fn element_area_sum(elems: &[[usize; 9]], pos: &[[f64; 2]]) -> f64 {
     let (gx, gw) = crate::elements::hermite::gauss_legendre(3);
     let mut total = 0.0;
     for el in elems {

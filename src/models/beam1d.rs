@@ -22,7 +22,7 @@ use crate::system::System;
 use faer::c64;
 use faer::sparse::SymbolicSparseColMat;
 
-pub const DOFS_PER_NODE: usize = 8;
+pub(crate) const DOFS_PER_NODE: usize = 8;
 
 /// The beam in vacuo.
 pub struct Beam1d {
@@ -76,7 +76,7 @@ impl Beam1d {
     }
 
     /// Set the load distribution of the case's `[load]` (at factor 1).
-    pub fn set_load(&mut self, case: &Case) -> Result<()> {
+    pub(crate) fn set_load(&mut self, case: &Case) -> Result<()> {
         let ld = &case.load;
         let (l, h) = (self.length, self.h);
         let dn = (ld.direction[0].powi(2) + ld.direction[1].powi(2)).sqrt();
@@ -111,7 +111,7 @@ impl Beam1d {
     }
 
     /// Free state from a function giving (X, X', Y, Y') at xi, at rest.
-    pub fn state_from_shape(&self, f: impl Fn(f64) -> [f64; 4]) -> Vec<f64> {
+    pub(crate) fn state_from_shape(&self, f: impl Fn(f64) -> [f64; 4]) -> Vec<f64> {
         let mut raw = vec![0.0; self.asm.map.n_raw];
         for (i, &x) in self.nodes.iter().enumerate() {
             let s = f(x);
@@ -123,7 +123,7 @@ impl Beam1d {
     }
 
     /// Position and slope at xi (evaluated with the Hermite interpolation).
-    pub fn eval_at(&self, raw: &[f64], xi: f64) -> ([f64; 2], [f64; 2]) {
+    pub(crate) fn eval_at(&self, raw: &[f64], xi: f64) -> ([f64; 2], [f64; 2]) {
         let e = match self.nodes.iter().position(|&x| x > xi) {
             Some(0) => 0,
             Some(i) => i - 1,

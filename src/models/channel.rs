@@ -146,10 +146,10 @@ impl FluidLayout {
 }
 
 /// Field names matching [`FluidLayout::field`].
-pub const FLUID_FIELDS: [&str; 5] = ["velocity", "pressure", "position", "control position", "control velocity"];
+pub(crate) const FLUID_FIELDS: [&str; 5] = ["velocity", "pressure", "position", "control position", "control velocity"];
 
 /// Element connectivity of the fluid kernel (local order of `physics::fluid`).
-pub fn connectivity(mesh: &FluidMesh, lay: &FluidLayout) -> Result<BlockConn> {
+pub(crate) fn connectivity(mesh: &FluidMesh, lay: &FluidLayout) -> Result<BlockConn> {
     let mut raw = Vec::with_capacity(mesh.n_elems() * N_LOCAL);
     for (e, el) in mesh.elems.iter().enumerate() {
         let start = raw.len();
@@ -213,7 +213,7 @@ pub fn constrain_positions_to_controls(db: &mut DofMapBuilder, mesh: &ChannelMes
 
 /// No slip on the plate: u_n = St V_c for every plate node n on control point
 /// c; the momentum rows go to V_c when `test_to_controls` (else they are dropped).
-pub fn constrain_plate_velocity_to_controls(
+pub(crate) fn constrain_plate_velocity_to_controls(
     db: &mut DofMapBuilder,
     mesh: &ChannelMesh,
     lay: &FluidLayout,
@@ -234,7 +234,13 @@ pub fn constrain_plate_velocity_to_controls(
 /// Poiseuille inflow of means `u_upper`, `u_lower` (v = 0), no slip on the walls
 /// and the splitter faces. Returns the inflow raw dofs with their full values
 /// (for ramping the inflow in time).
-pub fn apply_channel_bcs(db: &mut DofMapBuilder, mesh: &ChannelMesh, lay: &FluidLayout, u_upper: f64, u_lower: f64) -> Vec<(usize, f64)> {
+pub(crate) fn apply_channel_bcs(
+    db: &mut DofMapBuilder,
+    mesh: &ChannelMesh,
+    lay: &FluidLayout,
+    u_upper: f64,
+    u_lower: f64,
+) -> Vec<(usize, f64)> {
     let g = mesh.geom;
     for &n in mesh.boundary(Boundary::Outlet) {
         db.fix(lay.vel(n, 1), 0.0);
@@ -273,7 +279,7 @@ pub fn apply_channel_bcs(db: &mut DofMapBuilder, mesh: &ChannelMesh, lay: &Fluid
 /// constraints): at a converged state the momentum entry of a Dirichlet node
 /// is its consistent reaction int (sigma n_fluid) phi_n ds. `raw`, `rate` are
 /// full raw vectors (values and rates); the result has length `raw.len()`.
-pub fn fluid_residual_raw(kernel: &FluidKernel, mesh: &FluidMesh, lay: &FluidLayout, raw: &[f64], rate: &[f64]) -> Vec<f64> {
+pub(crate) fn fluid_residual_raw(kernel: &FluidKernel, mesh: &FluidMesh, lay: &FluidLayout, raw: &[f64], rate: &[f64]) -> Vec<f64> {
     let mut r = vec![0.0; raw.len()];
     let mut ql = [0.0; N_LOCAL];
     let mut vl = [0.0; N_LOCAL];
@@ -330,7 +336,7 @@ pub fn pressure_drop(mesh: &ChannelMesh, lay: &FluidLayout, raw: &[f64]) -> f64 
 /// h_p / (h_s + h_p) (h_s, h_p: lengths of the adjacent splitter and plate
 /// elements), which makes the weight function integrate exactly to the
 /// plate's share of those two elements.
-pub fn plate_force_weights(mesh: &ChannelMesh) -> Vec<(usize, f64)> {
+pub(crate) fn plate_force_weights(mesh: &ChannelMesh) -> Vec<(usize, f64)> {
     let xs = &mesh.xs;
     let ic = xs.iter().position(|&x| x == mesh.geom.x_clamp).unwrap_or(1).max(1);
     let (hs, hp) = (xs[ic] - xs[ic - 1], xs[(ic + 1).min(xs.len() - 1)] - xs[ic]);
@@ -361,7 +367,7 @@ pub fn plate_force(weights: &[(usize, f64)], lay: &FluidLayout, r: &[f64]) -> [f
 
 /// Offsets of a linear inflow ramp: the inflow raw dofs `inflow` (full values)
 /// are scaled by min(t / ramp_time, 1) (with the matching rate).
-pub fn ramp_offsets(inflow: Vec<(usize, f64)>, ramp_time: f64) -> impl Fn(f64, &mut Offsets) + Send + Sync + Clone {
+pub(crate) fn ramp_offsets(inflow: Vec<(usize, f64)>, ramp_time: f64) -> impl Fn(f64, &mut Offsets) + Send + Sync + Clone {
     move |t: f64, o: &mut Offsets| {
         if ramp_time > 0.0 {
             let (f, fd) = if t < ramp_time { (t.max(0.0) / ramp_time, if t >= 0.0 { 1.0 / ramp_time } else { 0.0 }) } else { (1.0, 0.0) };
@@ -467,7 +473,7 @@ impl FluidModel {
 
     /// Element residuals summed into raw rows (no constraints applied): the
     /// raw momentum residual at a Dirichlet node is its consistent reaction.
-    pub fn raw_residual(&self, t: f64, q: &[f64], qdot: &[f64]) -> Vec<f64> {
+    pub(crate) fn raw_residual(&self, t: f64, q: &[f64], qdot: &[f64]) -> Vec<f64> {
         let (raw, rate) = self.raw_state(t, q, qdot);
         fluid_residual_raw(&self.kernel, &self.mesh, &self.layout, &raw, &rate)
     }
@@ -660,7 +666,7 @@ impl ChannelFlow {
     }
 
     /// Discretisation summary.
-    pub fn info(&self) -> ModelInfo {
+    pub(crate) fn info(&self) -> ModelInfo {
         let m = &self.mesh;
         ModelInfo {
             model: "channel (Taylor-Hood Q2-Q1 ALE Navier-Stokes, stress-divergence form)".into(),
@@ -748,7 +754,7 @@ pub struct PeriodicChannel {
 
 impl PeriodicChannel {
     /// Discretisation summary.
-    pub fn info(&self) -> ModelInfo {
+    pub(crate) fn info(&self) -> ModelInfo {
         ModelInfo {
             model: "streamwise-periodic channel (Taylor-Hood Q2-Q1 Navier-Stokes), half-width / centreline-velocity units".into(),
             mesh: format!(
@@ -801,13 +807,13 @@ impl PeriodicChannel {
     }
 
     /// The exact base flow U = 1 - y^2, p = 0.
-    pub fn base_flow(&self) -> Vec<f64> {
+    pub(crate) fn base_flow(&self) -> Vec<f64> {
         self.model.state_from(|x| [1.0 - x[1] * x[1], 0.0], |_| 0.0)
     }
 
     /// Fourier content of an eigenvector: |sum over the node columns of
     /// v exp(-i k alpha x)|^2 for k = -kmax..=kmax (velocity components, all rows).
-    pub fn wavenumber_content(&self, x: &[faer::c64], kmax: i32) -> Vec<(i32, f64)> {
+    pub(crate) fn wavenumber_content(&self, x: &[faer::c64], kmax: i32) -> Vec<(i32, f64)> {
         let map = &self.model.asm.map;
         let lay = &self.model.layout;
         let ni = self.rect.node_columns();

@@ -62,9 +62,9 @@ use faer::sparse::SymbolicSparseColMat;
 use serde::Serialize;
 
 /// Test-scale group of the fluid-to-structure traction (scale Q_1d or Q).
-pub const GROUP_TRACTION: u8 = 1;
+pub(crate) const GROUP_TRACTION: u8 = 1;
 /// Raw dofs per beam node: [X, X', Y, Y', VX, VX', VY, VY'].
-pub const BEAM_DOFS: usize = 8;
+pub(crate) const BEAM_DOFS: usize = 8;
 
 /// Coupling and flow parameters at the current Re.
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -376,7 +376,7 @@ impl Fsi {
     }
 
     /// Load of the paper's start (mode-n deflection `load.amplitude`, in H) at factor 1.
-    pub fn set_start_load(&mut self, case: &Case) -> Result<()> {
+    pub(crate) fn set_start_load(&mut self, case: &Case) -> Result<()> {
         let ld = &case.load;
         match &mut self.structure {
             Structure::Beam { kernel, h, length, .. } => {
@@ -444,7 +444,7 @@ impl Fsi {
 
     /// Override Q (keeping Re), e.g. Q = 0 to decouple the structure from the fluid.
     /// Lambda^2 is kept (the structure keeps its inertia).
-    pub fn set_q_keep_inertia(&mut self, q: f64) {
+    pub(crate) fn set_q_keep_inertia(&mut self, q: f64) {
         let p = &mut self.params;
         p.q = q;
         p.q_ref = q * p.re_ref / p.re;
@@ -588,7 +588,7 @@ impl Fsi {
     }
 
     /// (kinetic, strain) energy of the structure, in structural units.
-    pub fn structure_energy(&self, q: &[f64]) -> (f64, f64) {
+    pub(crate) fn structure_energy(&self, q: &[f64]) -> (f64, f64) {
         let raw = self.raw(0.0, q);
         self.structure_energy_raw(&raw)
     }
@@ -618,7 +618,7 @@ impl Fsi {
     }
 
     /// Fluid kinetic energy (Re St/2) int |u|^2 dA, in fluid units, at raw state `raw`.
-    pub fn fluid_kinetic_raw(&self, raw: &[f64], vel: &dyn Fn(usize, usize) -> f64) -> f64 {
+    pub(crate) fn fluid_kinetic_raw(&self, raw: &[f64], vel: &dyn Fn(usize, usize) -> f64) -> f64 {
         let (gx, gw) = gauss_legendre(3);
         let mut e2 = 0.0;
         for el in &self.mesh.fluid.elems {
@@ -724,7 +724,7 @@ impl Fsi {
     }
     /// The smallest element edge of the structure mesh (beam: element length;
     /// solid: smallest station spacing along or across the plate), in H.
-    pub fn structure_min_spacing(&self) -> f64 {
+    pub(crate) fn structure_min_spacing(&self) -> f64 {
         let min_gap = |s: &[f64]| s.windows(2).map(|w| (w[1] - w[0]).abs()).fold(f64::INFINITY, f64::min);
         match &self.structure {
             Structure::Beam { xi, .. } => min_gap(xi),
@@ -764,7 +764,7 @@ impl Fsi {
         self.asm.map.restrict(&raw)
     }
 
-    pub fn info(&self) -> ModelInfo {
+    pub(crate) fn info(&self) -> ModelInfo {
         let (nse, snodes) = match &self.structure {
             Structure::Beam { kernel, xi, .. } => (kernel.elems.len(), xi.len()),
             Structure::Solid { mesh, .. } => (mesh.n_elements(), mesh.n_nodes()),

@@ -117,7 +117,7 @@ pub enum ModeKind {
 
 impl ModeKind {
     /// Bending when the transverse share exceeds 1/2.
-    pub fn from_share(transverse_share: f64) -> Self {
+    pub(crate) fn from_share(transverse_share: f64) -> Self {
         if transverse_share > 0.5 {
             ModeKind::Bending
         } else {

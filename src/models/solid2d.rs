@@ -101,13 +101,13 @@ pub fn clamp_upstream_face(db: &mut DofMapBuilder, mesh: &PlateMesh, base: usize
 }
 
 /// Q9 kernel for a plate mesh.
-pub fn plate_kernel(mesh: &PlateMesh, p: &Solid2dParams) -> Result<SolidKernel> {
+pub(crate) fn plate_kernel(mesh: &PlateMesh, p: &Solid2dParams) -> Result<SolidKernel> {
     let mat = Material::new(p.law, p.poisson)?;
     SolidKernel::new(mat, p.lambda_sq, (0..mesh.n_elements()).map(|e| mesh.element_coords(e)).collect(), p.n_gauss)
 }
 
 /// Edge specs of a face (reference coordinates from the mesh).
-pub fn face_edge_specs(mesh: &PlateMesh, face: Face, kind: EdgeLoadKind) -> Vec<EdgeSpec> {
+pub(crate) fn face_edge_specs(mesh: &PlateMesh, face: Face, kind: EdgeLoadKind) -> Vec<EdgeSpec> {
     // outward normal to the right of the node order: bottom (+x order) and
     // tip (+y order) have it to the right, top and clamped face to the left.
     let sign = match face {
@@ -175,7 +175,7 @@ impl Solid2d {
     }
 
     /// Set the load distribution of a `[load]` section (at factor 1).
-    pub fn set_load(&mut self, ld: &LoadSection) -> Result<()> {
+    pub(crate) fn set_load(&mut self, ld: &LoadSection) -> Result<()> {
         let (l, h) = (self.params.length, self.params.thickness);
         let bend = self.params.rigidity();
         let x_c = self.mesh.x_stations[0];
@@ -238,7 +238,7 @@ impl Solid2d {
     }
 
     /// Free state at rest from a displacement field u(X0) (clamped nodes keep u = 0).
-    pub fn state_from_displacement(&self, u: impl Fn([f64; 2]) -> [f64; 2]) -> Vec<f64> {
+    pub(crate) fn state_from_displacement(&self, u: impl Fn([f64; 2]) -> [f64; 2]) -> Vec<f64> {
         let mut raw = vec![0.0; self.asm.map.n_raw];
         for (i, x0) in self.mesh.nodes.iter().enumerate() {
             let d = u(*x0);
@@ -249,7 +249,7 @@ impl Solid2d {
     }
 
     /// Deformed position (and velocity) at reference point (x0, y0), interpolated.
-    pub fn eval_at(&self, raw: &[f64], x0: f64, y0: f64) -> ([f64; 2], [f64; 2]) {
+    pub(crate) fn eval_at(&self, raw: &[f64], x0: f64, y0: f64) -> ([f64; 2], [f64; 2]) {
         let (e, xi, eta) = self.mesh.locate(x0, y0);
         let (n, _) = q9_shape(xi, eta);
         let mut x = [0.0; 2];
@@ -270,7 +270,7 @@ impl Solid2d {
     }
 
     /// Stress samples at every node, averaged over the elements sharing it.
-    pub fn nodal_stress(&self, raw: &[f64]) -> Vec<StressSample> {
+    pub(crate) fn nodal_stress(&self, raw: &[f64]) -> Vec<StressSample> {
         let nn = self.mesh.n_nodes();
         let mut acc: Vec<Option<StressSample>> = vec![None; nn];
         let mut cnt = vec![0usize; nn];

@@ -61,7 +61,7 @@ use serde::Serialize;
 use std::borrow::Cow;
 
 /// Length scale D [m] (the cylinder diameter).
-pub const LENGTH_SCALE: f64 = 0.1;
+pub(crate) const LENGTH_SCALE: f64 = 0.1;
 
 /// Physical parameters (SI units, per unit depth).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -131,7 +131,7 @@ impl TurekHronParams {
         })
     }
     /// From a case section.
-    pub fn from_section(s: &TurekHronSection) -> Self {
+    pub(crate) fn from_section(s: &TurekHronSection) -> Self {
         TurekHronParams {
             rho_f: s.rho_f,
             nu_f: s.nu_f,
@@ -146,7 +146,7 @@ impl TurekHronParams {
         }
     }
     /// Dynamic viscosity mu_f = rho_f nu_f [Pa s].
-    pub fn mu_f(&self) -> f64 {
+    pub(crate) fn mu_f(&self) -> f64 {
         self.rho_f * self.nu_f
     }
     /// Young's modulus E_s = 2 mu_s (1 + nu_s) [Pa].
@@ -227,7 +227,7 @@ pub fn published_steady(t: TurekHronTest) -> Option<PublishedSteady> {
 }
 
 /// Periodic reference values of a test (FSI2, FSI3).
-pub fn published_periodic(t: TurekHronTest) -> Option<PublishedPeriodic> {
+pub(crate) fn published_periodic(t: TurekHronTest) -> Option<PublishedPeriodic> {
     match t {
         TurekHronTest::Fsi2 => Some(PublishedPeriodic {
             ux_mean: Some(-1.458e-2),
@@ -399,7 +399,7 @@ fn q9_square_integral(x: &[[f64; 2]; 9], f: &[[f64; 2]; 9]) -> f64 {
 /// the clamped root first, length l = x_last - x_0) with the Euler-Bernoulli
 /// cantilever shapes phi_k (orthogonal in L2(0, l)); trapezoidal rule. Empty
 /// when w = 0.
-pub fn cantilever_overlaps(x: &[f64], w: &[faer::c64]) -> Vec<f64> {
+pub(crate) fn cantilever_overlaps(x: &[f64], w: &[faer::c64]) -> Vec<f64> {
     if x.len() < 2 || w.len() != x.len() {
         return Vec::new();
     }
@@ -475,7 +475,7 @@ impl TurekHronCsm {
     }
     /// Displacement perturbation [dX, dY] (units of D, complex) of the
     /// centreline nodes (mid-thickness row) for a vector x, with their reference x.
-    pub fn centreline_perturbation(&self, x: &[faer::c64]) -> Vec<(f64, [faer::c64; 2])> {
+    pub(crate) fn centreline_perturbation(&self, x: &[faer::c64]) -> Vec<(f64, [faer::c64; 2])> {
         let z = vec![0.0; self.solid.asm.map.n_raw];
         let re: Vec<f64> = x.iter().map(|v| v.re).collect();
         let im: Vec<f64> = x.iter().map(|v| v.im).collect();
@@ -497,7 +497,7 @@ impl TurekHronCsm {
         let d = LENGTH_SCALE;
         [d * (raw[4 * self.point_a] - x0[0]), d * (raw[4 * self.point_a + 1] - x0[1])]
     }
-    pub fn info(&self) -> ModelInfo {
+    pub(crate) fn info(&self) -> ModelInfo {
         let m = &self.solid.mesh;
         ModelInfo {
             model: "turek_hron csm: Q9 plane-strain large-displacement flag clamped on the cylinder arc, under gravity".into(),
@@ -565,7 +565,7 @@ impl TurekHronCfd {
         Self::new(s.params, TurekHronMesh::build(&s.geometry, s.level, &s.mesh_opts)?)
     }
     /// Move along the flow-speed path (Re = U D / nu_f).
-    pub fn set_u_mean(&mut self, u: f64) {
+    pub(crate) fn set_u_mean(&mut self, u: f64) {
         self.params.u_mean = u;
         self.groups = self.params.groups();
         self.model.kernel.re = self.groups.re;
@@ -607,7 +607,7 @@ impl TurekHronCfd {
     pub fn steady_forces(&self, q: &[f64]) -> [f64; 2] {
         self.forces(0.0, q, &vec![0.0; q.len()])
     }
-    pub fn info(&self) -> ModelInfo {
+    pub(crate) fn info(&self) -> ModelInfo {
         ModelInfo {
             model: "turek_hron cfd: Taylor-Hood Navier-Stokes around the rigid cylinder and flag".into(),
             mesh: format!(
@@ -748,7 +748,7 @@ impl TurekHronFsi {
         Self::new(s.params, TurekHronMesh::build(&s.geometry, s.level, &s.mesh_opts)?)
     }
     /// Move along the flow-speed path, materials fixed: Re, Q and Lambda^2 follow U.
-    pub fn set_u_mean(&mut self, u: f64) {
+    pub(crate) fn set_u_mean(&mut self, u: f64) {
         self.params.u_mean = u;
         self.groups = self.params.groups();
         self.fluid.re = self.groups.re;
@@ -761,7 +761,7 @@ impl TurekHronFsi {
         self.asm.set_group_scale(GROUP_TRACTION, if on { self.groups.q } else { 0.0 });
     }
     /// Override the coupling scale Q (keeping Re and Lambda^2), e.g. for checks of the coupling blocks.
-    pub fn set_coupling_scale(&mut self, q: f64) {
+    pub(crate) fn set_coupling_scale(&mut self, q: f64) {
         self.asm.set_group_scale(GROUP_TRACTION, q);
     }
     /// Switch the inflow ramp (1 - cos(pi t / t_r))/2, t_r = `params.ramp_time`, on (transients) or off.
@@ -825,20 +825,20 @@ impl TurekHronFsi {
         self.forces(0.0, q, &vec![0.0; q.len()])
     }
     /// Fluid node positions of state q (the node update of the flag's nodes).
-    pub fn fluid_positions(&self, q: &[f64]) -> Vec<[f64; 2]> {
+    pub(crate) fn fluid_positions(&self, q: &[f64]) -> Vec<[f64; 2]> {
         let raw = self.raw(0.0, q);
         (0..self.mesh.fluid.n_nodes()).map(|n| [raw[self.lay.pos(n, 0)], raw[self.lay.pos(n, 1)]]).collect()
     }
     /// The raw perturbation of a free vector v: the affine map without its
     /// offsets (constrained dofs follow their constraints, fixed ones are 0).
-    pub fn raw_perturbation(&self, v: &[f64]) -> Vec<f64> {
+    pub(crate) fn raw_perturbation(&self, v: &[f64]) -> Vec<f64> {
         self.asm.map.expand(v, Some(&vec![0.0; self.asm.map.n_raw]))
     }
     /// Kinetic energies of a complex perturbation x about the state q,
     /// (fluid, flag), in units of rho_f U^2 D^2 per unit depth:
     /// E_f = 1/2 int |u'|^2 dA over the fluid at q, E_s = 1/2 (rho_s/rho_f) int |V'|^2 dA_0
     /// over the flag's reference area (real and imaginary parts added).
-    pub fn kinetic_energies(&self, q: &[f64], x: &[faer::c64]) -> (f64, f64) {
+    pub(crate) fn kinetic_energies(&self, q: &[f64], x: &[faer::c64]) -> (f64, f64) {
         let raw = self.raw(0.0, q);
         let pos: Vec<[f64; 2]> = (0..self.mesh.fluid.n_nodes()).map(|n| [raw[self.lay.pos(n, 0)], raw[self.lay.pos(n, 1)]]).collect();
         let (mut ef, mut es) = (0.0, 0.0);
@@ -866,14 +866,14 @@ impl TurekHronFsi {
         es / (es + ef).max(1e-300)
     }
     /// Nodes of the flag's centreline (the node row at mid-thickness, from the clamped arc to point A).
-    pub fn centreline_nodes(&self) -> Vec<usize> {
+    pub(crate) fn centreline_nodes(&self) -> Vec<usize> {
         let pm = &self.mesh.flag;
         let (nc, nr) = pm.grid();
         (0..nc).map(|c| pm.node(c, (nr - 1) / 2)).collect()
     }
     /// Displacement perturbation [dX, dY] (units of D, complex) of the flag
     /// centreline nodes for the eigenvector x, with their reference x.
-    pub fn centreline_perturbation(&self, x: &[faer::c64]) -> Vec<(f64, [faer::c64; 2])> {
+    pub(crate) fn centreline_perturbation(&self, x: &[faer::c64]) -> Vec<(f64, [faer::c64; 2])> {
         let re: Vec<f64> = x.iter().map(|z| z.re).collect();
         let im: Vec<f64> = x.iter().map(|z| z.im).collect();
         let (dr, di) = (self.raw_perturbation(&re), self.raw_perturbation(&im));
@@ -886,7 +886,7 @@ impl TurekHronFsi {
             .collect()
     }
     /// Displacement perturbation of point A, [dux, duy] (units of D, complex).
-    pub fn point_a_perturbation(&self, x: &[faer::c64]) -> [faer::c64; 2] {
+    pub(crate) fn point_a_perturbation(&self, x: &[faer::c64]) -> [faer::c64; 2] {
         let re: Vec<f64> = x.iter().map(|z| z.re).collect();
         let im: Vec<f64> = x.iter().map(|z| z.im).collect();
         let (dr, di) = (self.raw_perturbation(&re), self.raw_perturbation(&im));
@@ -899,7 +899,7 @@ impl TurekHronFsi {
     /// Euler-Bernoulli cantilever shapes phi_k, k = 1..6 (orthogonal in L2(0, l)):
     /// o_k = |<w, phi_k>|^2 / (||w||^2 ||phi_k||^2), trapezoidal rule on the
     /// centreline nodes. Empty for a flag at rest.
-    pub fn bending_overlaps(&self, x: &[faer::c64]) -> Vec<f64> {
+    pub(crate) fn bending_overlaps(&self, x: &[faer::c64]) -> Vec<f64> {
         let c = self.centreline_perturbation(x);
         let s: Vec<f64> = c.iter().map(|p| p.0).collect();
         let w: Vec<faer::c64> = c.iter().map(|p| p.1[1]).collect();
@@ -907,7 +907,7 @@ impl TurekHronFsi {
     }
     /// The Euler-Bernoulli bending mode (1-based) the flag part of x is closest
     /// to, with its overlap ([`Self::bending_overlaps`]); None for a flag at rest.
-    pub fn bending_mode(&self, x: &[faer::c64]) -> Option<(usize, f64)> {
+    pub(crate) fn bending_mode(&self, x: &[faer::c64]) -> Option<(usize, f64)> {
         self.bending_overlaps(x).into_iter().enumerate().map(|(k, o)| (k + 1, o)).max_by(|a, b| a.1.total_cmp(&b.1))
     }
     /// Free-vector weights selecting the structure's unknowns (eigenvector overlap).
@@ -928,7 +928,7 @@ impl TurekHronFsi {
         }
         Ok((rs, rf))
     }
-    pub fn info(&self) -> ModelInfo {
+    pub(crate) fn info(&self) -> ModelInfo {
         let pm = &self.mesh.flag;
         ModelInfo {
             model: "turek_hron fsi: Taylor-Hood ALE Navier-Stokes + Q9 plane-strain large-displacement flag, monolithic".into(),
@@ -1083,7 +1083,7 @@ impl TurekHronScene {
             TurekHronScene::Fsi(m) => m.params,
         }
     }
-    pub fn info(&self) -> ModelInfo {
+    pub(crate) fn info(&self) -> ModelInfo {
         match self {
             TurekHronScene::Csm(m) => m.info(),
             TurekHronScene::Cfd(m) => m.info(),
@@ -1091,7 +1091,7 @@ impl TurekHronScene {
         }
     }
     /// Observables of a steady state.
-    pub fn observables(&self, q: &[f64]) -> TurekHronObservables {
+    pub(crate) fn observables(&self, q: &[f64]) -> TurekHronObservables {
         match self {
             TurekHronScene::Csm(m) => {
                 let a = m.displacement_a(q);
@@ -1111,7 +1111,7 @@ impl TurekHronScene {
 
 /// Relative errors value / published - 1 (positive: too large in magnitude)
 /// of `v` against published `p` where both exist.
-pub fn relative_errors(v: &TurekHronObservables, p: Option<&PublishedSteady>) -> TurekHronObservables {
+pub(crate) fn relative_errors(v: &TurekHronObservables, p: Option<&PublishedSteady>) -> TurekHronObservables {
     let rel = |a: Option<f64>, b: Option<f64>| match (a, b) {
         (Some(a), Some(b)) if b != 0.0 => Some(a / b - 1.0),
         _ => None,

@@ -62,7 +62,7 @@ impl BeamKernel {
     }
 
     /// Set the distributed load from a function g(xi) = T/h (at load factor 1).
-    pub fn set_load(&mut self, g: impl Fn(f64) -> [f64; 2]) {
+    pub(crate) fn set_load(&mut self, g: impl Fn(f64) -> [f64; 2]) {
         for (e, el) in self.elems.iter().enumerate() {
             for (i, &s) in self.gp.iter().enumerate() {
                 self.load[e][i] = g(el.xi_a + s * el.le);
@@ -71,7 +71,7 @@ impl BeamKernel {
     }
 
     /// Gauss points (local s in [0,1]) used by the kernel.
-    pub fn gauss_points(&self) -> &[f64] {
+    pub(crate) fn gauss_points(&self) -> &[f64] {
         &self.gp
     }
 

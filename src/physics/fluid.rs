@@ -58,7 +58,7 @@ pub const fn lx(a: usize, k: usize) -> usize {
     22 + 2 * a + k
 }
 /// Element-local node numbers of the four corners (pressure nodes), in pressure order.
-pub const CORNERS: [usize; 4] = [0, 2, 6, 8];
+pub(crate) const CORNERS: [usize; 4] = [0, 2, 6, 8];
 
 use crate::elements::shape::{geometry, q1_shape, q9_shape};
 

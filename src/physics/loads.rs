@@ -49,7 +49,7 @@ pub fn cantilever_mode_slope(n: usize, x: f64, l: f64) -> f64 {
 /// Transverse traction per unit length divided by h (the g of the beam
 /// kernel) that makes a linear beam of thickness h deflect into
 /// amplitude * phi_n: g = (h^2/12) (b/l)^4 amplitude phi_n(x).
-pub fn mode_load(n: usize, amplitude: f64, x: f64, l: f64, h: f64) -> f64 {
+pub(crate) fn mode_load(n: usize, amplitude: f64, x: f64, l: f64, h: f64) -> f64 {
     let b = cantilever_root(n);
     h * h / 12.0 * (b / l).powi(4) * amplitude * cantilever_mode(n, x, l)
 }

@@ -53,11 +53,11 @@ use crate::elements::kernel::{ElemOut, Kernel};
 use crate::error::{Result, VelumError};
 
 /// Number of raw dofs per node of the solid: [X, Y, VX, VY].
-pub const DOFS_PER_NODE: usize = crate::elements::SOLID_DOFS_PER_NODE;
+pub(crate) const DOFS_PER_NODE: usize = crate::elements::SOLID_DOFS_PER_NODE;
 /// Local dofs of the nine-node quadrilateral kernel.
-pub const N_LOCAL_Q9: usize = 36;
+pub(crate) const N_LOCAL_Q9: usize = 36;
 /// Local dofs of the three-node edge kernel.
-pub const N_LOCAL_EDGE: usize = 12;
+pub(crate) const N_LOCAL_EDGE: usize = 12;
 
 /// Local index of position component k (0 = X, 1 = Y) of local node a.
 #[inline]
@@ -452,14 +452,14 @@ impl EdgeTractionKernel {
     }
 
     /// Reference position of Gauss point g of edge e.
-    pub fn gauss_position(&self, e: usize, g: usize) -> [f64; 2] {
+    pub(crate) fn gauss_position(&self, e: usize, g: usize) -> [f64; 2] {
         let (n, _) = lagrange2(self.gp[g]);
         let x0 = &self.edges[e].x0;
         [n[0] * x0[0][0] + n[1] * x0[1][0] + n[2] * x0[2][0], n[0] * x0[0][1] + n[1] * x0[1][1] + n[2] * x0[2][1]]
     }
 
     /// Set the load of edge e from a function of the reference position (at factor 1).
-    pub fn set_edge_load(&mut self, e: usize, t: impl Fn([f64; 2]) -> [f64; 2]) {
+    pub(crate) fn set_edge_load(&mut self, e: usize, t: impl Fn([f64; 2]) -> [f64; 2]) {
         for g in 0..self.gp.len() {
             let x = self.gauss_position(e, g);
             self.load[e][g] = t(x);

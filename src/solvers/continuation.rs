@@ -124,7 +124,7 @@ pub fn continue_to(
 
 /// What [`solve_and_continue`] did: the first Newton solve at the start and the continuation after it.
 #[derive(Debug, Clone, Default)]
-pub struct SolveAndContinue {
+pub(crate) struct SolveAndContinue {
     /// Newton iterations of the first solve (at the start value).
     pub first_newton_iterations: usize,
     /// The continuation from the start to the target (empty when they are equal).
@@ -154,7 +154,7 @@ impl SolveAndContinue {
 /// solve of velum that starts away from its target (Stokes flow, the flow at
 /// rest, no load) goes through here.
 #[allow(clippy::too_many_arguments)]
-pub fn solve_and_continue(
+pub(crate) fn solve_and_continue(
     sys: &mut dyn Parametric,
     q: &mut Vec<f64>,
     start: f64,

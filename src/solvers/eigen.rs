@@ -182,7 +182,7 @@ impl CompactM {
         self.vals.len()
     }
     /// y = M x.
-    pub fn apply<T: LuScalar>(&self, x: &[T], y: &mut [T]) {
+    pub(crate) fn apply<T: LuScalar>(&self, x: &[T], y: &mut [T]) {
         y.iter_mut().for_each(|v| *v = T::zero_val());
         for j in 0..self.col_ptr.len() - 1 {
             let xj = x[j];
@@ -343,13 +343,13 @@ fn random_vec(n: usize, seed: u64) -> Vec<f64> {
 }
 
 /// 1-norm (max column sum) of a pattern matrix.
-pub fn norm1(pattern: &SymbolicSparseColMat<usize>, vals: &[f64]) -> f64 {
+pub(crate) fn norm1(pattern: &SymbolicSparseColMat<usize>, vals: &[f64]) -> f64 {
     let cp = pattern.col_ptr();
     (0..pattern.ncols()).map(|j| vals[cp[j]..cp[j + 1]].iter().map(|v| v.abs()).sum::<f64>()).fold(0.0, f64::max)
 }
 
 /// ||J x - lambda M x||_2 / ||x||_2 with J = -K, M = C.
-pub fn pair_residual(pattern: &SymbolicSparseColMat<usize>, k: &[f64], c: &[f64], lambda: c64, x: &[c64]) -> f64 {
+pub(crate) fn pair_residual(pattern: &SymbolicSparseColMat<usize>, k: &[f64], c: &[f64], lambda: c64, x: &[c64]) -> f64 {
     let n = x.len();
     let xr: Vec<f64> = x.iter().map(|z| z.re).collect();
     let xi: Vec<f64> = x.iter().map(|z| z.im).collect();
@@ -393,14 +393,20 @@ pub fn shift_invert(sym: &SymbolicFactor, k: &[f64], c: &[f64], s: c64, st: &Eig
 /// [`shift_invert`] for several shifts, in a rayon `par_iter` (one complex LU
 /// per shift; with two threads the second core takes the second shift, memory
 /// for one factorisation per thread). Results in the order of `shifts`.
-pub fn shift_invert_many(sym: &SymbolicFactor, k: &[f64], c: &[f64], shifts: &[c64], st: &EigenSettings) -> Result<Vec<ShiftResult>> {
+pub(crate) fn shift_invert_many(
+    sym: &SymbolicFactor,
+    k: &[f64],
+    c: &[f64],
+    shifts: &[c64],
+    st: &EigenSettings,
+) -> Result<Vec<ShiftResult>> {
     use rayon::prelude::*;
     shifts.par_iter().map(|&s| shift_invert(sym, k, c, s, st)).collect()
 }
 
 /// Relative distance |l1 - l2| < MERGE_TOL (1 + |l1|) under which two pairs
 /// found from different shifts are one eigenvalue.
-pub const MERGE_TOL: f64 = 1e-7;
+pub(crate) const MERGE_TOL: f64 = 1e-7;
 
 /// What a multi-shift scan found.
 #[derive(Debug, Clone)]
@@ -417,7 +423,14 @@ pub struct MultiShift {
 
 /// Eigenpairs near several shifts: the one multi-shift loop of velum (shifts
 /// in parallel on the rayon pool, [`shift_invert_many`]), merged.
-pub fn multi_shift(sym: &SymbolicFactor, k: &[f64], c: &[f64], shifts: &[c64], st: &EigenSettings, conjugates: bool) -> Result<MultiShift> {
+pub(crate) fn multi_shift(
+    sym: &SymbolicFactor,
+    k: &[f64],
+    c: &[f64],
+    shifts: &[c64],
+    st: &EigenSettings,
+    conjugates: bool,
+) -> Result<MultiShift> {
     let t0 = std::time::Instant::now();
     let per_shift = shift_invert_many(sym, k, c, shifts, st)?;
     let merged = merge_shifts(&per_shift, MERGE_TOL);
@@ -606,7 +619,7 @@ fn run<T: LuScalar>(sym: &SymbolicFactor, k: &[f64], c: &[f64], s: c64, vals: Ve
 }
 
 /// Restarts of velum's Krylov-Schur before it hands over to faer's.
-pub const VELUM_MAX_RESTARTS: usize = 60;
+pub(crate) const VELUM_MAX_RESTARTS: usize = 60;
 
 /// Result of [`krylov_schur`]: (Ritz value nu, Ritz vector, converged) of the
 /// wanted pairs in order of decreasing |nu|, and the number of restarts.
@@ -829,7 +842,7 @@ extern "C" fn capped_deflation_window(n: usize, nh: usize) -> usize {
 /// J and M are real, so the conjugate of every eigenpair is one too: add the
 /// conjugates that a complex shift did not return (same residual, conjugated
 /// vector), keeping the order by decreasing real part.
-pub fn with_conjugates(pairs: Vec<EigenPair>, tol: f64) -> Vec<EigenPair> {
+pub(crate) fn with_conjugates(pairs: Vec<EigenPair>, tol: f64) -> Vec<EigenPair> {
     let mut out = pairs.clone();
     for p in &pairs {
         if p.im == 0.0 {
@@ -927,7 +940,7 @@ pub fn dense_eigenvalues(pattern: &SymbolicSparseColMat<usize>, k: &[f64], c: &[
 // One tracked pair with its left eigenvector (the onset Newton's eigen solve).
 
 /// y = (J - lambda M) x with J = -K, M = C, complex x.
-pub fn pencil_apply(pattern: &SymbolicSparseColMat<usize>, k: &[f64], c: &[f64], lambda: c64, x: &[c64]) -> Vec<c64> {
+pub(crate) fn pencil_apply(pattern: &SymbolicSparseColMat<usize>, k: &[f64], c: &[f64], lambda: c64, x: &[c64]) -> Vec<c64> {
     let cp = pattern.col_ptr();
     let ri = pattern.row_idx();
     let mut y = vec![c64::new(0.0, 0.0); x.len()];
@@ -941,7 +954,7 @@ pub fn pencil_apply(pattern: &SymbolicSparseColMat<usize>, k: &[f64], c: &[f64],
 }
 
 /// y^H = w^H (J - lambda M), returned as the column y = (J - lambda M)^H w.
-pub fn pencil_apply_adjoint(pattern: &SymbolicSparseColMat<usize>, k: &[f64], c: &[f64], lambda: c64, w: &[c64]) -> Vec<c64> {
+pub(crate) fn pencil_apply_adjoint(pattern: &SymbolicSparseColMat<usize>, k: &[f64], c: &[f64], lambda: c64, w: &[c64]) -> Vec<c64> {
     let cp = pattern.col_ptr();
     let ri = pattern.row_idx();
     let lc = lambda.conj();
@@ -951,7 +964,7 @@ pub fn pencil_apply_adjoint(pattern: &SymbolicSparseColMat<usize>, k: &[f64], c:
 }
 
 /// w^H M x for real M = C on the pattern.
-pub fn m_form(pattern: &SymbolicSparseColMat<usize>, c: &[f64], w: &[c64], x: &[c64]) -> c64 {
+pub(crate) fn m_form(pattern: &SymbolicSparseColMat<usize>, c: &[f64], w: &[c64], x: &[c64]) -> c64 {
     let cp = pattern.col_ptr();
     let ri = pattern.row_idx();
     let mut s = c64::new(0.0, 0.0);

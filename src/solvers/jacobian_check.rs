@@ -186,7 +186,7 @@ pub struct JacobianScan {
 }
 
 /// Behaviour of errors e(eps) for decreasing steps eps (sorted large to small).
-pub fn behaviour(eps: &[f64], e: &[f64], tol: f64) -> ErrorBehaviour {
+pub(crate) fn behaviour(eps: &[f64], e: &[f64], tol: f64) -> ErrorBehaviour {
     if e.iter().all(|&x| x <= tol) {
         return ErrorBehaviour::Exact;
     }

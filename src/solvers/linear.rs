@@ -50,7 +50,7 @@ pub enum LuKind {
 
 impl LuKind {
     /// The fill-reducing column ordering this choice uses, as reported in summaries.
-    pub fn ordering(self) -> &'static str {
+    pub(crate) fn ordering(self) -> &'static str {
         match self {
             LuKind::AmdAta => "AMD of A^T A",
             LuKind::Supernodal | LuKind::Simplicial | LuKind::Auto => "COLAMD",
@@ -129,7 +129,7 @@ impl LuScalar for c64 {
 
 /// Numeric storage of a finished factorisation: factors, factorisation and
 /// solve workspaces.
-pub type Parts<T> = (Numeric<T>, MemBuffer, MemBuffer);
+pub(crate) type Parts<T> = (Numeric<T>, MemBuffer, MemBuffer);
 
 /// The numeric factors of one of the two symbolic paths (one value per
 /// factorisation, never in a collection: the size difference is harmless).
@@ -155,7 +155,7 @@ pub struct LowNumeric<T: LuScalar> {
 /// The symbolic analysis of the low-level path: the column order (fwd[k] =
 /// original column eliminated k-th, inv its inverse) and faer's supernodal symbolic LU.
 #[derive(Debug)]
-pub struct LowSymbolic {
+pub(crate) struct LowSymbolic {
     n: usize,
     fwd: Vec<usize>,
     inv: Vec<usize>,
@@ -278,7 +278,7 @@ fn amd_ata(pat: SymbolicSparseColMatRef<'_, usize>) -> Result<(Vec<usize>, Vec<u
 
 /// The symbolic analysis of either path.
 #[derive(Debug)]
-pub enum Symbolic {
+pub(crate) enum Symbolic {
     High(SymbolicLu<usize>),
     Low(LowSymbolic),
 }
@@ -315,7 +315,7 @@ impl SymbolicFactor {
     }
 
     /// Symbolic factorisation of the given variant (module doc; case field `linear.lu`).
-    pub fn with_kind(pattern: &SymbolicSparseColMat<usize>, kind: LuKind) -> Result<Self> {
+    pub(crate) fn with_kind(pattern: &SymbolicSparseColMat<usize>, kind: LuKind) -> Result<Self> {
         use faer::sparse::linalg::SupernodalThreshold as T;
         let lu = match kind {
             LuKind::AmdAta => {
@@ -376,7 +376,7 @@ impl SymbolicFactor {
     /// The fill bound of the analysis: the entries of chol(A^T A) in the LU's
     /// column order, which hold the structures of L and U under any partial
     /// pivoting (nnz(L) + nnz(U) <= 2 fill - n); None for faer's high-level path.
-    pub fn fill_bound(&self) -> Option<usize> {
+    pub(crate) fn fill_bound(&self) -> Option<usize> {
         match &*self.lu {
             Symbolic::Low(l) => Some(l.fill),
             Symbolic::High(_) => None,
@@ -455,7 +455,7 @@ impl<T: LuScalar> SparseLu<T> {
     /// A factorisation on `sym` in the storage a previous one handed back with
     /// [`SparseLu::recycle`] if there is one (a refactorisation into existing
     /// storage is 1.2-1.7x faster than a first factorisation), else new.
-    pub fn reusing(sym: &SymbolicFactor) -> Self {
+    pub(crate) fn reusing(sym: &SymbolicFactor) -> Self {
         let parts = sym.spares.lock().ok().and_then(|mut s| T::spare_slot(&mut s).take());
         match parts {
             Some((numeric, mem, solve_mem)) => {
@@ -467,7 +467,7 @@ impl<T: LuScalar> SparseLu<T> {
 
     /// Hand the numeric storage back to the symbolic factorisation for the
     /// next [`SparseLu::reusing`].
-    pub fn recycle(self) {
+    pub(crate) fn recycle(self) {
         if let Ok(mut s) = self.sym.spares.lock() {
             *T::spare_slot(&mut s) = Some((self.numeric, self.mem, self.solve_mem));
         }
@@ -523,7 +523,7 @@ impl<T: LuScalar> SparseLu<T> {
     }
 
     /// Solve A x = b in place (no check).
-    pub fn solve_in_place(&mut self, b: &mut [T]) -> Result<()> {
+    pub(crate) fn solve_in_place(&mut self, b: &mut [T]) -> Result<()> {
         if !self.factored {
             return Err(VelumError::solver("LU solve", "matrix not factorised"));
         }
@@ -536,7 +536,7 @@ impl<T: LuScalar> SparseLu<T> {
     }
 
     /// Scratch needed by [`SparseLu::solve_with_stack`] for `ncols` right-hand sides.
-    pub fn solve_scratch(&self, ncols: usize) -> faer::dyn_stack::StackReq {
+    pub(crate) fn solve_scratch(&self, ncols: usize) -> faer::dyn_stack::StackReq {
         self.sym.solve_req::<T>(ncols, self.par)
     }
 
@@ -567,13 +567,13 @@ impl<T: LuScalar> SparseLu<T> {
     }
 
     /// Solve A X = B in place with caller-provided scratch (shared access: usable from a `LinOp`).
-    pub fn solve_with_stack(&self, rhs: MatMut<'_, T>, stack: &mut MemStack) -> Result<()> {
+    pub(crate) fn solve_with_stack(&self, rhs: MatMut<'_, T>, stack: &mut MemStack) -> Result<()> {
         self.solve_conj(rhs, stack, false)
     }
 
     /// Solve A^H X = B in place with caller-provided scratch (the adjoint: left
     /// eigenvectors and sensitivities).
-    pub fn solve_adjoint_with_stack(&self, rhs: MatMut<'_, T>, stack: &mut MemStack) -> Result<()> {
+    pub(crate) fn solve_adjoint_with_stack(&self, rhs: MatMut<'_, T>, stack: &mut MemStack) -> Result<()> {
         self.solve_conj(rhs, stack, true)
     }
 
@@ -585,7 +585,7 @@ impl<T: LuScalar> SparseLu<T> {
     }
 
     /// ||A x - b|| / (||A||_1 ||x|| + ||b||) for the factorised A.
-    pub fn relative_residual(&self, x: &[T], b: &[T]) -> f64 {
+    pub(crate) fn relative_residual(&self, x: &[T], b: &[T]) -> f64 {
         let n = self.n();
         let cp = self.sym.pattern.col_ptr();
         let ri = self.sym.pattern.row_idx();

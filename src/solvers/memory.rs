@@ -68,13 +68,13 @@ pub struct Workload {
 }
 
 /// Resident memory of this process now (VmRSS), bytes; None off Linux.
-pub fn resident_bytes() -> Option<f64> {
+pub(crate) fn resident_bytes() -> Option<f64> {
     let s = std::fs::read_to_string("/proc/self/status").ok()?;
     kib_field(&s, "VmRSS:")
 }
 
 /// MemAvailable of /proc/meminfo, bytes; None off Linux.
-pub fn available_bytes() -> Option<f64> {
+pub(crate) fn available_bytes() -> Option<f64> {
     let s = std::fs::read_to_string("/proc/meminfo").ok()?;
     kib_field(&s, "MemAvailable:")
 }

@@ -147,7 +147,7 @@ pub struct NewtonReport {
 
 impl NewtonReport {
     /// Add another solve's iterations, counts and times (substeps of one step).
-    pub fn add_costs(&mut self, o: &NewtonReport) {
+    pub(crate) fn add_costs(&mut self, o: &NewtonReport) {
         self.iterations += o.iterations;
         self.counts.add(&o.counts);
         self.assembly_seconds += o.assembly_seconds;

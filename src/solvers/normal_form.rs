@@ -275,7 +275,7 @@ fn abs_step(q0: &[f64], d: &Dir, step: f64) -> f64 {
 /// K and C at Y0 + h d and Y0 - h d (Y0 = (q0, 0)): the two assemblies of
 /// the central differences along `d`, kept so that both passes of a step
 /// (module doc) apply them.
-pub struct Perturbed {
+pub(crate) struct Perturbed {
     plus: Assembled,
     minus: Assembled,
     h: f64,
@@ -295,7 +295,12 @@ impl Perturbed {
     }
 
     /// For each X in `xs`: ( B(d, X), T(d, d, X) ), T only when `k0x` = Kf(Y0) X is given.
-    pub fn apply(&self, pat: &SymbolicSparseColMat<usize>, xs: &[Dir], k0x: Option<&[Vec<f64>]>) -> Vec<(Vec<f64>, Option<Vec<f64>>)> {
+    pub(crate) fn apply(
+        &self,
+        pat: &SymbolicSparseColMat<usize>,
+        xs: &[Dir],
+        k0x: Option<&[Vec<f64>]>,
+    ) -> Vec<(Vec<f64>, Option<Vec<f64>>)> {
         let h = self.h;
         xs.iter()
             .enumerate()

@@ -83,7 +83,7 @@ pub enum StepPredictor {
 impl StepPredictor {
     /// Whether this is the default (left out of the case echo, so that the
     /// case hash of checkpoints written before the setting existed holds).
-    pub fn is_default(&self) -> bool {
+    pub(crate) fn is_default(&self) -> bool {
         *self == StepPredictor::default()
     }
 }
@@ -195,7 +195,7 @@ pub struct ErrorControl {
 /// How far a run goes: `steps` fixed steps, or error-controlled steps to
 /// `t_end` (`control`).
 #[derive(Debug, Clone, Copy)]
-pub struct StepPlan {
+pub(crate) struct StepPlan {
     pub steps: usize,
     pub t_end: f64,
     pub control: Option<ErrorControl>,
@@ -351,7 +351,7 @@ impl Stepper {
     /// Continue from a checkpoint's state: history, counters and the kept
     /// Newton matrix, rebuilt from its origin (the same assembly and
     /// factorisation, so the continued run matches an uninterrupted one).
-    pub fn restore(&mut self, sys: &dyn System, st: StepperState) -> Result<()> {
+    pub(crate) fn restore(&mut self, sys: &dyn System, st: StepperState) -> Result<()> {
         if st.scheme != self.scheme || st.dt0.to_bits() != self.dt0.to_bits() {
             return Err(VelumError::case(
                 "checkpoint",
@@ -562,7 +562,7 @@ impl Stepper {
 
     /// The next step of a run's plan: a fixed step, or an error-controlled
     /// one that does not pass the end time.
-    pub fn advance(&mut self, sys: &dyn System, q: &mut [f64], plan: &StepPlan) -> Result<()> {
+    pub(crate) fn advance(&mut self, sys: &dyn System, q: &mut [f64], plan: &StepPlan) -> Result<()> {
         match &plan.control {
             None => self.step(sys, q).map(|_| ()),
             Some(ec) => self.step_adaptive(sys, q, ec, plan.t_end - self.t).map(|_| ()),

@@ -146,7 +146,7 @@ pub fn eigen_at(sys: &dyn crate::system::System, sym: &SymbolicFactor, q: &[f64]
 /// Predict lambda at p from two points: sigma linearly, omega geometrically
 /// (frequencies scale like powers of the flow speed along the Re ray) with
 /// the change limited to a factor 2, so the prediction never crosses omega = 0.
-pub fn predict(p0: f64, l0: c64, p1: f64, l1: c64, p: f64) -> c64 {
+pub(crate) fn predict(p0: f64, l0: c64, p1: f64, l1: c64, p: f64) -> c64 {
     let f = (p - p1) / (p1 - p0);
     let re = l1.re + f * (l1.re - l0.re);
     let im = if l0.im != 0.0 && l1.im != 0.0 && l0.im.signum() == l1.im.signum() {
@@ -194,7 +194,7 @@ pub fn track(
 /// [`track`], asking `stop` before each parameter step: when it names a
 /// signal the sweep ends there (a warning says where) and the points tracked
 /// so far are returned without an onset search.
-pub fn track_until(
+pub(crate) fn track_until(
     sys: &mut dyn Parametric,
     q: &mut Vec<f64>,
     ps: &[f64],
