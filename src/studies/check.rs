@@ -20,6 +20,8 @@
 //! independent of eps (a wrong entry); a block passes when its smallest error
 //! over the steps is below the tolerance.
 
+#![warn(missing_docs)]
+
 use crate::case::{Case, ChannelSection, ProblemKind};
 use crate::error::Result;
 use crate::mesh::channel::CantileverShape;
@@ -44,9 +46,13 @@ pub const CHECK_TOL: f64 = 1e-5;
 /// Where and how a check was made.
 #[derive(Debug, Clone, Serialize)]
 pub struct CheckSettings {
+    /// Relative step h of the central differences (h = eps (1 + |q_j|)).
     pub eps: f64,
+    /// Size of the random perturbation of the checked state.
     pub perturbation: f64,
+    /// How the finite differences were taken.
     pub method: &'static str,
+    /// Which state the matrices were checked at.
     pub state: &'static str,
     /// FSI: the Q the coupling blocks were checked at.
     pub coupling_q: Option<f64>,
@@ -55,11 +61,17 @@ pub struct CheckSettings {
 /// Where and how a scan was made.
 #[derive(Debug, Clone, Serialize)]
 pub struct ScanSettings {
+    /// The relative steps of the scan.
     pub eps: Vec<f64>,
+    /// The error a block must stay below.
     pub tol: f64,
+    /// Size of the random perturbation of the checked state.
     pub perturbation: f64,
+    /// How the finite differences were taken.
     pub method: &'static str,
+    /// Which state the matrices were checked at.
     pub state: &'static str,
+    /// FSI: the Q the coupling blocks were checked at.
     pub coupling_q: Option<f64>,
 }
 

@@ -14,6 +14,8 @@
 //! [`memory_estimate`] is the peak-memory estimate of a verb on a case (FSI
 //! and Turek-Hron), made before anything is factorised.
 
+#![warn(missing_docs)]
+
 use super::{channel, fsi, invacuo, turek_hron};
 use crate::case::{Case, ProblemKind};
 use crate::error::{Result, VelumError};
@@ -33,11 +35,41 @@ use crate::system::System;
 // one value per command, moved once: boxing the larger scenes would buy nothing
 #[allow(clippy::large_enum_variant)]
 pub enum Steady {
-    InVacuo { model: Box<dyn InVacuoModel>, result: invacuo::SteadyResult },
-    Channel { model: ChannelFlow, result: channel::SteadyChannel },
-    Poiseuille { model: PeriodicChannel, result: channel::PoiseuilleSteady },
-    Fsi { model: Fsi, result: fsi::FsiSteady },
-    TurekHron { scene: TurekHronScene, result: turek_hron::SteadyStudy },
+    /// A beam or 2-d plate in vacuo (`invacuo_beam1d`, `invacuo_solid2d`): incremental load.
+    InVacuo {
+        /// The model the study built (its mesh, parameters and observables).
+        model: Box<dyn InVacuoModel>,
+        /// Shape, tip and the load increments.
+        result: invacuo::SteadyResult,
+    },
+    /// The rigid-plate channel (`channel`): Stokes, then continuation in Re.
+    Channel {
+        /// The model the study built (its mesh, parameters and observables).
+        model: ChannelFlow,
+        /// Pressure drop, drag, lift and the state.
+        result: channel::SteadyChannel,
+    },
+    /// The periodic channel (`orr_sommerfeld`): the plane Poiseuille base flow.
+    Poiseuille {
+        /// The model the study built (its mesh, parameters and observables).
+        model: PeriodicChannel,
+        /// The Newton solve and the largest axial velocity.
+        result: channel::PoiseuilleSteady,
+    },
+    /// The plate in channel flow (`fsi`): continuation in Re along the case's path.
+    Fsi {
+        /// The model the study built (its mesh, parameters and observables).
+        model: Fsi,
+        /// Tip, pressure drop, the continuation and the state.
+        result: fsi::FsiSteady,
+    },
+    /// The Turek-Hron benchmark (`turek_hron`): the CSM, CFD or FSI model the case selects.
+    TurekHron {
+        /// The model the case selects.
+        scene: TurekHronScene,
+        /// The benchmark quantities against the published values.
+        result: turek_hron::SteadyStudy,
+    },
 }
 
 /// The steady state of any case.
@@ -77,11 +109,41 @@ pub fn steady(case: &Case, progress: &dyn Progress) -> Result<Steady> {
 // one value per command, moved once: boxing the larger scenes would buy nothing
 #[allow(clippy::large_enum_variant)]
 pub enum Eigen {
-    InVacuo { model: Box<dyn InVacuoModel>, result: invacuo::EigenResult },
-    Channel { model: ChannelFlow, result: channel::ChannelEigen },
-    OrrSommerfeld { model: PeriodicChannel, result: channel::OsStudy },
-    Fsi { model: Fsi, result: fsi::EigenStudy },
-    TurekHron { model: TurekHronFsi, result: turek_hron::EigenStudy },
+    /// In vacuo: the labelled modes against Euler-Bernoulli.
+    InVacuo {
+        /// The model the study built (its mesh, parameters and observables).
+        model: Box<dyn InVacuoModel>,
+        /// The labelled eigenvalues.
+        result: invacuo::EigenResult,
+    },
+    /// The rigid-plate channel: eigenvalues about the steady flow.
+    Channel {
+        /// The model the study built (its mesh, parameters and observables).
+        model: ChannelFlow,
+        /// The eigenvalues.
+        result: channel::ChannelEigen,
+    },
+    /// The periodic channel: the Orr-Sommerfeld eigenvalue.
+    OrrSommerfeld {
+        /// The model the study built (its mesh, parameters and observables).
+        model: PeriodicChannel,
+        /// The eigenvalue against Orszag's.
+        result: channel::OsStudy,
+    },
+    /// The plate in channel flow: multi-shift, each pair labelled structural or fluid.
+    Fsi {
+        /// The model the study built (its mesh, parameters and observables).
+        model: Fsi,
+        /// Base state, the labelled pairs and the eigenvectors.
+        result: fsi::EigenStudy,
+    },
+    /// The Turek-Hron FSI model: labelled pairs, in-vacuo flag modes, the dominant pair's origin.
+    TurekHron {
+        /// The model the study built (its mesh, parameters and observables).
+        model: TurekHronFsi,
+        /// Base state, scan, dominant pair and its origin.
+        result: turek_hron::EigenStudy,
+    },
 }
 
 /// Eigenvalues about the steady state of any case.
@@ -117,14 +179,21 @@ pub fn eigen(case: &Case, progress: &dyn Progress) -> Result<Eigen> {
 pub enum Track {
     /// The sweep (on `mesh.level`, or the coarse level of an accuracy-targeted
     /// onset) and, with `track.accuracy`, the onset over the levels (None when
-    /// the sweep had no sign change: the sweep carries the verdict).
+    /// the sweep had no sign change: the sweep carries the verdict): the plate
+    /// in channel flow.
     Fsi {
+        /// The model of the sweep's level.
         model: Fsi,
+        /// The sweep and its located onset (with its normal form).
         sweep: fsi::FsiTrack,
+        /// The onset over mesh levels (with `track.accuracy`).
         accuracy: Option<Box<fsi::AccurateOnset>>,
     },
+    /// The Turek-Hron FSI model: materials fixed, the inflow speed swept.
     TurekHron {
+        /// The model of the sweep.
         model: TurekHronFsi,
+        /// The branches, the onset U_c and its Newton history.
         result: turek_hron::TrackStudy,
     },
 }
@@ -167,10 +236,34 @@ pub fn track(case: &Case, progress: &dyn Progress) -> Result<Track> {
 // one value per command, moved once: boxing the larger scenes would buy nothing
 #[allow(clippy::large_enum_variant)]
 pub enum Run {
-    InVacuo { model: Box<dyn InVacuoModel>, result: invacuo::RunResult },
-    Channel { model: ChannelFlow, result: channel::ChannelRun },
-    Fsi { model: Fsi, result: fsi::FsiRun },
-    TurekHron { model: TurekHronFsi, result: turek_hron::RunStudy },
+    /// In vacuo: the tip trace and its frequency fit.
+    InVacuo {
+        /// The model the study built (its mesh, parameters and observables).
+        model: Box<dyn InVacuoModel>,
+        /// Trace, fit, energy drift and snapshots.
+        result: invacuo::RunResult,
+    },
+    /// The rigid-plate channel: the ramped start.
+    Channel {
+        /// The model the study built (its mesh, parameters and observables).
+        model: ChannelFlow,
+        /// Trace of pressure drop, drag and lift.
+        result: channel::ChannelRun,
+    },
+    /// The plate in channel flow: trace, growth-rate fit, energies.
+    Fsi {
+        /// The model the study built (its mesh, parameters and observables).
+        model: Fsi,
+        /// Trace, fit, work per cycle, periodicity and snapshots.
+        result: fsi::FsiRun,
+    },
+    /// The Turek-Hron FSI model: trace and periodic statistics against the published ones.
+    TurekHron {
+        /// The model the study built (its mesh, parameters and observables).
+        model: TurekHronFsi,
+        /// Trace, periodic statistics and the early growth.
+        result: turek_hron::RunStudy,
+    },
 }
 
 /// Whether [`run`] of this case honours a [`RunControl`]'s checkpoints and

@@ -14,6 +14,8 @@
 //!   in the parameter, is [`crate::solvers::continuation::solve_and_continue`],
 //!   since the models' own steady solves use it too).
 
+#![warn(missing_docs)]
+
 use crate::assembly::{Assembled, Want};
 use crate::error::Result;
 use crate::io::Progress;
@@ -27,7 +29,9 @@ use std::time::Instant;
 
 /// J and M at a state (what [`assemble_at`] assembled) and the time it took.
 pub struct AtState {
+    /// r, K = -J and C = M at the state.
     pub assembled: Assembled,
+    /// Wall time of the assembly.
     pub assembly_seconds: f64,
 }
 
@@ -41,7 +45,9 @@ pub fn assemble_at(m: &dyn System, q: &[f64], want: Want) -> Result<AtState> {
 
 /// An eigen opening: the merged multi-shift result and its times.
 pub struct ShiftScan {
+    /// The pairs of every shift, merged, and each shift's own result.
     pub ms: MultiShift,
+    /// Wall time of the assembly of J and M.
     pub assembly_seconds: f64,
     /// Wall time of the shift-invert solves (after the symbolic factorisation).
     pub eigen_seconds: f64,
@@ -65,22 +71,31 @@ pub fn factor_and_scan(m: &dyn System, q: &[f64], shifts: &[c64], es: &EigenSett
 /// What one shift found.
 #[derive(Debug, Clone, Serialize)]
 pub struct ShiftSummary {
+    /// The shift [Re, Im].
     pub shift: [f64; 2],
+    /// Pairs the shift returned.
     pub found: usize,
+    /// Of those, the converged ones.
     pub converged: usize,
     /// Shift-invert returns the eigenvalues nearest the shift: every eigenvalue
     /// with |lambda - shift| < radius was found (radius = distance of the
     /// farthest converged one). The union of these discs is what the scan covers.
     pub radius: f64,
+    /// Wall time of the factorisation of J - s M.
     pub lu_seconds: f64,
+    /// Wall time of the Krylov-Schur iteration.
     pub arnoldi_seconds: f64,
 }
 
 /// A labelled multi-shift scan: the pairs as the scene labels them.
 pub struct LabelledScan<P> {
+    /// The merged pairs, labelled.
     pub pairs: Vec<P>,
+    /// What each shift found.
     pub per_shift: Vec<ShiftSummary>,
+    /// Wall time of the assembly of J and M.
     pub assembly_seconds: f64,
+    /// Wall time of the shift-invert solves.
     pub eigen_seconds: f64,
 }
 
@@ -129,6 +144,7 @@ pub struct Prefixed<'a> {
 }
 
 impl<'a> Prefixed<'a> {
+    /// `inner` with `prefix` before its messages.
     pub fn new(inner: &'a dyn Progress, prefix: impl Into<String>) -> Self {
         Prefixed { inner, prefix: prefix.into() }
     }

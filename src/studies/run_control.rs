@@ -17,6 +17,8 @@
 //! the run finishes the step in hand, writes a checkpoint and returns its
 //! partial result marked `interrupted`.
 
+#![warn(missing_docs)]
+
 use crate::case::Case;
 use crate::error::{Result, VelumError};
 use crate::solvers::time::StepperState;
@@ -29,7 +31,9 @@ pub const CHECKPOINT_FORMAT: u32 = 1;
 /// Identifies what a checkpoint is a checkpoint of.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Eq)]
 pub struct CheckpointHeader {
+    /// [`CHECKPOINT_FORMAT`] when written.
     pub format: u32,
+    /// The velum version that wrote it.
     pub velum_version: String,
     /// FNV-1a of the resolved case without `time.steps`.
     pub case_hash: String,
@@ -88,9 +92,13 @@ pub fn case_hash(case: &Case) -> String {
 /// A study's checkpoint: header, stepper, state and the study's own payload.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Checkpoint<T> {
+    /// What it is a checkpoint of.
     pub header: CheckpointHeader,
+    /// The time stepper's state (t, history, counters, kept matrix's origin).
     pub stepper: StepperState,
+    /// The state q at the checkpoint.
     pub q: Vec<f64>,
+    /// The study's own record so far (its trace).
     pub payload: T,
 }
 
@@ -98,7 +106,9 @@ pub struct Checkpoint<T> {
 /// hands over bytes).
 #[derive(Default)]
 pub struct RunControl<'a> {
+    /// A checkpoint every this many steps (0: none by count).
     pub every_steps: usize,
+    /// A checkpoint every this many seconds of wall time (0: none by time).
     pub every_seconds: f64,
     /// Receives each checkpoint as JSON bytes.
     pub sink: Option<&'a (dyn Fn(&[u8]) -> Result<()> + Sync)>,
@@ -122,10 +132,12 @@ pub struct CheckpointClock {
     every_steps: usize,
     every_seconds: f64,
     last: Instant,
+    /// Checkpoints handed to the sink so far.
     pub written: usize,
 }
 
 impl CheckpointClock {
+    /// The clock of `c`'s intervals, started now.
     pub fn new(c: &RunControl) -> Self {
         CheckpointClock { every_steps: c.every_steps, every_seconds: c.every_seconds, last: Instant::now(), written: 0 }
     }

@@ -10,6 +10,8 @@
 //!   Anderson depth from `[time]`, and the error control of `time.tol`
 //!   (h_min = dt_min or 1e-6 dt, h_max = dt_max or 64 dt).
 
+#![warn(missing_docs)]
+
 use crate::case::{Case, EigenSection, NewtonSection, TimeSection};
 use crate::solvers::eigen::EigenSettings;
 use crate::solvers::newton::NewtonSettings;
@@ -17,6 +19,7 @@ use crate::solvers::time::{ErrorControl, StepSettings};
 
 /// Settings built from a whole case.
 pub trait OfCase {
+    /// The settings of `case`.
     fn of(case: &Case) -> Self;
 }
 
