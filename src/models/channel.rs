@@ -251,16 +251,31 @@ pub(crate) fn apply_channel_bcs(
             noslip[n] = true;
         }
     }
+    let inlets = [
+        (mesh.boundary(Boundary::InletUpper), [g.y_top_face, g.height, u_upper]),
+        (mesh.boundary(Boundary::InletLower), [0.0, g.y_bottom_face, u_lower]),
+    ];
+    fix_inflow_and_noslip(db, lay, &mesh.fluid.nodes, &inlets, &noslip)
+}
+
+/// The Poiseuille inflow u = poiseuille(y; lo, hi, mean), v = 0 on each inlet
+/// `(nodes, [lo, hi, mean])` (its no-slip nodes left out), then u = v = 0 on
+/// the nodes marked `noslip`. Returns the inflow raw dofs with their full
+/// values (for ramping the inflow in time).
+pub(crate) fn fix_inflow_and_noslip(
+    db: &mut DofMapBuilder,
+    lay: &FluidLayout,
+    nodes: &[[f64; 2]],
+    inlets: &[(&[usize], [f64; 3])],
+    noslip: &[bool],
+) -> Vec<(usize, f64)> {
     let mut inflow = Vec::new();
-    for (b, (lo, hi, mean)) in
-        [(Boundary::InletUpper, (g.y_top_face, g.height, u_upper)), (Boundary::InletLower, (0.0, g.y_bottom_face, u_lower))]
-    {
-        for &n in mesh.boundary(b) {
+    for &(inlet, [lo, hi, mean]) in inlets {
+        for &n in inlet {
             if noslip[n] {
                 continue;
             }
-            let y = mesh.fluid.nodes[n][1];
-            let v = poiseuille(y, lo, hi, mean);
+            let v = poiseuille(nodes[n][1], lo, hi, mean);
             db.fix(lay.vel(n, 0), v);
             db.fix(lay.vel(n, 1), 0.0);
             inflow.push((lay.vel(n, 0), v));

@@ -326,23 +326,7 @@ fn apply_bcs(db: &mut DofMapBuilder, mesh: &TurekHronMesh, lay: &FluidLayout, ou
             db.fix(lay.vel(n, 1), 0.0);
         }
     }
-    let mut inflow = Vec::new();
-    for &n in mesh.boundary(ThBoundary::Inlet) {
-        if noslip[n] {
-            continue;
-        }
-        let v = poiseuille(mesh.fluid.nodes[n][1], 0.0, h, 1.0);
-        db.fix(lay.vel(n, 0), v);
-        db.fix(lay.vel(n, 1), 0.0);
-        inflow.push((lay.vel(n, 0), v));
-    }
-    for (n, &ns) in noslip.iter().enumerate() {
-        if ns {
-            db.fix(lay.vel(n, 0), 0.0);
-            db.fix(lay.vel(n, 1), 0.0);
-        }
-    }
-    inflow
+    crate::models::channel::fix_inflow_and_noslip(db, lay, &mesh.fluid.nodes, &[(mesh.boundary(ThBoundary::Inlet), [0.0, h, 1.0])], &noslip)
 }
 
 /// Offsets with the inflow ramped at nondimensional time t (ramp `tr`, same units).
@@ -525,6 +509,24 @@ impl Parametric for TurekHronCsm {
     }
 }
 
+/// `Parametric` in the mean inflow speed U [m/s] (`params.u_mean`,
+/// `set_u_mean`): the continuation parameter of both flow models.
+macro_rules! parametric_in_u {
+    ($t:ty) => {
+        impl Parametric for $t {
+            fn parameter(&self) -> f64 {
+                self.params.u_mean
+            }
+            fn set_parameter(&mut self, p: f64) {
+                self.set_u_mean(p)
+            }
+            fn parameter_name(&self) -> &'static str {
+                "U [m/s]"
+            }
+        }
+    };
+}
+
 // ---------------------------------------------------------------- CFD
 
 /// The rigid cylinder and flag in channel flow (CFD tests).
@@ -652,17 +654,7 @@ impl System for TurekHronCfd {
     }
 }
 
-impl Parametric for TurekHronCfd {
-    fn parameter(&self) -> f64 {
-        self.params.u_mean
-    }
-    fn set_parameter(&mut self, p: f64) {
-        self.set_u_mean(p)
-    }
-    fn parameter_name(&self) -> &'static str {
-        "U [m/s]"
-    }
-}
+parametric_in_u!(TurekHronCfd);
 
 // ---------------------------------------------------------------- FSI
 
@@ -1007,17 +999,7 @@ impl System for TurekHronFsi {
     }
 }
 
-impl Parametric for TurekHronFsi {
-    fn parameter(&self) -> f64 {
-        self.params.u_mean
-    }
-    fn set_parameter(&mut self, p: f64) {
-        self.set_u_mean(p)
-    }
-    fn parameter_name(&self) -> &'static str {
-        "U [m/s]"
-    }
-}
+parametric_in_u!(TurekHronFsi);
 
 // ---------------------------------------------------------------- the scene of a case
 
