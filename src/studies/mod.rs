@@ -55,50 +55,79 @@ use serde::Serialize;
 /// All of them come from the case (`[newton]`, `[linear]`, `[eigen]`), which
 /// summary.json also records in full.
 #[derive(Debug, Clone, Serialize)]
+#[warn(missing_docs)]
 pub struct SolverInfo {
+    /// `[newton]`.
     pub newton: NewtonInfo,
+    /// `[linear]`.
     pub linear: LinearInfo,
+    /// `[eigen]`.
     pub eigen: EigenInfo,
+    /// `[time]`.
     pub time: TimeInfo,
+    /// How steady states are continued in the parameter.
     pub continuation: &'static str,
 }
 
 /// The time stepper (transients).
 #[derive(Debug, Clone, Copy, Serialize)]
+#[warn(missing_docs)]
 pub struct TimeInfo {
+    /// `time.scheme`.
     pub scheme: crate::case::TimeScheme,
+    /// `time.theta` (theta scheme).
     pub theta: f64,
+    /// `time.dt`.
     pub dt: f64,
+    /// `time.steps`.
     pub steps: usize,
+    /// `time.ramp_steps`.
     pub ramp_steps: usize,
 }
 
 /// Newton's tolerances.
 #[derive(Debug, Clone, Copy, Serialize)]
+#[warn(missing_docs)]
 pub struct NewtonInfo {
+    /// `newton.tol` (relative residual).
     pub tol: f64,
+    /// `newton.step_tol` (relative step).
     pub step_tol: f64,
+    /// `newton.max_iter`.
     pub max_iter: usize,
 }
 
 /// The sparse direct solver.
 #[derive(Debug, Clone, Copy, Serialize)]
+#[warn(missing_docs)]
 pub struct LinearInfo {
+    /// The sparse LU.
     pub library: &'static str,
+    /// Its fill-reducing ordering.
     pub ordering: &'static str,
+    /// `linear.lu`.
     pub lu: LuKind,
+    /// Whether one symbolic factorisation serves every numeric one.
     pub symbolic_reused: bool,
 }
 
 /// The eigen solver.
 #[derive(Debug, Clone, Serialize)]
+#[warn(missing_docs)]
 pub struct EigenInfo {
+    /// `eigen.method`.
     pub method: KrylovMethod,
+    /// The operator the Krylov-Schur iteration runs on.
     pub operator: &'static str,
+    /// `eigen.nev`.
     pub nev: usize,
+    /// `eigen.tol`.
     pub tol: f64,
+    /// `eigen.shifts` [Re, Im].
     pub shifts: Vec<[f64; 2]>,
+    /// `eigen.reuse_lu`.
     pub reuse_lu: bool,
+    /// [`CONVENTION`].
     pub convention: &'static str,
 }
 

@@ -12,6 +12,8 @@
 //! velocity and plate displacement, Q4 pressure at the fine nodes,
 //! [`crate::mesh::prolong`]); continuation from Re_0 is the fallback.
 
+#![warn(missing_docs)]
+
 use crate::case::Case;
 use crate::error::Result;
 use crate::io::Progress;
@@ -230,13 +232,18 @@ pub fn steady_base_from(
 /// Result of a steady FSI solve (`velum steady`).
 #[derive(Debug, Clone, Serialize)]
 pub struct FsiSteady {
+    /// Re of the steady state.
     pub re_number: f64,
+    /// Tip position (x, y) / H.
     pub tip: [f64; 2],
+    /// Tip position minus its undeformed position, / H.
     pub tip_deflection: [f64; 2],
+    /// The continuation in Re that reached it.
     pub continuation: ContinuationReport,
     /// Inlet-average minus outlet-average pressure (line averages of the
     /// bilinear pressure, [`crate::models::channel::pressure_drop`]).
     pub pressure_drop: f64,
+    /// The state q (free unknowns).
     #[serde(skip)]
     pub state: Vec<f64>,
 }

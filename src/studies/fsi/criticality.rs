@@ -21,6 +21,8 @@
 //! when the onset was refined otherwise), w from its left solve (or one inverse
 //! iteration on a new factorisation when it is not available).
 
+#![warn(missing_docs)]
+
 use crate::case::Case;
 use crate::error::{Result, VelumError};
 use crate::models::fsi::Fsi;
@@ -44,14 +46,17 @@ pub const SIGN_CONVENTION: &str = "dz/dt = z (alpha (Re - Re_c) + i omega_c + c1
 pub struct FsiCriticality {
     /// Re at which it was computed (the onset Newton's last iterate).
     pub re: f64,
+    /// Supercritical (l1 < 0), subcritical (l1 > 0) or not decisive.
     pub criticality: Criticality,
     /// c1 and l1 in the normalisation ||v||_W = 1 (W the structure weights), w^H M v = 1.
     pub c1: [f64; 2],
+    /// The first Lyapunov coefficient Re c1 / omega in that normalisation.
     pub l1: f64,
     /// The transverse tip displacement of v (complex).
     pub v_tip: [f64; 2],
     /// c1 for the tip amplitude A (|v_tip| = 1/2): dA/dt = A (Re alpha (Re - Re_c) + Re c1_tip A^2).
     pub c1_tip: [f64; 2],
+    /// Re c1_tip / omega.
     pub l1_tip: f64,
     /// alpha = dlambda/dRe at the onset.
     pub alpha: [f64; 2],
@@ -61,11 +66,15 @@ pub struct FsiCriticality {
     pub omega_per_re_on_cycle: Option<f64>,
     /// The frequency's change with A^2: Im c1_tip.
     pub omega_per_tip_amplitude_sq: f64,
+    /// The sign convention of c1 and l1 ([`SIGN_CONVENTION`]).
     pub sign_convention: &'static str,
     /// Where w and alpha came from.
     pub left_from_onset: bool,
+    /// Whether alpha came from the onset Newton's derivative.
     pub alpha_from_onset: bool,
+    /// The normal form in the solver's normalisation.
     pub normal_form: NormalForm,
+    /// Wall time of the normal form.
     pub seconds: f64,
 }
 

@@ -8,6 +8,8 @@
 //! (structural when >= [`STRUCTURAL_SHARE`]), the in-vacuo mode nearest in
 //! frequency and the in-vacuo mode nearest in shape ([`Fsi::shape_mode`]).
 
+#![warn(missing_docs)]
+
 use crate::case::Case;
 use crate::error::Result;
 use crate::io::Progress;
@@ -91,6 +93,7 @@ pub fn stability(p: &EigenPair, tol_nu: f64) -> Stability {
 /// A labelled FSI eigenpair: the solver's pair and what it is.
 #[derive(Debug, Clone, Serialize)]
 pub struct FsiPair {
+    /// The solver's eigenpair (lambda, residual, vector).
     #[serde(flatten)]
     pub pair: EigenPair,
     /// Share of the kinetic energy in the structure.
@@ -102,10 +105,13 @@ pub struct FsiPair {
     /// In-vacuo mode whose shape the structural part of the eigenvector is
     /// closest to ([`Fsi::shape_mode`]) and its overlap in [0, 1].
     pub shape_mode: Option<usize>,
+    /// The overlap with that mode's shape.
     pub shape_overlap: Option<f64>,
+    /// Structural or fluid, and the mode.
     pub label: PairLabel,
     /// Unstable / neutral / stable at the solver's accuracy ([`stability`]).
     pub stability: Stability,
+    /// |sigma| below this counts as neutral.
     pub neutral_tolerance: f64,
 }
 
@@ -188,9 +194,13 @@ pub fn label_pair_tol(m: &Fsi, q: &[f64], p: &EigenPair, tol_nu: f64) -> FsiPair
 /// Result of an FSI eigen solve.
 #[derive(Debug, Clone, Serialize)]
 pub struct FsiEigen {
+    /// Re of the base state.
     pub re_number: f64,
+    /// Every merged pair, labelled.
     pub eigenvalues: Vec<FsiPair>,
+    /// The shifts [Re, Im] of the scan.
     pub shifts: Vec<[f64; 2]>,
+    /// What each shift found.
     pub per_shift: Vec<ShiftSummary>,
     /// Converged pair of largest real part.
     pub leading: Option<FsiPair>,
@@ -199,7 +209,9 @@ pub struct FsiEigen {
     /// real parts agree within their neutral tolerance, the one nearest in
     /// frequency to in-vacuo mode 2.
     pub flutter: Option<FsiPair>,
+    /// Wall time of the assembly of J and M.
     pub assembly_seconds: f64,
+    /// Wall time of the shift-invert solves.
     pub eigen_seconds: f64,
 }
 
@@ -233,9 +245,13 @@ pub fn fsi_eigen(m: &Fsi, q: &[f64], shifts: &[c64], es: &EigenSettings) -> Resu
 /// The eigen study of a case: base state at `flow.re` and the multi-shift scan.
 #[derive(Debug, Clone, Serialize)]
 pub struct EigenStudy {
+    /// The scan about the base state.
     pub eigen: FsiEigen,
+    /// How the base state was reached.
     pub base_state: BaseStateInfo,
+    /// Wall time of the study.
     pub total_seconds: f64,
+    /// The base state q.
     #[serde(skip)]
     pub state: Vec<f64>,
 }
@@ -243,7 +259,9 @@ pub struct EigenStudy {
 /// How the base state was reached.
 #[derive(Debug, Clone, Serialize)]
 pub struct BaseStateInfo {
+    /// The continuation in Re.
     pub continuation: ContinuationReport,
+    /// Tip position (x, y) / H.
     pub tip: [f64; 2],
 }
 
