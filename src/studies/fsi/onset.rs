@@ -8,6 +8,8 @@
 //! overlap ([`crate::solvers::track`]), and the bracket of the first sign change
 //! is refined to `track.re_tol` relative.
 
+#![warn(missing_docs)]
+
 use crate::case::Case;
 use crate::error::{Result, VelumError};
 use crate::io::Progress;
@@ -29,10 +31,15 @@ use crate::studies::pipeline::Prefixed;
 /// Result of `velum track` for FSI.
 #[derive(Debug, Clone, Serialize)]
 pub struct FsiTrack {
+    /// The Re of the sweep.
     pub re_values: Vec<f64>,
+    /// The branches followed and the located onset.
     pub track: TrackResult,
+    /// The labelled scan at the sweep's first Re the branches start from.
     pub initial_scan: Vec<FsiPair>,
+    /// Wall time of the sweep and the onset.
     pub total_seconds: f64,
+    /// Free unknowns of the model.
     pub unknowns: usize,
     /// The Hopf normal form at the onset (None without an onset or when it failed: see the warnings).
     pub criticality: Option<FsiCriticality>,
@@ -141,14 +148,21 @@ fn sweep_criticality(m: &mut Fsi, case: &Case, res: &mut TrackResult, progress: 
 /// The onset on one mesh level.
 #[derive(Debug, Clone, Serialize)]
 pub struct LevelOnset {
+    /// The mesh level.
     pub level: u32,
+    /// Free unknowns on it.
     pub unknowns: usize,
+    /// The onset Re on it.
     pub re_c: f64,
+    /// omega at the onset.
     pub omega_c: f64,
+    /// Whether the onset Newton converged.
     pub converged: bool,
     /// Eigen solves on this level (the sweep's on the coarse level; one per Newton iterate on the finer).
     pub eigen_solves: usize,
+    /// Wall time of the base state on this level.
     pub base_state_seconds: f64,
+    /// Wall time of this level.
     pub seconds: f64,
     /// Newton iterates (sigma history) of the onset on this level.
     pub newton: Vec<OnsetIterate>,
@@ -161,27 +175,37 @@ pub struct LevelOnset {
 pub struct AccurateOnset {
     /// The finest level's onset.
     pub re_c: f64,
+    /// omega at the finest level's onset.
     pub omega_c: f64,
     /// |Re_c - Re_inf| / Re_inf with Re_inf the Richardson extrapolation over
     /// the three finest levels (observed order); None with fewer than three.
     pub error_estimate: Option<f64>,
+    /// The order of convergence observed over the three finest levels.
     pub observed_order: Option<f64>,
     /// The order of the error estimate: the observed one, or [`MAX_ORDER`] when it is above.
     pub order_used: Option<f64>,
+    /// Re_inf, the Richardson extrapolation of Re_c.
     pub re_c_extrapolated: Option<f64>,
+    /// The Richardson extrapolation of omega_c.
     pub omega_c_extrapolated: Option<f64>,
     /// The target relative error and whether the estimate is below it.
     pub target: f64,
+    /// Whether the estimate is below `target`.
     pub reached: bool,
     /// Why the estimate is unreliable or the target was not reached.
     pub flags: Vec<String>,
+    /// Label of the critical branch.
     pub branch: String,
+    /// In-vacuo mode nearest in shape to the critical eigenvector.
     pub shape_mode: Option<usize>,
+    /// The onset on every level.
     pub levels: Vec<LevelOnset>,
     /// The normal form on the finest level, and |c1_tip(finest) - c1_tip(level below)| / |c1_tip(finest)|
     /// (the estimate of its discretisation error).
     pub criticality: Option<FsiCriticality>,
+    /// |c1_tip(finest) - c1_tip(level below)| / |c1_tip(finest)|.
     pub c1_change: Option<f64>,
+    /// Wall time over all levels.
     pub total_seconds: f64,
     /// The sweep of the coarse level.
     pub sweep: FsiTrack,
@@ -246,7 +270,12 @@ pub enum AccurateOutcome {
     /// The onset over the levels.
     Onset(Box<AccurateOnset>),
     /// The coarse sweep had no sign change (`what` names it): the sweep, for its verdict.
-    NoOnset { what: String, sweep: Box<FsiTrack> },
+    NoOnset {
+        /// The sweep it was (its Re range and level).
+        what: String,
+        /// The sweep.
+        sweep: Box<FsiTrack>,
+    },
 }
 
 /// [`accurate_onset`], but a coarse sweep without a sign change is a result
