@@ -7,9 +7,10 @@
 use velum::case::{Case, ChannelSection};
 use velum::error::VelumError;
 use velum::mesh::channel::{CantileverShape, ChannelMesh, ChannelMeshOpts, ChannelVariant, MeshSequence};
+use velum::mesh::node_update::MovingMesh;
 use velum::models::channel::mesh_opts;
 use velum::models::fsi::Fsi;
-use velum::solvers::System;
+use velum::system::System;
 
 fn geom(variant: ChannelVariant) -> ChannelSection {
     let mut g = ChannelSection::default();

@@ -14,10 +14,12 @@
 use std::path::Path;
 use velum::case::{Case, Outflow, TurekHronTest};
 use velum::mesh::channel::CantileverShape;
+use velum::mesh::node_update::MovingMesh;
 use velum::mesh::turek_hron::{ThBoundary, TurekHronGeometry, TurekHronMesh, TurekHronMeshOpts};
 use velum::models::turek_hron::*;
 use velum::solvers::jacobian_check::{check, wiggle};
-use velum::solvers::System;
+use velum::studies::turek_hron::{newton_settings, solve_cfd, solve_csm, solve_fsi, steady_from_case};
+use velum::system::System;
 
 fn bench(t: TurekHronTest) -> TurekHronParams {
     TurekHronParams::benchmark(t).unwrap()

@@ -39,17 +39,18 @@
 
 use crate::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
 use crate::case::Case;
+use crate::elements::hermite::gauss_legendre;
+use crate::elements::kernel::{ElemOut, Kernel};
+use crate::elements::shape::{q1_shape, q9_shape};
 use crate::error::{Result, VelumError};
 use crate::mesh::channel::ChannelMeshOpts;
 use crate::mesh::channel::MeshSequence;
 use crate::mesh::channel::{Boundary, ChannelMesh, FluidMesh};
+use crate::mesh::node_update::MovingMesh;
 use crate::mesh::rect::RectMesh;
 use crate::models::{ModelInfo, ModelParameters};
 use crate::physics::fluid::{lp, lu, lx, FluidKernel, CORNERS, N_LOCAL};
-use crate::physics::hermite::gauss_legendre;
-use crate::physics::shape::{q1_shape, q9_shape};
-use crate::physics::{ElemOut, Kernel};
-use crate::solvers::System;
+use crate::system::System;
 use faer::sparse::SymbolicSparseColMat;
 
 /// Mesh options of a channel case: `mesh.sequence` (default "corner"; "uniform"
@@ -145,10 +146,10 @@ impl FluidLayout {
 }
 
 /// Field names matching [`FluidLayout::field`].
-pub const FLUID_FIELDS: [&str; 5] = ["velocity", "pressure", "position", "control position", "control velocity"];
+pub(crate) const FLUID_FIELDS: [&str; 5] = ["velocity", "pressure", "position", "control position", "control velocity"];
 
 /// Element connectivity of the fluid kernel (local order of `physics::fluid`).
-pub fn connectivity(mesh: &FluidMesh, lay: &FluidLayout) -> Result<BlockConn> {
+pub(crate) fn connectivity(mesh: &FluidMesh, lay: &FluidLayout) -> Result<BlockConn> {
     let mut raw = Vec::with_capacity(mesh.n_elems() * N_LOCAL);
     for (e, el) in mesh.elems.iter().enumerate() {
         let start = raw.len();
@@ -212,7 +213,7 @@ pub fn constrain_positions_to_controls(db: &mut DofMapBuilder, mesh: &ChannelMes
 
 /// No slip on the plate: u_n = St V_c for every plate node n on control point
 /// c; the momentum rows go to V_c when `test_to_controls` (else they are dropped).
-pub fn constrain_plate_velocity_to_controls(
+pub(crate) fn constrain_plate_velocity_to_controls(
     db: &mut DofMapBuilder,
     mesh: &ChannelMesh,
     lay: &FluidLayout,
@@ -233,7 +234,13 @@ pub fn constrain_plate_velocity_to_controls(
 /// Poiseuille inflow of means `u_upper`, `u_lower` (v = 0), no slip on the walls
 /// and the splitter faces. Returns the inflow raw dofs with their full values
 /// (for ramping the inflow in time).
-pub fn apply_channel_bcs(db: &mut DofMapBuilder, mesh: &ChannelMesh, lay: &FluidLayout, u_upper: f64, u_lower: f64) -> Vec<(usize, f64)> {
+pub(crate) fn apply_channel_bcs(
+    db: &mut DofMapBuilder,
+    mesh: &ChannelMesh,
+    lay: &FluidLayout,
+    u_upper: f64,
+    u_lower: f64,
+) -> Vec<(usize, f64)> {
     let g = mesh.geom;
     for &n in mesh.boundary(Boundary::Outlet) {
         db.fix(lay.vel(n, 1), 0.0);
@@ -244,16 +251,31 @@ pub fn apply_channel_bcs(db: &mut DofMapBuilder, mesh: &ChannelMesh, lay: &Fluid
             noslip[n] = true;
         }
     }
+    let inlets = [
+        (mesh.boundary(Boundary::InletUpper), [g.y_top_face, g.height, u_upper]),
+        (mesh.boundary(Boundary::InletLower), [0.0, g.y_bottom_face, u_lower]),
+    ];
+    fix_inflow_and_noslip(db, lay, &mesh.fluid.nodes, &inlets, &noslip)
+}
+
+/// The Poiseuille inflow u = poiseuille(y; lo, hi, mean), v = 0 on each inlet
+/// `(nodes, [lo, hi, mean])` (its no-slip nodes left out), then u = v = 0 on
+/// the nodes marked `noslip`. Returns the inflow raw dofs with their full
+/// values (for ramping the inflow in time).
+pub(crate) fn fix_inflow_and_noslip(
+    db: &mut DofMapBuilder,
+    lay: &FluidLayout,
+    nodes: &[[f64; 2]],
+    inlets: &[(&[usize], [f64; 3])],
+    noslip: &[bool],
+) -> Vec<(usize, f64)> {
     let mut inflow = Vec::new();
-    for (b, (lo, hi, mean)) in
-        [(Boundary::InletUpper, (g.y_top_face, g.height, u_upper)), (Boundary::InletLower, (0.0, g.y_bottom_face, u_lower))]
-    {
-        for &n in mesh.boundary(b) {
+    for &(inlet, [lo, hi, mean]) in inlets {
+        for &n in inlet {
             if noslip[n] {
                 continue;
             }
-            let y = mesh.fluid.nodes[n][1];
-            let v = poiseuille(y, lo, hi, mean);
+            let v = poiseuille(nodes[n][1], lo, hi, mean);
             db.fix(lay.vel(n, 0), v);
             db.fix(lay.vel(n, 1), 0.0);
             inflow.push((lay.vel(n, 0), v));
@@ -272,7 +294,7 @@ pub fn apply_channel_bcs(db: &mut DofMapBuilder, mesh: &ChannelMesh, lay: &Fluid
 /// constraints): at a converged state the momentum entry of a Dirichlet node
 /// is its consistent reaction int (sigma n_fluid) phi_n ds. `raw`, `rate` are
 /// full raw vectors (values and rates); the result has length `raw.len()`.
-pub fn fluid_residual_raw(kernel: &FluidKernel, mesh: &FluidMesh, lay: &FluidLayout, raw: &[f64], rate: &[f64]) -> Vec<f64> {
+pub(crate) fn fluid_residual_raw(kernel: &FluidKernel, mesh: &FluidMesh, lay: &FluidLayout, raw: &[f64], rate: &[f64]) -> Vec<f64> {
     let mut r = vec![0.0; raw.len()];
     let mut ql = [0.0; N_LOCAL];
     let mut vl = [0.0; N_LOCAL];
@@ -329,7 +351,7 @@ pub fn pressure_drop(mesh: &ChannelMesh, lay: &FluidLayout, raw: &[f64]) -> f64 
 /// h_p / (h_s + h_p) (h_s, h_p: lengths of the adjacent splitter and plate
 /// elements), which makes the weight function integrate exactly to the
 /// plate's share of those two elements.
-pub fn plate_force_weights(mesh: &ChannelMesh) -> Vec<(usize, f64)> {
+pub(crate) fn plate_force_weights(mesh: &ChannelMesh) -> Vec<(usize, f64)> {
     let xs = &mesh.xs;
     let ic = xs.iter().position(|&x| x == mesh.geom.x_clamp).unwrap_or(1).max(1);
     let (hs, hp) = (xs[ic] - xs[ic - 1], xs[(ic + 1).min(xs.len() - 1)] - xs[ic]);
@@ -360,7 +382,7 @@ pub fn plate_force(weights: &[(usize, f64)], lay: &FluidLayout, r: &[f64]) -> [f
 
 /// Offsets of a linear inflow ramp: the inflow raw dofs `inflow` (full values)
 /// are scaled by min(t / ramp_time, 1) (with the matching rate).
-pub fn ramp_offsets(inflow: Vec<(usize, f64)>, ramp_time: f64) -> impl Fn(f64, &mut Offsets) + Send + Sync + Clone {
+pub(crate) fn ramp_offsets(inflow: Vec<(usize, f64)>, ramp_time: f64) -> impl Fn(f64, &mut Offsets) + Send + Sync + Clone {
     move |t: f64, o: &mut Offsets| {
         if ramp_time > 0.0 {
             let (f, fd) = if t < ramp_time { (t.max(0.0) / ramp_time, if t >= 0.0 { 1.0 / ramp_time } else { 0.0 }) } else { (1.0, 0.0) };
@@ -466,7 +488,7 @@ impl FluidModel {
 
     /// Element residuals summed into raw rows (no constraints applied): the
     /// raw momentum residual at a Dirichlet node is its consistent reaction.
-    pub fn raw_residual(&self, t: f64, q: &[f64], qdot: &[f64]) -> Vec<f64> {
+    pub(crate) fn raw_residual(&self, t: f64, q: &[f64], qdot: &[f64]) -> Vec<f64> {
         let (raw, rate) = self.raw_state(t, q, qdot);
         fluid_residual_raw(&self.kernel, &self.mesh, &self.layout, &raw, &rate)
     }
@@ -487,7 +509,7 @@ impl FluidModel {
                 for (i, &s) in gx.iter().enumerate() {
                     let (n, dn) = q9_shape(s, t2);
                     let psi = q1_shape(s, t2);
-                    let det = match crate::physics::fluid::geometry(&x, &dn) {
+                    let det = match crate::elements::shape::geometry(&x, &dn) {
                         Some(g) => g.1,
                         None => continue,
                     };
@@ -659,7 +681,7 @@ impl ChannelFlow {
     }
 
     /// Discretisation summary.
-    pub fn info(&self) -> ModelInfo {
+    pub(crate) fn info(&self) -> ModelInfo {
         let m = &self.mesh;
         ModelInfo {
             model: "channel (Taylor-Hood Q2-Q1 ALE Navier-Stokes, stress-divergence form)".into(),
@@ -723,7 +745,7 @@ impl ChannelFlow {
     }
 }
 
-impl crate::solvers::continuation::Parametric for ChannelFlow {
+impl crate::system::Parametric for ChannelFlow {
     fn parameter(&self) -> f64 {
         self.params.re
     }
@@ -732,26 +754,7 @@ impl crate::solvers::continuation::Parametric for ChannelFlow {
     }
 }
 
-impl System for ChannelFlow {
-    fn n_dofs(&self) -> usize {
-        self.model.n_dofs()
-    }
-    fn pattern(&self) -> &SymbolicSparseColMat<usize> {
-        self.model.pattern()
-    }
-    fn assemble(&self, t: f64, q: &[f64], qdot: &[f64], want: Want, out: &mut Assembled) -> Result<()> {
-        self.model.assemble(t, q, qdot, want, out)
-    }
-    fn algebraic(&self) -> &[bool] {
-        self.model.algebraic()
-    }
-    fn field_names(&self) -> Vec<&'static str> {
-        self.model.field_names()
-    }
-    fn dof_field(&self, j: usize) -> usize {
-        self.model.dof_field(j)
-    }
-}
+crate::system::delegate_system!(ChannelFlow, model);
 
 /// Streamwise-periodic straight channel y in [-1, 1], x in [0, 2 pi / alpha]
 /// (half-width and centreline-velocity units), plane Poiseuille base flow
@@ -766,7 +769,7 @@ pub struct PeriodicChannel {
 
 impl PeriodicChannel {
     /// Discretisation summary.
-    pub fn info(&self) -> ModelInfo {
+    pub(crate) fn info(&self) -> ModelInfo {
         ModelInfo {
             model: "streamwise-periodic channel (Taylor-Hood Q2-Q1 Navier-Stokes), half-width / centreline-velocity units".into(),
             mesh: format!(
@@ -819,13 +822,13 @@ impl PeriodicChannel {
     }
 
     /// The exact base flow U = 1 - y^2, p = 0.
-    pub fn base_flow(&self) -> Vec<f64> {
+    pub(crate) fn base_flow(&self) -> Vec<f64> {
         self.model.state_from(|x| [1.0 - x[1] * x[1], 0.0], |_| 0.0)
     }
 
     /// Fourier content of an eigenvector: |sum over the node columns of
     /// v exp(-i k alpha x)|^2 for k = -kmax..=kmax (velocity components, all rows).
-    pub fn wavenumber_content(&self, x: &[faer::c64], kmax: i32) -> Vec<(i32, f64)> {
+    pub(crate) fn wavenumber_content(&self, x: &[faer::c64], kmax: i32) -> Vec<(i32, f64)> {
         let map = &self.model.asm.map;
         let lay = &self.model.layout;
         let ni = self.rect.node_columns();
@@ -851,23 +854,4 @@ impl PeriodicChannel {
     }
 }
 
-impl System for PeriodicChannel {
-    fn n_dofs(&self) -> usize {
-        self.model.n_dofs()
-    }
-    fn pattern(&self) -> &SymbolicSparseColMat<usize> {
-        self.model.pattern()
-    }
-    fn assemble(&self, t: f64, q: &[f64], qdot: &[f64], want: Want, out: &mut Assembled) -> Result<()> {
-        self.model.assemble(t, q, qdot, want, out)
-    }
-    fn algebraic(&self) -> &[bool] {
-        self.model.algebraic()
-    }
-    fn field_names(&self) -> Vec<&'static str> {
-        self.model.field_names()
-    }
-    fn dof_field(&self, j: usize) -> usize {
-        self.model.dof_field(j)
-    }
-}
+crate::system::delegate_system!(PeriodicChannel, model);

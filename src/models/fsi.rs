@@ -37,6 +37,10 @@
 
 use crate::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
 use crate::case::{Case, ChannelSection, LoadKind, RePath, StructureModel};
+use crate::elements::hermite::{gauss_legendre, hermite};
+use crate::elements::kernel::{ElemOut, Kernel};
+use crate::elements::shape::geometry;
+use crate::elements::shape::q9_shape;
 use crate::error::{Result, VelumError};
 use crate::io::vtk::{UnstructuredGrid, Q9_TO_VTK, VTK_BIQUADRATIC_QUAD, VTK_LINE};
 use crate::mesh::channel::{ChannelMesh, ChannelVariant, PlateFace};
@@ -48,22 +52,19 @@ use crate::models::channel::{
 use crate::models::solid2d::{clamp_upstream_face, edge_block, face_edge_specs, plate_block, plate_kernel, Solid2dParams};
 use crate::models::{ModelInfo, ModelParameters};
 use crate::physics::beam::{BeamElem, BeamKernel};
-use crate::physics::fluid::{geometry, FluidKernel};
-use crate::physics::hermite::{gauss_legendre, hermite};
+use crate::physics::fluid::FluidKernel;
 use crate::physics::loads::{cantilever_mode, cantilever_root, mode_load};
-use crate::physics::shape::q9_shape;
 use crate::physics::solid2d::{EdgeLoadKind, EdgeTractionKernel, SolidKernel};
-use crate::physics::{ElemOut, Kernel};
-use crate::solvers::continuation::Parametric;
-use crate::solvers::System;
+use crate::system::Parametric;
+use crate::system::System;
 use faer::c64;
 use faer::sparse::SymbolicSparseColMat;
 use serde::Serialize;
 
 /// Test-scale group of the fluid-to-structure traction (scale Q_1d or Q).
-pub const GROUP_TRACTION: u8 = 1;
+pub(crate) const GROUP_TRACTION: u8 = 1;
 /// Raw dofs per beam node: [X, X', Y, Y', VX, VX', VY, VY'].
-pub const BEAM_DOFS: usize = 8;
+pub(crate) const BEAM_DOFS: usize = 8;
 
 /// Coupling and flow parameters at the current Re.
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -375,7 +376,7 @@ impl Fsi {
     }
 
     /// Load of the paper's start (mode-n deflection `load.amplitude`, in H) at factor 1.
-    pub fn set_start_load(&mut self, case: &Case) -> Result<()> {
+    pub(crate) fn set_start_load(&mut self, case: &Case) -> Result<()> {
         let ld = &case.load;
         match &mut self.structure {
             Structure::Beam { kernel, h, length, .. } => {
@@ -443,7 +444,7 @@ impl Fsi {
 
     /// Override Q (keeping Re), e.g. Q = 0 to decouple the structure from the fluid.
     /// Lambda^2 is kept (the structure keeps its inertia).
-    pub fn set_q_keep_inertia(&mut self, q: f64) {
+    pub(crate) fn set_q_keep_inertia(&mut self, q: f64) {
         let p = &mut self.params;
         p.q = q;
         p.q_ref = q * p.re_ref / p.re;
@@ -587,7 +588,7 @@ impl Fsi {
     }
 
     /// (kinetic, strain) energy of the structure, in structural units.
-    pub fn structure_energy(&self, q: &[f64]) -> (f64, f64) {
+    pub(crate) fn structure_energy(&self, q: &[f64]) -> (f64, f64) {
         let raw = self.raw(0.0, q);
         self.structure_energy_raw(&raw)
     }
@@ -617,7 +618,7 @@ impl Fsi {
     }
 
     /// Fluid kinetic energy (Re St/2) int |u|^2 dA, in fluid units, at raw state `raw`.
-    pub fn fluid_kinetic_raw(&self, raw: &[f64], vel: &dyn Fn(usize, usize) -> f64) -> f64 {
+    pub(crate) fn fluid_kinetic_raw(&self, raw: &[f64], vel: &dyn Fn(usize, usize) -> f64) -> f64 {
         let (gx, gw) = gauss_legendre(3);
         let mut e2 = 0.0;
         for el in &self.mesh.fluid.elems {
@@ -723,7 +724,7 @@ impl Fsi {
     }
     /// The smallest element edge of the structure mesh (beam: element length;
     /// solid: smallest station spacing along or across the plate), in H.
-    pub fn structure_min_spacing(&self) -> f64 {
+    pub(crate) fn structure_min_spacing(&self) -> f64 {
         let min_gap = |s: &[f64]| s.windows(2).map(|w| (w[1] - w[0]).abs()).fold(f64::INFINITY, f64::min);
         match &self.structure {
             Structure::Beam { xi, .. } => min_gap(xi),
@@ -763,7 +764,7 @@ impl Fsi {
         self.asm.map.restrict(&raw)
     }
 
-    pub fn info(&self) -> ModelInfo {
+    pub(crate) fn info(&self) -> ModelInfo {
         let (nse, snodes) = match &self.structure {
             Structure::Beam { kernel, xi, .. } => (kernel.elems.len(), xi.len()),
             Structure::Solid { mesh, .. } => (mesh.n_elements(), mesh.n_nodes()),
@@ -846,22 +847,16 @@ impl System for Fsi {
         self.asm.map.algebraic()
     }
     fn field_names(&self) -> Vec<&'static str> {
-        vec!["fluid velocity", "fluid pressure", "mesh", "structure position", "structure velocity"]
+        super::FSI_FIELDS.to_vec()
     }
     fn dof_field(&self, j: usize) -> usize {
         self.raw_field(self.asm.map.raw_index(j))
     }
     fn error_controlled(&self, field: usize) -> bool {
-        // not the mesh: its rows are the node update's constraints
-        field != 2
+        super::fsi_error_controlled(field)
     }
     fn inadmissible(&self, q: &[f64]) -> Option<String> {
-        let st = self.mesh.fluid.min_jacobian(&self.sample_fields(0.0, q).pos);
-        if st.min_det > 0.0 {
-            None
-        } else {
-            Some(format!("the fluid mesh's element {} is inverted (det J = {:.3e})", st.element, st.min_det))
-        }
+        super::inverted_element(&self.mesh.fluid, &self.sample_fields(0.0, q).pos)
     }
     fn diagnose(&self, q: &[f64]) -> Option<String> {
         let st = self.mesh.fluid.min_jacobian(&self.sample_fields(0.0, q).pos);

@@ -39,7 +39,10 @@
 
 use crate::assembly::{Assembled, Assembler, DofMapBuilder, Offsets, Want};
 use crate::case::{Case, Constitutive, Outflow, ProblemKind, TurekHronModel, TurekHronSection, TurekHronTest};
+use crate::elements::kernel::Kernel;
+use crate::elements::shape::q9_shape;
 use crate::error::{Result, VelumError};
+use crate::mesh::node_update::MovingMesh;
 use crate::mesh::plate::PlateMesh;
 use crate::mesh::turek_hron::{flag_mesh, ThBoundary, TurekHronGeometry, TurekHronMesh, TurekHronMeshOpts};
 use crate::models::channel::{
@@ -50,19 +53,15 @@ use crate::models::solid2d::{clamp_upstream_face, plate_block, plate_kernel, Sol
 use crate::models::{ModelInfo, ModelParameters};
 use crate::physics::fluid::FluidKernel;
 use crate::physics::loads::cantilever_mode;
-use crate::physics::shape::q9_shape;
 use crate::physics::solid2d::SolidKernel;
-use crate::physics::Kernel;
-use crate::solvers::continuation::{solve_and_continue, ContinuationReport, ContinuationSettings, Parametric};
-use crate::solvers::linear::SymbolicFactor;
-use crate::solvers::newton::NewtonSettings;
-use crate::solvers::{max_norm, System};
+use crate::system::Parametric;
+use crate::system::System;
 use faer::sparse::SymbolicSparseColMat;
 use serde::Serialize;
 use std::borrow::Cow;
 
 /// Length scale D [m] (the cylinder diameter).
-pub const LENGTH_SCALE: f64 = 0.1;
+pub(crate) const LENGTH_SCALE: f64 = 0.1;
 
 /// Physical parameters (SI units, per unit depth).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -132,7 +131,7 @@ impl TurekHronParams {
         })
     }
     /// From a case section.
-    pub fn from_section(s: &TurekHronSection) -> Self {
+    pub(crate) fn from_section(s: &TurekHronSection) -> Self {
         TurekHronParams {
             rho_f: s.rho_f,
             nu_f: s.nu_f,
@@ -147,7 +146,7 @@ impl TurekHronParams {
         }
     }
     /// Dynamic viscosity mu_f = rho_f nu_f [Pa s].
-    pub fn mu_f(&self) -> f64 {
+    pub(crate) fn mu_f(&self) -> f64 {
         self.rho_f * self.nu_f
     }
     /// Young's modulus E_s = 2 mu_s (1 + nu_s) [Pa].
@@ -228,7 +227,7 @@ pub fn published_steady(t: TurekHronTest) -> Option<PublishedSteady> {
 }
 
 /// Periodic reference values of a test (FSI2, FSI3).
-pub fn published_periodic(t: TurekHronTest) -> Option<PublishedPeriodic> {
+pub(crate) fn published_periodic(t: TurekHronTest) -> Option<PublishedPeriodic> {
     match t {
         TurekHronTest::Fsi2 => Some(PublishedPeriodic {
             ux_mean: Some(-1.458e-2),
@@ -327,23 +326,7 @@ fn apply_bcs(db: &mut DofMapBuilder, mesh: &TurekHronMesh, lay: &FluidLayout, ou
             db.fix(lay.vel(n, 1), 0.0);
         }
     }
-    let mut inflow = Vec::new();
-    for &n in mesh.boundary(ThBoundary::Inlet) {
-        if noslip[n] {
-            continue;
-        }
-        let v = poiseuille(mesh.fluid.nodes[n][1], 0.0, h, 1.0);
-        db.fix(lay.vel(n, 0), v);
-        db.fix(lay.vel(n, 1), 0.0);
-        inflow.push((lay.vel(n, 0), v));
-    }
-    for (n, &ns) in noslip.iter().enumerate() {
-        if ns {
-            db.fix(lay.vel(n, 0), 0.0);
-            db.fix(lay.vel(n, 1), 0.0);
-        }
-    }
-    inflow
+    crate::models::channel::fix_inflow_and_noslip(db, lay, &mesh.fluid.nodes, &[(mesh.boundary(ThBoundary::Inlet), [0.0, h, 1.0])], &noslip)
 }
 
 /// Offsets with the inflow ramped at nondimensional time t (ramp `tr`, same units).
@@ -400,7 +383,7 @@ fn q9_square_integral(x: &[[f64; 2]; 9], f: &[[f64; 2]; 9]) -> f64 {
 /// the clamped root first, length l = x_last - x_0) with the Euler-Bernoulli
 /// cantilever shapes phi_k (orthogonal in L2(0, l)); trapezoidal rule. Empty
 /// when w = 0.
-pub fn cantilever_overlaps(x: &[f64], w: &[faer::c64]) -> Vec<f64> {
+pub(crate) fn cantilever_overlaps(x: &[f64], w: &[faer::c64]) -> Vec<f64> {
     if x.len() < 2 || w.len() != x.len() {
         return Vec::new();
     }
@@ -476,7 +459,7 @@ impl TurekHronCsm {
     }
     /// Displacement perturbation [dX, dY] (units of D, complex) of the
     /// centreline nodes (mid-thickness row) for a vector x, with their reference x.
-    pub fn centreline_perturbation(&self, x: &[faer::c64]) -> Vec<(f64, [faer::c64; 2])> {
+    pub(crate) fn centreline_perturbation(&self, x: &[faer::c64]) -> Vec<(f64, [faer::c64; 2])> {
         let z = vec![0.0; self.solid.asm.map.n_raw];
         let re: Vec<f64> = x.iter().map(|v| v.re).collect();
         let im: Vec<f64> = x.iter().map(|v| v.im).collect();
@@ -498,7 +481,7 @@ impl TurekHronCsm {
         let d = LENGTH_SCALE;
         [d * (raw[4 * self.point_a] - x0[0]), d * (raw[4 * self.point_a + 1] - x0[1])]
     }
-    pub fn info(&self) -> ModelInfo {
+    pub(crate) fn info(&self) -> ModelInfo {
         let m = &self.solid.mesh;
         ModelInfo {
             model: "turek_hron csm: Q9 plane-strain large-displacement flag clamped on the cylinder arc, under gravity".into(),
@@ -512,26 +495,7 @@ impl TurekHronCsm {
     }
 }
 
-impl System for TurekHronCsm {
-    fn n_dofs(&self) -> usize {
-        self.solid.n_dofs()
-    }
-    fn pattern(&self) -> &SymbolicSparseColMat<usize> {
-        self.solid.pattern()
-    }
-    fn assemble(&self, t: f64, q: &[f64], qdot: &[f64], want: Want, out: &mut Assembled) -> Result<()> {
-        self.solid.assemble(t, q, qdot, want, out)
-    }
-    fn algebraic(&self) -> &[bool] {
-        self.solid.algebraic()
-    }
-    fn field_names(&self) -> Vec<&'static str> {
-        self.solid.field_names()
-    }
-    fn dof_field(&self, j: usize) -> usize {
-        self.solid.dof_field(j)
-    }
-}
+crate::system::delegate_system!(TurekHronCsm, solid);
 
 impl Parametric for TurekHronCsm {
     fn parameter(&self) -> f64 {
@@ -543,6 +507,24 @@ impl Parametric for TurekHronCsm {
     fn parameter_name(&self) -> &'static str {
         "load factor"
     }
+}
+
+/// `Parametric` in the mean inflow speed U [m/s] (`params.u_mean`,
+/// `set_u_mean`): the continuation parameter of both flow models.
+macro_rules! parametric_in_u {
+    ($t:ty) => {
+        impl Parametric for $t {
+            fn parameter(&self) -> f64 {
+                self.params.u_mean
+            }
+            fn set_parameter(&mut self, p: f64) {
+                self.set_u_mean(p)
+            }
+            fn parameter_name(&self) -> &'static str {
+                "U [m/s]"
+            }
+        }
+    };
 }
 
 // ---------------------------------------------------------------- CFD
@@ -585,7 +567,7 @@ impl TurekHronCfd {
         Self::new(s.params, TurekHronMesh::build(&s.geometry, s.level, &s.mesh_opts)?)
     }
     /// Move along the flow-speed path (Re = U D / nu_f).
-    pub fn set_u_mean(&mut self, u: f64) {
+    pub(crate) fn set_u_mean(&mut self, u: f64) {
         self.params.u_mean = u;
         self.groups = self.params.groups();
         self.model.kernel.re = self.groups.re;
@@ -627,7 +609,7 @@ impl TurekHronCfd {
     pub fn steady_forces(&self, q: &[f64]) -> [f64; 2] {
         self.forces(0.0, q, &vec![0.0; q.len()])
     }
-    pub fn info(&self) -> ModelInfo {
+    pub(crate) fn info(&self) -> ModelInfo {
         ModelInfo {
             model: "turek_hron cfd: Taylor-Hood Navier-Stokes around the rigid cylinder and flag".into(),
             mesh: format!(
@@ -672,17 +654,7 @@ impl System for TurekHronCfd {
     }
 }
 
-impl Parametric for TurekHronCfd {
-    fn parameter(&self) -> f64 {
-        self.params.u_mean
-    }
-    fn set_parameter(&mut self, p: f64) {
-        self.set_u_mean(p)
-    }
-    fn parameter_name(&self) -> &'static str {
-        "U [m/s]"
-    }
-}
+parametric_in_u!(TurekHronCfd);
 
 // ---------------------------------------------------------------- FSI
 
@@ -768,7 +740,7 @@ impl TurekHronFsi {
         Self::new(s.params, TurekHronMesh::build(&s.geometry, s.level, &s.mesh_opts)?)
     }
     /// Move along the flow-speed path, materials fixed: Re, Q and Lambda^2 follow U.
-    pub fn set_u_mean(&mut self, u: f64) {
+    pub(crate) fn set_u_mean(&mut self, u: f64) {
         self.params.u_mean = u;
         self.groups = self.params.groups();
         self.fluid.re = self.groups.re;
@@ -781,7 +753,7 @@ impl TurekHronFsi {
         self.asm.set_group_scale(GROUP_TRACTION, if on { self.groups.q } else { 0.0 });
     }
     /// Override the coupling scale Q (keeping Re and Lambda^2), e.g. for checks of the coupling blocks.
-    pub fn set_coupling_scale(&mut self, q: f64) {
+    pub(crate) fn set_coupling_scale(&mut self, q: f64) {
         self.asm.set_group_scale(GROUP_TRACTION, q);
     }
     /// Switch the inflow ramp (1 - cos(pi t / t_r))/2, t_r = `params.ramp_time`, on (transients) or off.
@@ -845,20 +817,20 @@ impl TurekHronFsi {
         self.forces(0.0, q, &vec![0.0; q.len()])
     }
     /// Fluid node positions of state q (the node update of the flag's nodes).
-    pub fn fluid_positions(&self, q: &[f64]) -> Vec<[f64; 2]> {
+    pub(crate) fn fluid_positions(&self, q: &[f64]) -> Vec<[f64; 2]> {
         let raw = self.raw(0.0, q);
         (0..self.mesh.fluid.n_nodes()).map(|n| [raw[self.lay.pos(n, 0)], raw[self.lay.pos(n, 1)]]).collect()
     }
     /// The raw perturbation of a free vector v: the affine map without its
     /// offsets (constrained dofs follow their constraints, fixed ones are 0).
-    pub fn raw_perturbation(&self, v: &[f64]) -> Vec<f64> {
+    pub(crate) fn raw_perturbation(&self, v: &[f64]) -> Vec<f64> {
         self.asm.map.expand(v, Some(&vec![0.0; self.asm.map.n_raw]))
     }
     /// Kinetic energies of a complex perturbation x about the state q,
     /// (fluid, flag), in units of rho_f U^2 D^2 per unit depth:
     /// E_f = 1/2 int |u'|^2 dA over the fluid at q, E_s = 1/2 (rho_s/rho_f) int |V'|^2 dA_0
     /// over the flag's reference area (real and imaginary parts added).
-    pub fn kinetic_energies(&self, q: &[f64], x: &[faer::c64]) -> (f64, f64) {
+    pub(crate) fn kinetic_energies(&self, q: &[f64], x: &[faer::c64]) -> (f64, f64) {
         let raw = self.raw(0.0, q);
         let pos: Vec<[f64; 2]> = (0..self.mesh.fluid.n_nodes()).map(|n| [raw[self.lay.pos(n, 0)], raw[self.lay.pos(n, 1)]]).collect();
         let (mut ef, mut es) = (0.0, 0.0);
@@ -886,14 +858,14 @@ impl TurekHronFsi {
         es / (es + ef).max(1e-300)
     }
     /// Nodes of the flag's centreline (the node row at mid-thickness, from the clamped arc to point A).
-    pub fn centreline_nodes(&self) -> Vec<usize> {
+    pub(crate) fn centreline_nodes(&self) -> Vec<usize> {
         let pm = &self.mesh.flag;
         let (nc, nr) = pm.grid();
         (0..nc).map(|c| pm.node(c, (nr - 1) / 2)).collect()
     }
     /// Displacement perturbation [dX, dY] (units of D, complex) of the flag
     /// centreline nodes for the eigenvector x, with their reference x.
-    pub fn centreline_perturbation(&self, x: &[faer::c64]) -> Vec<(f64, [faer::c64; 2])> {
+    pub(crate) fn centreline_perturbation(&self, x: &[faer::c64]) -> Vec<(f64, [faer::c64; 2])> {
         let re: Vec<f64> = x.iter().map(|z| z.re).collect();
         let im: Vec<f64> = x.iter().map(|z| z.im).collect();
         let (dr, di) = (self.raw_perturbation(&re), self.raw_perturbation(&im));
@@ -906,7 +878,7 @@ impl TurekHronFsi {
             .collect()
     }
     /// Displacement perturbation of point A, [dux, duy] (units of D, complex).
-    pub fn point_a_perturbation(&self, x: &[faer::c64]) -> [faer::c64; 2] {
+    pub(crate) fn point_a_perturbation(&self, x: &[faer::c64]) -> [faer::c64; 2] {
         let re: Vec<f64> = x.iter().map(|z| z.re).collect();
         let im: Vec<f64> = x.iter().map(|z| z.im).collect();
         let (dr, di) = (self.raw_perturbation(&re), self.raw_perturbation(&im));
@@ -919,7 +891,7 @@ impl TurekHronFsi {
     /// Euler-Bernoulli cantilever shapes phi_k, k = 1..6 (orthogonal in L2(0, l)):
     /// o_k = |<w, phi_k>|^2 / (||w||^2 ||phi_k||^2), trapezoidal rule on the
     /// centreline nodes. Empty for a flag at rest.
-    pub fn bending_overlaps(&self, x: &[faer::c64]) -> Vec<f64> {
+    pub(crate) fn bending_overlaps(&self, x: &[faer::c64]) -> Vec<f64> {
         let c = self.centreline_perturbation(x);
         let s: Vec<f64> = c.iter().map(|p| p.0).collect();
         let w: Vec<faer::c64> = c.iter().map(|p| p.1[1]).collect();
@@ -927,7 +899,7 @@ impl TurekHronFsi {
     }
     /// The Euler-Bernoulli bending mode (1-based) the flag part of x is closest
     /// to, with its overlap ([`Self::bending_overlaps`]); None for a flag at rest.
-    pub fn bending_mode(&self, x: &[faer::c64]) -> Option<(usize, f64)> {
+    pub(crate) fn bending_mode(&self, x: &[faer::c64]) -> Option<(usize, f64)> {
         self.bending_overlaps(x).into_iter().enumerate().map(|(k, o)| (k + 1, o)).max_by(|a, b| a.1.total_cmp(&b.1))
     }
     /// Free-vector weights selecting the structure's unknowns (eigenvector overlap).
@@ -948,7 +920,7 @@ impl TurekHronFsi {
         }
         Ok((rs, rf))
     }
-    pub fn info(&self) -> ModelInfo {
+    pub(crate) fn info(&self) -> ModelInfo {
         let pm = &self.mesh.flag;
         ModelInfo {
             model: "turek_hron fsi: Taylor-Hood ALE Navier-Stokes + Q9 plane-strain large-displacement flag, monolithic".into(),
@@ -1005,22 +977,16 @@ impl System for TurekHronFsi {
         self.asm.map.algebraic()
     }
     fn field_names(&self) -> Vec<&'static str> {
-        vec!["fluid velocity", "fluid pressure", "mesh", "structure position", "structure velocity"]
+        super::FSI_FIELDS.to_vec()
     }
     fn dof_field(&self, j: usize) -> usize {
         self.raw_field(self.asm.map.raw_index(j))
     }
     fn error_controlled(&self, field: usize) -> bool {
-        // not the mesh: its rows are the node update's constraints
-        field != 2
+        super::fsi_error_controlled(field)
     }
     fn inadmissible(&self, q: &[f64]) -> Option<String> {
-        let st = self.mesh.fluid.min_jacobian(&self.fluid_positions(q));
-        if st.min_det > 0.0 {
-            None
-        } else {
-            Some(format!("the fluid mesh's element {} is inverted (det J = {:.3e})", st.element, st.min_det))
-        }
+        super::inverted_element(&self.mesh.fluid, &self.fluid_positions(q))
     }
     fn diagnose(&self, q: &[f64]) -> Option<String> {
         let st = self.mesh.fluid.min_jacobian(&self.fluid_positions(q));
@@ -1033,100 +999,7 @@ impl System for TurekHronFsi {
     }
 }
 
-impl Parametric for TurekHronFsi {
-    fn parameter(&self) -> f64 {
-        self.params.u_mean
-    }
-    fn set_parameter(&mut self, p: f64) {
-        self.set_u_mean(p)
-    }
-    fn parameter_name(&self) -> &'static str {
-        "U [m/s]"
-    }
-}
-
-// ---------------------------------------------------------------- steady solves
-
-/// What a steady solve did.
-#[derive(Debug, Clone, Serialize)]
-pub struct SteadyOutcome {
-    /// Newton iterations of the first solve (at `start`).
-    pub first_newton_iterations: usize,
-    pub continuation: ContinuationReport,
-    /// Max-norm of the final residual.
-    pub residual: f64,
-    pub seconds: f64,
-}
-
-/// Steady state by Newton at `start` (from the guess in `q`) and natural
-/// continuation in the system's parameter to `target`.
-pub fn steady_by_continuation<S: Parametric>(
-    sys: &mut S,
-    q: &mut Vec<f64>,
-    start: f64,
-    target: f64,
-    cs: &ContinuationSettings,
-    ns: &NewtonSettings,
-) -> Result<SteadyOutcome> {
-    let t0 = std::time::Instant::now();
-    let sym = SymbolicFactor::new(sys.pattern())?;
-    let done = solve_and_continue(sys, q, start, target, cs, ns, &sym, |_| {})?;
-    let (first, continuation) = (done.first_newton_iterations, done.continuation);
-    let mut a = Assembled::default();
-    sys.assemble(0.0, q, &vec![0.0; q.len()], Want::RESIDUAL, &mut a)?;
-    Ok(SteadyOutcome { first_newton_iterations: first, continuation, residual: max_norm(&a.r), seconds: t0.elapsed().as_secs_f64() })
-}
-
-/// Newton settings of the scene (the case files' `[newton]`): a tight
-/// residual test (the structure's rows carry the fluid traction times Q,
-/// orders of magnitude below the fluid's), convergence normally by the
-/// scale-free step test.
-pub fn newton_settings() -> NewtonSettings {
-    NewtonSettings { tol: 1e-13, step_tol: 1e-12, max_iter: 30, ..Default::default() }
-}
-
-/// Steady CSM state under the full gravity in `increments` equal load steps.
-/// The residual lives on the stress scale E_s, where the gravity load is
-/// |b| = rho_s g D / E_s (about 1e-4 of it), so `ns.tol` is taken relative to
-/// |b| (absolute tolerance ns.tol |b|).
-pub fn solve_csm(m: &mut TurekHronCsm, increments: usize, ns: &NewtonSettings) -> Result<(Vec<f64>, SteadyOutcome)> {
-    let mut q = m.initial_state();
-    let n = increments.max(1) as f64;
-    let cs = ContinuationSettings { initial_step: 1.0 / n, min_step: 1e-4 / n, max_step: 1.0 / n, grow: 1.0, easy_iterations: 0 };
-    let b = m.groups.gravity_body_force.abs();
-    let ns = NewtonSettings { tol: ns.tol * if b > 0.0 { b } else { 1.0 }, ..*ns };
-    let out = steady_by_continuation(m, &mut q, 0.0, 1.0, &cs, &ns)?;
-    Ok((q, out))
-}
-
-/// Continuation settings in U for the flow models: steps of `step` m/s.
-fn flow_continuation(step: f64) -> ContinuationSettings {
-    ContinuationSettings { initial_step: step, min_step: 1e-4 * step, max_step: 4.0 * step, grow: 1.5, easy_iterations: 4 }
-}
-
-/// Mean inflow speed [m/s] at which Re = 20 for these parameters (the start of the continuation).
-fn u_start(p: &TurekHronParams) -> f64 {
-    20.0 * p.nu_f / LENGTH_SCALE
-}
-
-/// Steady CFD state at the model's U: Newton from the inflow profile at
-/// min(U, U(Re = 20)), then continuation in U.
-pub fn solve_cfd(m: &mut TurekHronCfd, ns: &NewtonSettings) -> Result<(Vec<f64>, SteadyOutcome)> {
-    let target = m.params.u_mean;
-    let start = target.min(u_start(&m.params));
-    let mut q = m.initial_guess();
-    let out = steady_by_continuation(m, &mut q, start, target, &flow_continuation(start), ns)?;
-    Ok((q, out))
-}
-
-/// Steady FSI state at the model's U (as [`solve_cfd`]).
-pub fn solve_fsi(m: &mut TurekHronFsi, ns: &NewtonSettings) -> Result<(Vec<f64>, SteadyOutcome)> {
-    let target = m.params.u_mean;
-    let start = target.min(u_start(&m.params));
-    let mut q = m.initial_guess();
-    let out = steady_by_continuation(m, &mut q, start, target, &flow_continuation(start), ns)?;
-    Ok((q, out))
-}
+parametric_in_u!(TurekHronFsi);
 
 // ---------------------------------------------------------------- the scene of a case
 
@@ -1146,21 +1019,6 @@ pub struct TurekHronObservables {
     /// Force on cylinder + flag per unit depth [N/m].
     pub drag: Option<f64>,
     pub lift: Option<f64>,
-}
-
-/// A steady solution of a case against the published values.
-#[derive(Debug, Clone, Serialize)]
-pub struct TurekHronSteady {
-    pub model: TurekHronModel,
-    pub benchmark: TurekHronTest,
-    pub level: u32,
-    pub unknowns: usize,
-    pub u_mean: f64,
-    pub values: TurekHronObservables,
-    pub published: Option<PublishedSteady>,
-    /// value / published - 1 where both exist.
-    pub relative_error: TurekHronObservables,
-    pub solve: SteadyOutcome,
 }
 
 impl TurekHronScene {
@@ -1207,23 +1065,15 @@ impl TurekHronScene {
             TurekHronScene::Fsi(m) => m.params,
         }
     }
-    pub fn info(&self) -> ModelInfo {
+    pub(crate) fn info(&self) -> ModelInfo {
         match self {
             TurekHronScene::Csm(m) => m.info(),
             TurekHronScene::Cfd(m) => m.info(),
             TurekHronScene::Fsi(m) => m.info(),
         }
     }
-    /// Steady state at the case's parameters (CSM: gravity in `increments` load steps).
-    pub fn solve_steady(&mut self, increments: usize, ns: &NewtonSettings) -> Result<(Vec<f64>, SteadyOutcome)> {
-        match self {
-            TurekHronScene::Csm(m) => solve_csm(m, increments, ns),
-            TurekHronScene::Cfd(m) => solve_cfd(m, ns),
-            TurekHronScene::Fsi(m) => solve_fsi(m, ns),
-        }
-    }
     /// Observables of a steady state.
-    pub fn observables(&self, q: &[f64]) -> TurekHronObservables {
+    pub(crate) fn observables(&self, q: &[f64]) -> TurekHronObservables {
         match self {
             TurekHronScene::Csm(m) => {
                 let a = m.displacement_a(q);
@@ -1243,7 +1093,7 @@ impl TurekHronScene {
 
 /// Relative errors value / published - 1 (positive: too large in magnitude)
 /// of `v` against published `p` where both exist.
-pub fn relative_errors(v: &TurekHronObservables, p: Option<&PublishedSteady>) -> TurekHronObservables {
+pub(crate) fn relative_errors(v: &TurekHronObservables, p: Option<&PublishedSteady>) -> TurekHronObservables {
     let rel = |a: Option<f64>, b: Option<f64>| match (a, b) {
         (Some(a), Some(b)) if b != 0.0 => Some(a / b - 1.0),
         _ => None,
@@ -1252,27 +1102,4 @@ pub fn relative_errors(v: &TurekHronObservables, p: Option<&PublishedSteady>) ->
         None => TurekHronObservables { ux: None, uy: None, drag: None, lift: None },
         Some(p) => TurekHronObservables { ux: rel(v.ux, p.ux), uy: rel(v.uy, p.uy), drag: rel(v.drag, p.drag), lift: rel(v.lift, p.lift) },
     }
-}
-
-/// Build the case's model, solve its steady state and compare with the
-/// published values (the library function behind `velum steady` for this kind).
-pub fn steady_from_case(case: &Case) -> Result<(TurekHronScene, Vec<f64>, TurekHronSteady)> {
-    let setup = TurekHronSetup::from_case(case)?;
-    let mut scene = TurekHronScene::from_case(case)?;
-    let (q, solve) = scene.solve_steady(case.load.increments, &NewtonSettings::from(&case.newton))?;
-    let values = scene.observables(&q);
-    let published = published_steady(setup.benchmark);
-    let relative_error = relative_errors(&values, published.as_ref());
-    let st = TurekHronSteady {
-        model: setup.model,
-        benchmark: setup.benchmark,
-        level: setup.level,
-        unknowns: scene.system().n_dofs(),
-        u_mean: setup.params.u_mean,
-        values,
-        published,
-        relative_error,
-        solve,
-    };
-    Ok((scene, q, st))
 }

@@ -17,8 +17,8 @@
 //! Local dofs (16): for node a in {0, 1}, offset 8a:
 //!   [X, X', Y, Y', VX, VX', VY, VY'] (primes: d/dxi).
 
-use super::hermite::{gauss01, hermite};
-use super::{ElemOut, Kernel};
+use crate::elements::hermite::{gauss01, hermite};
+use crate::elements::kernel::{ElemOut, Kernel};
 
 /// Local index of the position dof of component k (0 = x, 1 = y) and Hermite function m.
 #[inline]
@@ -62,7 +62,7 @@ impl BeamKernel {
     }
 
     /// Set the distributed load from a function g(xi) = T/h (at load factor 1).
-    pub fn set_load(&mut self, g: impl Fn(f64) -> [f64; 2]) {
+    pub(crate) fn set_load(&mut self, g: impl Fn(f64) -> [f64; 2]) {
         for (e, el) in self.elems.iter().enumerate() {
             for (i, &s) in self.gp.iter().enumerate() {
                 self.load[e][i] = g(el.xi_a + s * el.le);
@@ -71,7 +71,7 @@ impl BeamKernel {
     }
 
     /// Gauss points (local s in [0,1]) used by the kernel.
-    pub fn gauss_points(&self) -> &[f64] {
+    pub(crate) fn gauss_points(&self) -> &[f64] {
         &self.gp
     }
 
@@ -249,7 +249,7 @@ impl Kernel for PointLoad {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::physics::fd_check_element;
+    use crate::elements::kernel::fd_check_element;
 
     #[test]
     fn beam_element_jacobian_matches_finite_differences() {

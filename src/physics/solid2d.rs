@@ -47,17 +47,17 @@
 //!                        `normal_sign`), so t dGamma = -p sign (x'_y, -x'_x) ds (follower load).
 //! f is the load factor; t (or p in t[0]) is stored per Gauss point at f = 1.
 
-use super::hermite::gauss_legendre;
-use super::{ElemOut, Kernel};
 use crate::case::Constitutive;
+use crate::elements::hermite::gauss_legendre;
+use crate::elements::kernel::{ElemOut, Kernel};
 use crate::error::{Result, VelumError};
 
 /// Number of raw dofs per node of the solid: [X, Y, VX, VY].
-pub const DOFS_PER_NODE: usize = 4;
+pub(crate) const DOFS_PER_NODE: usize = crate::elements::SOLID_DOFS_PER_NODE;
 /// Local dofs of the nine-node quadrilateral kernel.
-pub const N_LOCAL_Q9: usize = 36;
+pub(crate) const N_LOCAL_Q9: usize = 36;
 /// Local dofs of the three-node edge kernel.
-pub const N_LOCAL_EDGE: usize = 12;
+pub(crate) const N_LOCAL_EDGE: usize = 12;
 
 /// Local index of position component k (0 = X, 1 = Y) of local node a.
 #[inline]
@@ -70,7 +70,7 @@ pub fn vel(a: usize, k: usize) -> usize {
     DOFS_PER_NODE * a + 2 + k
 }
 
-use super::shape::{lagrange2, q9_shape};
+use crate::elements::shape::{lagrange2, q9_shape};
 
 /// Plane-strain material (stresses on E).
 #[derive(Debug, Clone, Copy)]
@@ -452,14 +452,14 @@ impl EdgeTractionKernel {
     }
 
     /// Reference position of Gauss point g of edge e.
-    pub fn gauss_position(&self, e: usize, g: usize) -> [f64; 2] {
+    pub(crate) fn gauss_position(&self, e: usize, g: usize) -> [f64; 2] {
         let (n, _) = lagrange2(self.gp[g]);
         let x0 = &self.edges[e].x0;
         [n[0] * x0[0][0] + n[1] * x0[1][0] + n[2] * x0[2][0], n[0] * x0[0][1] + n[1] * x0[1][1] + n[2] * x0[2][1]]
     }
 
     /// Set the load of edge e from a function of the reference position (at factor 1).
-    pub fn set_edge_load(&mut self, e: usize, t: impl Fn([f64; 2]) -> [f64; 2]) {
+    pub(crate) fn set_edge_load(&mut self, e: usize, t: impl Fn([f64; 2]) -> [f64; 2]) {
         for g in 0..self.gp.len() {
             let x = self.gauss_position(e, g);
             self.load[e][g] = t(x);
@@ -592,7 +592,7 @@ impl Kernel for EdgeTractionKernel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::physics::fd_check_element;
+    use crate::elements::kernel::fd_check_element;
 
     fn ref_elem() -> [[f64; 2]; 9] {
         // a curved, non-affine reference element

@@ -1,7 +1,7 @@
 //! The Hopf normal form at an onset: the first Lyapunov coefficient, which
 //! says whether the bifurcation is soft (supercritical) or hard (subcritical).
 //!
-//! System (velum's convention, [`super::System`]): r(q, dq/dt) = 0, steady
+//! System (velum's convention, [`crate::system::System`]): r(q, dq/dt) = 0, steady
 //! state q0 with r(q0, 0) = 0, K = dr/dq, C = dr/d(dq/dt) at (q0, 0), and the
 //! eigenproblem J v = lambda M v with J = -K, M = C. Write Y = (u, du/dt) for
 //! a perturbation and its rate, and expand the residual in Y:
@@ -75,9 +75,9 @@
 //! scan's change (the finite differences do not resolve its sign).
 
 use super::linear::{LuKind, SparseLu, SymbolicFactor};
-use super::System;
 use crate::assembly::{Assembled, Want};
 use crate::error::{Result, VelumError};
+use crate::system::System;
 use faer::c64;
 use faer::sparse::SymbolicSparseColMat;
 use serde::Serialize;
@@ -275,7 +275,7 @@ fn abs_step(q0: &[f64], d: &Dir, step: f64) -> f64 {
 /// K and C at Y0 + h d and Y0 - h d (Y0 = (q0, 0)): the two assemblies of
 /// the central differences along `d`, kept so that both passes of a step
 /// (module doc) apply them.
-pub struct Perturbed {
+pub(crate) struct Perturbed {
     plus: Assembled,
     minus: Assembled,
     h: f64,
@@ -295,7 +295,12 @@ impl Perturbed {
     }
 
     /// For each X in `xs`: ( B(d, X), T(d, d, X) ), T only when `k0x` = Kf(Y0) X is given.
-    pub fn apply(&self, pat: &SymbolicSparseColMat<usize>, xs: &[Dir], k0x: Option<&[Vec<f64>]>) -> Vec<(Vec<f64>, Option<Vec<f64>>)> {
+    pub(crate) fn apply(
+        &self,
+        pat: &SymbolicSparseColMat<usize>,
+        xs: &[Dir],
+        k0x: Option<&[Vec<f64>]>,
+    ) -> Vec<(Vec<f64>, Option<Vec<f64>>)> {
         let h = self.h;
         xs.iter()
             .enumerate()

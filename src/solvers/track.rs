@@ -13,17 +13,27 @@
 //! the interpolated eigenvalue, match by overlap) until the bracket is below
 //! `p_tol` relative.
 
-use super::continuation::{continue_to, ContinuationSettings, Parametric};
+use super::continuation::{continue_to, ContinuationSettings};
 use super::eigen::{shift_invert, EigenPair, EigenSettings};
 use super::linear::{SparseLu, SymbolicFactor};
 use super::newton::NewtonSettings;
 use super::onset::{onset_newton, OnsetSettings, OnsetStart};
 use crate::assembly::{Assembled, Want};
 use crate::error::Result;
+use crate::system::Parametric;
 use faer::c64;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
-pub use crate::case::Refine;
+/// How `velum track` refines the bracket of the first sign change (`track.refine`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Refine {
+    /// Newton on sigma(Re) = 0 with the exact eigenvalue derivative, safeguarded by the bracket.
+    #[default]
+    Newton,
+    /// The Illinois variant of regula falsi on the bracket.
+    Illinois,
+}
 
 /// Settings of a track.
 #[derive(Debug, Clone, Copy)]
@@ -116,7 +126,7 @@ fn overlap(a: &[c64], b: &[c64], w: &[f64]) -> f64 {
 /// Eigenpairs about the shift `s` at the state q of `sys`. A shift that lands
 /// on an eigenvalue (J - sM singular: typical when a branch is predicted
 /// exactly) is moved by 1e-6 (1 + |s|) and retried.
-pub fn eigen_at(sys: &dyn super::System, sym: &SymbolicFactor, q: &[f64], s: c64, es: &EigenSettings) -> Result<Vec<EigenPair>> {
+pub fn eigen_at(sys: &dyn crate::system::System, sym: &SymbolicFactor, q: &[f64], s: c64, es: &EigenSettings) -> Result<Vec<EigenPair>> {
     let mut a = Assembled::default();
     sys.assemble(0.0, q, &vec![0.0; q.len()], Want::MATRICES, &mut a)?;
     let mut shift = s;
@@ -136,7 +146,7 @@ pub fn eigen_at(sys: &dyn super::System, sym: &SymbolicFactor, q: &[f64], s: c64
 /// Predict lambda at p from two points: sigma linearly, omega geometrically
 /// (frequencies scale like powers of the flow speed along the Re ray) with
 /// the change limited to a factor 2, so the prediction never crosses omega = 0.
-pub fn predict(p0: f64, l0: c64, p1: f64, l1: c64, p: f64) -> c64 {
+pub(crate) fn predict(p0: f64, l0: c64, p1: f64, l1: c64, p: f64) -> c64 {
     let f = (p - p1) / (p1 - p0);
     let re = l1.re + f * (l1.re - l0.re);
     let im = if l0.im != 0.0 && l1.im != 0.0 && l0.im.signum() == l1.im.signum() {
@@ -184,7 +194,7 @@ pub fn track(
 /// [`track`], asking `stop` before each parameter step: when it names a
 /// signal the sweep ends there (a warning says where) and the points tracked
 /// so far are returned without an onset search.
-pub fn track_until(
+pub(crate) fn track_until(
     sys: &mut dyn Parametric,
     q: &mut Vec<f64>,
     ps: &[f64],
