@@ -41,10 +41,10 @@ use crate::case::{Case, FsiStart};
 use crate::error::{Result, VelumError};
 use crate::io::Progress;
 use crate::solvers::normal_form::Criticality;
-use crate::solvers::System;
 use crate::studies::fsi::{run_fsi_with, track_fsi, FsiCriticality, SnapshotPlan};
 use crate::studies::pipeline::Prefixed;
 use crate::studies::validation::CaseSource;
+use crate::system::System;
 use serde::Serialize;
 use std::time::Instant;
 
