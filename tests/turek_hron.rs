@@ -626,11 +626,19 @@ fn cli_track_of_fsi2_materials_finds_the_onset_in_re() {
         ],
     );
     assert_eq!(code, Some(0), "{out}");
-    let o = &s.unwrap()["results"]["onset"];
+    let o = &s.as_ref().unwrap()["results"]["onset"];
     let re_c = num(&o["re_c"]);
     assert!((re_c - 62.65).abs() < 0.05, "Re_c {re_c}");
     assert!(o["converged"].as_bool().unwrap());
     assert!((num(&o["frequency_hz"]) - 1.56).abs() < 0.02, "{o}");
+    // soft onset; the normal form mapped to uy(A): the cycle lies past U_c, and
+    // A^2 / (U - U_c) = |z|^2 / (U - U_c) x (2 |v_A| D)^2
+    let r = &s.as_ref().unwrap()["results"];
+    assert!(out.contains("supercritical") && out.contains("uy(A) of the cycle"), "{out}");
+    let (a, nf) = (&r["point_a"], &r["normal_form"]);
+    let k = num(&a["amplitude_sq_per_u"]);
+    let va2 = num(&a["v_a"][0]).powi(2) + num(&a["v_a"][1]).powi(2);
+    assert!(k > 0.0 && (k / (num(&nf["z_sq_per_p"]) * 4.0 * va2 * 0.01) - 1.0).abs() < 1e-12, "{a} {}", nf["z_sq_per_p"]);
     // a sweep that stays unstable: exit 3, summary written
     let (code, out, s) = velum_cli(
         "track3",

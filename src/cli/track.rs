@@ -318,7 +318,7 @@ fn turek_hron(job: &Job, m: TurekHronFsi, st: th::TrackStudy) -> Result<i32> {
     out.write_json("summary.json", &job.summary("track", m.info(), timings, warnings, &st))?;
     match &st.onset {
         Some(o) => println!(
-            "{} materials, level {} ({} unknowns): onset U_c = {:.8} m/s (Re_c = {:.6}), f_c = {:.5} Hz (omega_c = {:.6} U/D), branch {}, {}, sweep bracket U in [{:.4}, {:.4}] m/s; {:.1} s",
+            "{} materials, level {} ({} unknowns): onset U_c = {:.8} m/s (Re_c = {:.6}), f_c = {:.5} Hz (omega_c = {:.6} U/D), branch {}, {}, sweep bracket U in [{:.4}, {:.4}] m/s; {:.1} s{}",
             th_name(&job.case),
             st.level,
             st.unknowns,
@@ -330,7 +330,18 @@ fn turek_hron(job: &Job, m: TurekHronFsi, st: th::TrackStudy) -> Result<i32> {
             if o.converged { format!("Newton converged in {} iterates", o.newton_iterations) } else { "NOT converged".into() },
             o.bracket[0],
             o.bracket[1],
-            st.total_seconds
+            st.total_seconds,
+            match (&st.normal_form, &st.point_a) {
+                (Some(nf), Some(a)) => format!(
+                    "; {}, c1 = {:.4e}{:+.4e}i, uy(A) of the cycle: A^2 = {} (U - U_c)",
+                    nf.criticality.as_str(),
+                    nf.c1[0],
+                    nf.c1[1],
+                    a.amplitude_sq_per_u.map(|k| format!("{k:.4e} m^2 s/m")).unwrap_or_else(|| "-".into())
+                ),
+                (Some(nf), None) => format!("; {}", nf.criticality.as_str()),
+                _ => String::new(),
+            }
         ),
         None => println!(
             "{} materials, level {}: no onset in [{}, {}] (Re): {verdict} ({} branches tracked)",
