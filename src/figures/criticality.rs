@@ -4,7 +4,8 @@
 //!   state (A = 0) stable below Re_c, unstable past it; the normal form's cycle
 //!   A = sqrt(k (Re - Re_c)) (solid: stable, supercritical; dashed: unstable,
 //!   subcritical); each transient's start (its amplitude after the start-up)
-//!   coloured by whether it grew or decayed, and the cycle amplitudes the
+//!   coloured by whether it grew or decayed (grey: a run that stopped before
+//!   its fate was clear), and the cycle amplitudes the
 //!   transients give, A_m = sqrt(-a/b) from d ln A/dt = a + b A^2.
 //! * right: the envelopes' d ln A/dt against A^2 per Re with the normal form's
 //!   lines sigma(Re) + Re c1_tip A^2 (dashed).
@@ -38,10 +39,14 @@ pub fn criticality_figure(r: &CriticalityCheck, path: &Path, name: &str) -> Resu
         color: 1,
     });
     let starts = |outcome: &str| -> Vec<(f64, f64)> {
-        r.runs.iter().filter(|x| x.outcome == outcome).filter_map(|x| x.first_amplitude.map(|a| (x.re, a))).collect()
+        r.runs.iter().filter(|x| x.decided && x.outcome == outcome).filter_map(|x| x.first_amplitude.map(|a| (x.re, a))).collect()
     };
     s1.push(Series::points("transient start that grows", starts("grows"), 2));
     s1.push(Series::points("transient start that decays", starts("decays"), 3));
+    let undecided: Vec<(f64, f64)> = r.runs.iter().filter(|x| !x.decided).map(|x| (x.re, x.start)).collect();
+    if !undecided.is_empty() {
+        s1.push(Series::points("start whose run stopped undecided (requested amplitude)", undecided, 8));
+    }
     s1.push(Series::points(
         "cycle from the transients' envelopes",
         r.cycles.iter().filter_map(|c| c.amplitude_measured.map(|a| (c.re, a))).collect(),
@@ -66,7 +71,7 @@ pub fn criticality_figure(r: &CriticalityCheck, path: &Path, name: &str) -> Resu
         let pts: Vec<(f64, f64)> = r
             .runs
             .iter()
-            .filter(|x| (x.re - re).abs() <= 1e-12 * re.abs())
+            .filter(|x| x.decided && (x.re - re).abs() <= 1e-12 * re.abs())
             .flat_map(|x| x.envelope.iter().map(|p| (p.amplitude * p.amplitude, p.growth)))
             .collect();
         let x_max = pts.iter().fold(0.0f64, |a, p| a.max(p.0));
