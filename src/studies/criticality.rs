@@ -181,10 +181,16 @@ pub struct CriticalityCheck {
     pub total_seconds: f64,
 }
 
-fn check(name: String, measured: Option<f64>, predicted: f64, tolerance: f64) -> CriticalityCheckRow {
-    let relative_error = measured.map(|m| (m - predicted) / predicted.abs().max(1e-300));
+/// A required check of `measured` against `predicted`, its error relative to `scale`.
+fn check_against(name: String, measured: Option<f64>, predicted: f64, scale: f64, tolerance: f64) -> CriticalityCheckRow {
+    let relative_error = measured.map(|m| (m - predicted) / scale.max(1e-300));
     let pass = relative_error.is_some_and(|e| e.abs() <= tolerance);
     CriticalityCheckRow { name, measured, predicted, relative_error, tolerance, pass, required: true }
+}
+
+/// [`check_against`] relative to the prediction itself.
+fn check(name: String, measured: Option<f64>, predicted: f64, tolerance: f64) -> CriticalityCheckRow {
+    check_against(name, measured, predicted, predicted.abs(), tolerance)
 }
 
 /// The transient of one run and its envelope.
@@ -318,29 +324,22 @@ pub fn criticality_check(
     ));
     checks.push(check("d ln A/dt against A^2 at Re_c: slope (Re c1_tip)".into(), r0.growth_line.map(|l| l.slope), c1r, 0.10));
     // relative to |c1_tip|: Im c1_tip can be small beside Re c1_tip (the 2-d plate: 0.027 against 0.44)
-    let c1n = c1r.hypot(c1i);
-    let ws = r0.omega_line.map(|l| l.slope);
-    checks.push(CriticalityCheckRow {
-        name: "omega against A^2 at Re_c: slope (Im c1_tip; error relative to |c1_tip|)".into(),
-        measured: ws,
-        predicted: c1i,
-        relative_error: ws.map(|w| (w - c1i) / c1n),
-        tolerance: 0.10,
-        pass: ws.is_some_and(|w| (w - c1i).abs() <= 0.10 * c1n),
-        required: true,
-    });
+    checks.push(check_against(
+        "omega against A^2 at Re_c: slope (Im c1_tip; error relative to |c1_tip|)".into(),
+        r0.omega_line.map(|l| l.slope),
+        c1i,
+        c1r.hypot(c1i),
+        0.10,
+    ));
     // the growth at A -> 0 vanishes at Re_c: against the cubic term at the run's amplitudes
     let a2 = r0.first_amplitude.unwrap_or(0.0).powi(2);
-    let g0 = r0.growth_line.map(|l| l.intercept);
-    checks.push(CriticalityCheckRow {
-        name: "d ln A/dt at A -> 0 at Re_c, relative to |Re c1_tip| A_first^2".into(),
-        measured: g0,
-        predicted: 0.0,
-        relative_error: g0.map(|g| g / (c1r.abs() * a2).max(1e-300)),
-        tolerance: 0.10,
-        pass: g0.is_some_and(|g| g.abs() <= 0.10 * c1r.abs() * a2),
-        required: true,
-    });
+    checks.push(check_against(
+        "d ln A/dt at A -> 0 at Re_c, relative to |Re c1_tip| A_first^2".into(),
+        r0.growth_line.map(|l| l.intercept),
+        0.0,
+        c1r.abs() * a2,
+        0.10,
+    ));
     runs.push(r0);
     // 2. where the cycle exists
     let mut cycles = Vec::new();

@@ -740,7 +740,8 @@ impl PointANormalForm {
             return None;
         }
         let c1_a = [nf.c1[0] / s, nf.c1[1] / s];
-        let amplitude_sq_per_u = nf.z_sq_per_p.map(|_| ()).and(nf.alpha).map(|a| -a[0] / c1_a[0]);
+        // decisive (z_sq_per_p given) and alpha known
+        let amplitude_sq_per_u = nf.z_sq_per_p.and(nf.alpha).map(|a| -a[0] / c1_a[0]);
         Some(PointANormalForm { v_a: [v_a.re, v_a.im], c1_a, amplitude_sq_per_u })
     }
 }
