@@ -168,6 +168,11 @@ pub struct PeerLevel {
     pub velum_factor_seconds: f64,
     /// One complex solve, s (mean of 20).
     pub velum_solve_seconds: f64,
+    /// The same three for faer's supernodal LU on AMD of A^T A (`linear.lu =
+    /// "amd_ata"`, the default before the multifrontal LU), measured in the same run.
+    pub faer_lu_entries: usize,
+    pub faer_factor_seconds: f64,
+    pub faer_solve_seconds: f64,
     /// Eigen stage (LU + Krylov), median, s; and its parts of that run.
     pub velum_eigen_seconds: f64,
     /// CPU time of the eigen stage (median), s.
@@ -242,8 +247,14 @@ fn compare_level(level: u32, dir: &Path, script: Option<&Path>, why: &str, reps:
     let sym = SymbolicFactor::new(pattern)?;
     let vals: Vec<c64> = a.k.iter().zip(&a.c).map(|(kk, cc)| c64::new(-kk - s.re * cc, -s.im * cc)).collect();
     let (l, u) = sym.exact_fill(&vals)?;
-    drop(vals);
     let (f_first, f_re, solve) = velum_lu_times(&sym, &a, s)?;
+    let (faer_fill, faer_factor, faer_solve) = {
+        let fs = SymbolicFactor::with_kind(pattern, crate::solvers::linear::LuKind::AmdAta)?;
+        let (fl, fu) = fs.exact_fill(&vals)?;
+        let (_, fr, fsv) = velum_lu_times(&fs, &a, s)?;
+        (fl + fu, fr, fsv)
+    };
+    drop(vals);
     let mats = dir.join(format!("level{level}"));
     if script.is_some() {
         crate::io::matrix_market::export_eigenproblem(
@@ -306,6 +317,9 @@ fn compare_level(level: u32, dir: &Path, script: Option<&Path>, why: &str, reps:
         velum_factor_first_seconds: f_first,
         velum_factor_seconds: f_re,
         velum_solve_seconds: solve,
+        faer_lu_entries: faer_fill,
+        faer_factor_seconds: faer_factor,
+        faer_solve_seconds: faer_solve,
         velum_eigen_seconds: tvm,
         velum_eigen_cpu_seconds: cvm,
         velum_eigen_lu_seconds: r.lu_seconds,
@@ -395,22 +409,26 @@ pub fn peer_bench(levels: &[u32], out: &Path, quiet: bool) -> Result<()> {
     let f = |x: Option<f64>, d: usize| x.map(|v| format!("{v:.d$}")).unwrap_or_else(|| "-".into());
     let mut md = format!(
         "velum bench --peer — plate (fsi_solid2d) at Re = 25.2, shift i omega_2, nev 6, tol 1e-10, one thread; load average {load_start:.1} at start, {load_end:.1} at end\n\n\
-         | level | unknowns | L+U velum | MUMPS factor entries | velum factor s | MUMPS factor s | velum solve ms | MUMPS solve ms | velum eigen s (CPU) | SLEPc + MUMPS s (CPU) | ratio wall (CPU) | applications | eigenvalue difference |\n\
-         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n"
+         | level | unknowns | L+U velum ({lu}) | L+U faer (AMD A^T A) | MUMPS factor entries | velum factor s | faer factor s | MUMPS factor s | velum solve ms | faer solve ms | MUMPS solve ms | velum eigen s (CPU) | SLEPc + MUMPS s (CPU) | ratio wall (CPU) | applications | eigenvalue difference |\n\
+         |---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n",
+        lu = crate::solvers::linear::LuKind::default().ordering()
     );
     for r in &rows {
         md.push_str(&format!(
-            "| {} | {} | {:.2}M | {} | {:.3} | {} | {:.1} | {} | {:.3} ({:.3}) | {} ({}) | {} ({}) | {} | {} |\n",
+            "| {} | {} | {:.2}M | {:.2}M | {} | {:.3} | {:.3} | {} | {:.1} | {:.1} | {} | {:.3} ({:.3}) | {} ({}) | {} ({}) | {} | {} |\n",
             r.level,
             r.unknowns,
             r.velum_lu_entries as f64 / 1e6,
+            r.faer_lu_entries as f64 / 1e6,
             r.peer
                 .as_ref()
                 .map(|p| format!("{:.2}M ({})", p.mumps_factor_entries as f64 / 1e6, p.mumps_ordering))
                 .unwrap_or_else(|| "-".into()),
             r.velum_factor_seconds,
+            r.faer_factor_seconds,
             f(r.peer_factor_seconds, 3),
             1e3 * r.velum_solve_seconds,
+            1e3 * r.faer_solve_seconds,
             f(r.peer_solve_seconds.map(|s| 1e3 * s), 1),
             r.velum_eigen_seconds,
             r.velum_eigen_cpu_seconds,

@@ -1,20 +1,26 @@
-//! Sparse direct solves on faer's supernodal LU.
+//! Sparse direct solves: velum's multifrontal LU (default) or faer's
+//! supernodal LU.
 //!
-//! The symbolic analysis (fill-reducing column order, column elimination tree
-//! of A^T A, supernodes) is computed once per sparsity pattern and shared
-//! (`Arc`) between the real Jacobian and every complex shifted matrix
-//! J - sigma M built on the same pattern; each numeric factorisation reuses its
-//! storage. faer does not detect numerical singularity, so every solve can be
-//! checked by its residual ||A x - b|| / (||A||_1 ||x|| + ||b||) (`checked_solve`).
+//! The symbolic analysis (fill-reducing order, elimination tree, supernodes)
+//! is computed once per sparsity pattern and shared (`Arc`) between the real
+//! Jacobian and every complex shifted matrix J - sigma M built on the same
+//! pattern; each numeric factorisation reuses its storage. faer does not
+//! detect numerical singularity, so every solve can be checked by its
+//! residual ||A x - b|| / (||A||_1 ||x|| + ||b||) (`checked_solve`).
 //!
-//! Orderings ([`LuKind`], case field `linear.lu`):
-//! * `amd_ata` (default): approximate minimum degree of the pattern of A^T A,
-//!   through faer's low-level supernodal symbolic and numeric LU on that column
-//!   order. faer's partial-pivoting LU eliminates along the column elimination
-//!   tree of A^T A, so this is the graph whose fill matters: on velum's FSI
-//!   Jacobians it stores 23-31 % fewer L+U entries than COLAMD and refactorises
-//!   in 0.56x the time (13k-209k unknowns; docs/performance.md). (Nested
-//!   dissection of A + A^T, the usual symmetric order, fills 1.7-2.1x more.)
+//! Variants ([`LuKind`], case field `linear.lu`):
+//! * `multifrontal` (default): `solvers::multifrontal`, an unsymmetric
+//!   multifrontal LU on the pattern of A + A^T in an approximate minimum
+//!   degree order, with Ruiz equilibration, threshold partial pivoting
+//!   (u = 0.1) and delayed pivots. Its factors hold the entries of a
+//!   Cholesky factor of A + A^T (plus delays), which on velum's Taylor-Hood
+//!   FSI Jacobians is 0.5x the fill of faer's LU below and within 1.0-1.16x
+//!   of MUMPS's (docs/performance.md).
+//! * `amd_ata`: approximate minimum degree of the pattern of A^T A, through
+//!   faer's low-level supernodal symbolic and numeric LU on that column
+//!   order. faer's partial-pivoting LU eliminates along the column
+//!   elimination tree of A^T A, so this is the graph whose fill matters for
+//!   it: 23-31 % fewer L+U entries than COLAMD (13k-209k unknowns).
 //! * `supernodal`: faer's high-level path, COLAMD ordering, supernodal forced;
 //! * `simplicial`, `auto`: faer's other variants with COLAMD (for comparison).
 
@@ -37,8 +43,8 @@ use std::sync::Arc;
 pub enum LuKind {
     /// Approximate minimum degree of the pattern of A^T A with faer's
     /// supernodal LU on that order (23-31 % less fill than COLAMD on velum's
-    /// FSI Jacobians, refactorisation 0.56x the time).
-    #[default]
+    /// FSI Jacobians, refactorisation 0.56x the time; the default before the
+    /// multifrontal LU).
     AmdAta,
     /// faer's supernodal LU with its COLAMD ordering.
     Supernodal,
@@ -46,6 +52,10 @@ pub enum LuKind {
     Simplicial,
     /// faer's own choice by its flop-ratio heuristic.
     Auto,
+    /// velum's multifrontal LU on the pattern of A + A^T (AMD order,
+    /// threshold pivoting with delayed pivots; `solvers::multifrontal`).
+    #[default]
+    Multifrontal,
 }
 
 impl LuKind {
@@ -54,6 +64,7 @@ impl LuKind {
         match self {
             LuKind::AmdAta => "AMD of A^T A",
             LuKind::Supernodal | LuKind::Simplicial | LuKind::Auto => "COLAMD",
+            LuKind::Multifrontal => "AMD of A + A^T",
         }
     }
 }
@@ -68,13 +79,18 @@ pub trait LuScalar:
     + std::ops::Add<Output = Self>
     + std::ops::Sub<Output = Self>
     + std::ops::Mul<Output = Self>
+    + std::ops::AddAssign
+    + std::ops::SubAssign
     + 'static
 {
     fn abs_val(self) -> f64;
+    /// |z|^2.
+    fn abs2_val(self) -> f64;
     fn zero_val() -> Self;
     fn from_f64(x: f64) -> Self;
     fn to_c64(self) -> c64;
     fn conj_val(self) -> Self;
+    fn div_val(self, d: Self) -> Self;
     /// f64: the real part of z; c64: z.
     fn from_c64(z: c64) -> Self;
     /// This scalar type's slot in a [`Spares`] pool.
@@ -83,6 +99,9 @@ pub trait LuScalar:
 impl LuScalar for f64 {
     fn abs_val(self) -> f64 {
         self.abs()
+    }
+    fn abs2_val(self) -> f64 {
+        self * self
     }
     fn zero_val() -> Self {
         0.0
@@ -96,6 +115,9 @@ impl LuScalar for f64 {
     fn conj_val(self) -> Self {
         self
     }
+    fn div_val(self, d: Self) -> Self {
+        self / d
+    }
     fn from_c64(z: c64) -> Self {
         z.re
     }
@@ -106,6 +128,9 @@ impl LuScalar for f64 {
 impl LuScalar for c64 {
     fn abs_val(self) -> f64 {
         self.norm()
+    }
+    fn abs2_val(self) -> f64 {
+        self.re * self.re + self.im * self.im
     }
     fn zero_val() -> Self {
         c64::new(0.0, 0.0)
@@ -118,6 +143,9 @@ impl LuScalar for c64 {
     }
     fn conj_val(self) -> Self {
         self.conj()
+    }
+    fn div_val(self, d: Self) -> Self {
+        self / d
     }
     fn from_c64(z: c64) -> Self {
         z
@@ -140,6 +168,8 @@ pub enum Numeric<T: LuScalar> {
     /// faer's supernodal LU on a supplied column order, with its row
     /// permutation and the transposed values it needs.
     Low(Box<LowNumeric<T>>),
+    /// velum's multifrontal LU.
+    Multi(Box<super::multifrontal::MfNumeric<T>>),
 }
 
 /// Numeric storage of the low-level supernodal path.
@@ -281,6 +311,7 @@ fn amd_ata(pat: SymbolicSparseColMatRef<'_, usize>) -> Result<(Vec<usize>, Vec<u
 pub(crate) enum Symbolic {
     High(SymbolicLu<usize>),
     Low(LowSymbolic),
+    Multi(super::multifrontal::MfSymbolic),
 }
 
 /// Numeric storage handed back by finished factorisations for the next one on
@@ -309,7 +340,7 @@ pub struct SymbolicFactor {
 }
 
 impl SymbolicFactor {
-    /// Symbolic factorisation with the default [`LuKind`] (AMD of A^T A, supernodal).
+    /// Symbolic factorisation with the default [`LuKind`] (multifrontal).
     pub fn new(pattern: &SymbolicSparseColMat<usize>) -> Result<Self> {
         Self::with_kind(pattern, LuKind::default())
     }
@@ -322,6 +353,7 @@ impl SymbolicFactor {
                 let (fwd, inv) = amd_ata(pattern.as_ref())?;
                 Symbolic::Low(LowSymbolic::new(pattern.as_ref(), fwd, inv)?)
             }
+            LuKind::Multifrontal => Symbolic::Multi(super::multifrontal::MfSymbolic::new(pattern.as_ref())?),
             k => {
                 let thr = match k {
                     LuKind::Simplicial => T::FORCE_SIMPLICIAL,
@@ -349,6 +381,11 @@ impl SymbolicFactor {
             return Err(VelumError::solver("LU fill", "value array does not match the pattern"));
         }
         let n = self.pattern.ncols();
+        if let Symbolic::Multi(m) = &*self.lu {
+            let mut num = super::multifrontal::MfNumeric::default();
+            super::multifrontal::factor(m, self.pattern.as_ref(), vals, super::multifrontal::THRESHOLD, &mut num)?;
+            return Ok((num.l_entries, num.entries - num.l_entries));
+        }
         let a = SparseColMatRef::new(self.pattern.as_ref(), vals);
         let mut row_fwd = vec![0usize; n];
         let mut row_inv = vec![0usize; n];
@@ -357,6 +394,7 @@ impl SymbolicFactor {
         let perm = match &*self.lu {
             Symbolic::High(s) => s.col_perm(),
             Symbolic::Low(l) => l.perm(),
+            Symbolic::Multi(_) => unreachable!("handled above"),
         };
         faer::sparse::linalg::lu::simplicial::factorize_simplicial_numeric_lu(
             &mut row_fwd,
@@ -373,12 +411,19 @@ impl SymbolicFactor {
         Ok((l.saturating_sub(n), u))
     }
 
+    #[cfg(test)]
+    pub(crate) fn lu_for_tests(&self) -> &Symbolic {
+        &self.lu
+    }
+
     /// The fill bound of the analysis: the entries of chol(A^T A) in the LU's
     /// column order, which hold the structures of L and U under any partial
     /// pivoting (nnz(L) + nnz(U) <= 2 fill - n); None for faer's high-level path.
     pub(crate) fn fill_bound(&self) -> Option<usize> {
         match &*self.lu {
             Symbolic::Low(l) => Some(l.fill),
+            // the multifrontal count is already L + U: report F with 2F - n = it
+            Symbolic::Multi(m) => Some((m.fill() + self.pattern.ncols()).div_ceil(2)),
             Symbolic::High(_) => None,
         }
     }
@@ -390,6 +435,7 @@ impl SymbolicFactor {
                 supernodal::factorize_supernodal_numeric_lu_scratch::<usize, T>(&l.sym, Spec::<PartialPivLuParams, T>::default()),
                 StackReq::new::<usize>(l.n + 1),
             ),
+            Symbolic::Multi(_) => StackReq::EMPTY,
         }
     }
 
@@ -397,6 +443,7 @@ impl SymbolicFactor {
         match &*self.lu {
             Symbolic::High(s) => s.solve_in_place_scratch::<T>(ncols, par),
             Symbolic::Low(l) => supernodal::solve_in_place_scratch::<usize, T>(l.n, ncols, par),
+            Symbolic::Multi(_) => StackReq::EMPTY,
         }
     }
 
@@ -414,6 +461,7 @@ impl SymbolicFactor {
                     at_v: vec![T::zero_val(); nnz],
                 }))
             }
+            Symbolic::Multi(_) => Numeric::Multi(Box::default()),
         }
     }
 }
@@ -514,6 +562,9 @@ impl<T: LuScalar> SparseLu<T> {
                 )
                 .map_err(|e| singular(&e))?;
             }
+            (Symbolic::Multi(m), Numeric::Multi(num)) => {
+                super::multifrontal::factor(m, self.sym.pattern.as_ref(), vals, super::multifrontal::THRESHOLD, num)?;
+            }
             _ => return Err(VelumError::solver("LU", "numeric storage of another symbolic path")),
         }
         self.vals.clear();
@@ -561,6 +612,7 @@ impl<T: LuScalar> SparseLu<T> {
                     num.lu.solve_in_place_with_conj(rp, l.perm(), Conj::No, rhs, self.par, stack);
                 }
             }
+            (Symbolic::Multi(m), Numeric::Multi(num)) => super::multifrontal::solve_mat(m, num, rhs, adjoint),
             _ => return Err(VelumError::solver("LU solve", "numeric storage of another symbolic path")),
         }
         Ok(())

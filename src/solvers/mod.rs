@@ -11,6 +11,7 @@ pub mod eigen;
 pub mod jacobian_check;
 pub mod linear;
 pub mod memory;
+pub mod multifrontal;
 pub mod newton;
 pub mod normal_form;
 pub mod onset;
