@@ -5,7 +5,7 @@ use super::Job;
 use crate::assembly::{Assembled, Want};
 use crate::case::ProblemKind;
 use crate::error::Result;
-use crate::io::matrix_market::{export_eigenproblem, SCIPY_RECIPE};
+use crate::io::matrix_market::{export_eigenproblem, scipy_recipe};
 use crate::io::OutDir;
 use crate::models::fsi::Fsi;
 use crate::models::turek_hron::{TurekHronFsi, LENGTH_SCALE};
@@ -17,6 +17,13 @@ use crate::system::System;
 use serde::Serialize;
 use std::path::Path;
 
+/// The parameter of the base state (its name with units, and its value).
+#[derive(Serialize)]
+struct ExportParameter {
+    name: &'static str,
+    value: f64,
+}
+
 /// What `--export-matrices` writes beside J.mtx and M.mtx (eigenproblem.json).
 #[derive(Serialize)]
 struct ExportSidecar {
@@ -24,9 +31,15 @@ struct ExportSidecar {
     command: String,
     case: String,
     kind: ProblemKind,
+    /// Mesh level of the model (where it has one).
+    level: Option<u32>,
     /// Reynolds number of the base state (flow problems).
     re: Option<f64>,
+    /// The continuation parameter of the base state (where the kind has one).
+    parameter: Option<ExportParameter>,
     convention: &'static str,
+    /// The unit of the eigenvalues (lambda and the shifts).
+    eigenvalue_units: &'static str,
     j: &'static str,
     m: &'static str,
     unknowns: usize,
@@ -36,13 +49,17 @@ struct ExportSidecar {
     algebraic_unknowns: usize,
     /// dofs.csv: row/column k of J and M (1-based in the .mtx files) is dof k - 1.
     dofs: &'static str,
-    dofs_columns: [&'static str; 5],
+    dofs_columns: [&'static str; 7],
     /// Number of unknowns of each field.
     fields: std::collections::BTreeMap<&'static str, usize>,
+    /// The shifts [sigma, omega] of velum's eigen solve.
+    shifts: Vec<[f64; 2]>,
+    /// The shift of the SciPy recipe below.
+    shift: [f64; 2],
     /// velum's converged eigenvalues [sigma, omega] of this pencil, to check a recipe against.
     eigenvalues: Vec<[f64; 2]>,
     warning: &'static str,
-    scipy: &'static str,
+    scipy: String,
 }
 
 #[derive(Serialize)]
@@ -51,27 +68,58 @@ struct DofRow {
     field: &'static str,
     node: usize,
     component: usize,
+    /// Reference position of the dof's node (models that give one; empty otherwise).
+    x: Option<f64>,
+    y: Option<f64>,
     base_state: f64,
 }
 
-/// J = -K and M = C at the state q of `sys` into `dir`, with the sidecar
-/// eigenproblem.json and dofs.csv (field, node, component, base state of
-/// every unknown).
-fn export(
-    job: &Job,
-    dir: &Path,
-    sys: &dyn System,
-    q: &[f64],
+/// What a kind gives the export besides its system and base state.
+struct ExportInfo {
     re: Option<f64>,
+    level: Option<u32>,
+    parameter: Option<ExportParameter>,
+    eigenvalue_units: &'static str,
     labels: Vec<DofLabel>,
+    /// Reference positions of the dofs' nodes (the order of `labels`).
+    positions: Option<Vec<[f64; 2]>>,
+    shifts: Vec<[f64; 2]>,
+    /// The SciPy recipe's shift.
+    recipe_shift: [f64; 2],
     eigenvalues: Vec<[f64; 2]>,
-) -> Result<()> {
+}
+
+impl ExportInfo {
+    /// Labels and converged eigenvalues; no Re, level, parameter or
+    /// positions, the recipe's shift 0.05 + 2.7i (the plate's flutter pair).
+    fn new(labels: Vec<DofLabel>, eigenvalues: Vec<[f64; 2]>) -> Self {
+        ExportInfo {
+            re: None,
+            level: None,
+            parameter: None,
+            eigenvalue_units: "the kind's time scale (see docs/case-format.md)",
+            labels,
+            positions: None,
+            shifts: vec![],
+            recipe_shift: [0.05, 2.7],
+            eigenvalues,
+        }
+    }
+}
+
+/// J = -K and M = C at the state q of `sys` into `dir`, with the sidecar
+/// eigenproblem.json and dofs.csv (field, node, component, position and base
+/// state of every unknown).
+fn export(job: &Job, dir: &Path, sys: &dyn System, q: &[f64], info: ExportInfo) -> Result<()> {
     let mut a = Assembled::default();
     sys.assemble(0.0, q, &vec![0.0; q.len()], Want::MATRICES, &mut a)?;
     let case = job.args.case.display().to_string();
     let mut comments = vec![format!("velum eigen {case}")];
-    if let Some(re) = re {
+    if let Some(re) = info.re {
         comments.push(format!("Re = {re}"));
+    }
+    if let Some(p) = &info.parameter {
+        comments.push(format!("{} = {}", p.name, p.value));
     }
     comments.push("unknowns: see dofs.csv and eigenproblem.json beside this file".into());
     let (nonzeros_j, nonzeros_m) = export_eigenproblem(dir, sys.pattern(), &a.k, &a.c, &comments)?;
@@ -85,14 +133,18 @@ fn export(
         }
     }
     let mut fields = std::collections::BTreeMap::new();
-    for l in &labels {
+    for l in &info.labels {
         *fields.entry(l.field).or_insert(0) += 1;
     }
-    let rows: Vec<DofRow> = labels
+    let rows: Vec<DofRow> = info
+        .labels
         .iter()
         .zip(q)
         .enumerate()
-        .map(|(dof, (l, &b))| DofRow { dof, field: l.field, node: l.node, component: l.component, base_state: b })
+        .map(|(dof, (l, &b))| {
+            let p = info.positions.as_ref().and_then(|p| p.get(dof));
+            DofRow { dof, field: l.field, node: l.node, component: l.component, x: p.map(|p| p[0]), y: p.map(|p| p[1]), base_state: b }
+        })
         .collect();
     crate::io::write_records(&dir.join("dofs.csv"), &rows)?;
     let sidecar = ExportSidecar {
@@ -100,8 +152,11 @@ fn export(
         command: format!("velum eigen {case} {}", job.args.set.iter().map(|s| format!("--set {s}")).collect::<Vec<_>>().join(" ")).trim().to_string(),
         case,
         kind: job.case.problem.kind,
-        re,
+        level: info.level,
+        re: info.re,
+        parameter: info.parameter,
         convention: crate::studies::CONVENTION,
+        eigenvalue_units: info.eigenvalue_units,
         j: "J.mtx",
         m: "M.mtx",
         unknowns: q.len(),
@@ -109,11 +164,13 @@ fn export(
         nonzeros_m,
         algebraic_unknowns: row_has_mass.iter().filter(|h| !**h).count(),
         dofs: "dofs.csv",
-        dofs_columns: ["dof", "field", "node", "component", "base_state"],
+        dofs_columns: ["dof", "field", "node", "component", "x", "y", "base_state"],
         fields,
-        eigenvalues,
+        shifts: info.shifts,
+        shift: info.recipe_shift,
+        eigenvalues: info.eigenvalues,
         warning: "M is singular and nonsymmetric: scipy's eigs(J, M=M, sigma=s) assumes M symmetric positive definite and returns wrong eigenvalues; shift-invert by a LinearOperator on (J - s M)^-1 M instead (see scipy)",
-        scipy: SCIPY_RECIPE,
+        scipy: scipy_recipe(info.recipe_shift),
     };
     crate::io::write_json(&dir.join("eigenproblem.json"), &sidecar)
 }
@@ -188,7 +245,8 @@ pub fn run(job: &Job, export_dir: Option<&Path>) -> Result<()> {
         Eigen::InVacuo { model, result: res } => {
             if let Some(dir) = export_dir {
                 let ev = converged(res.eigenvalues.iter().map(|p| (p.re, p.im, p.converged)));
-                export(job, dir, &*model, &res.base_state, None, model.dof_labels(), ev)?;
+                let info = ExportInfo { shifts: res.shifts.clone(), ..ExportInfo::new(model.dof_labels(), ev) };
+                export(job, dir, &*model, &res.base_state, info)?;
             }
             let out = job.dir()?;
             let rows: Vec<InvacuoRow> = res
@@ -266,7 +324,8 @@ pub fn run(job: &Job, export_dir: Option<&Path>) -> Result<()> {
         Eigen::OrrSommerfeld { model: pc, result: st } => {
             if let Some(dir) = export_dir {
                 let ev = converged(st.pairs.iter().map(|p| (p.re, p.im, p.converged)));
-                export(job, dir, &pc, &pc.base_flow(), Some(pc.model.kernel.re), pc.model.dof_labels(), ev)?;
+                let info = ExportInfo { re: Some(pc.model.kernel.re), ..ExportInfo::new(pc.model.dof_labels(), ev) };
+                export(job, dir, &pc, &pc.base_flow(), info)?;
             }
             let out = job.dir()?;
             let rows: Vec<PairRow> = st
@@ -325,7 +384,8 @@ pub fn run(job: &Job, export_dir: Option<&Path>) -> Result<()> {
         Eigen::Channel { model: ch, result: res } => {
             if let Some(dir) = export_dir {
                 let ev = converged(res.eigenvalues.iter().map(|p| (p.re, p.im, p.converged)));
-                export(job, dir, &ch, &res.steady.state, Some(res.steady.re), ch.model.dof_labels(), ev)?;
+                let info = ExportInfo { re: Some(res.steady.re), level: Some(ch.mesh.level), ..ExportInfo::new(ch.model.dof_labels(), ev) };
+                export(job, dir, &ch, &res.steady.state, info)?;
             }
             let out = job.dir()?;
             let rows: Vec<PairRow> = res
@@ -357,7 +417,16 @@ pub fn run(job: &Job, export_dir: Option<&Path>) -> Result<()> {
         Eigen::Fsi { model: m, result: st } => {
             if let Some(dir) = export_dir {
                 let ev = converged(st.eigen.eigenvalues.iter().map(|p| (p.re, p.im, p.converged)));
-                export(job, dir, &m, &st.state, Some(m.params.re), m.dof_labels(), ev)?;
+                let info = ExportInfo {
+                    re: Some(m.params.re),
+                    level: Some(m.mesh.level),
+                    parameter: Some(ExportParameter { name: "Re", value: m.params.re }),
+                    eigenvalue_units: "U/H (time H/U)",
+                    positions: Some(m.dof_positions()),
+                    shifts: st.eigen.shifts.clone(),
+                    ..ExportInfo::new(m.dof_labels(), ev)
+                };
+                export(job, dir, &m, &st.state, info)?;
             }
             let out = job.dir()?;
             write_fsi_outputs(&m, &st, &out, job)?;
@@ -524,10 +593,20 @@ struct ShapeRow {
 /// eigenvector_dominant.csv (flag centreline); figure: the dominant mode.
 fn turek_hron(job: &Job, export_dir: Option<&Path>, m: TurekHronFsi, st: th::EigenStudy) -> Result<()> {
     if let Some(dir) = export_dir {
-        let mut a = Assembled::default();
-        m.assemble(0.0, &st.state, &vec![0.0; st.state.len()], Want::MATRICES, &mut a)?;
-        let c = [format!("velum eigen {}, U = {} m/s, lambda in U/D", job.args.case.display(), m.params.u_mean)];
-        export_eigenproblem(dir, m.pattern(), &a.k, &a.c, &c)?;
+        let ev = converged(st.scan.eigenvalues.iter().map(|p| (p.re, p.im, p.converged)));
+        // the recipe's shift: velum's dominant pair (else the first shift), to two decimals
+        let s = st.dominant.as_ref().map(|d| [d.re, d.im]).or(st.scan.shifts.first().copied()).unwrap_or([0.0, 0.0]);
+        let info = ExportInfo {
+            re: Some(m.groups.re),
+            level: Some(m.mesh.level),
+            parameter: Some(ExportParameter { name: "U [m/s]", value: m.params.u_mean }),
+            eigenvalue_units: "U/D (time D/U; growth [1/s] = sigma U/D, f [Hz] = omega U/(2 pi D), D = 0.1 m)",
+            positions: Some(m.dof_positions()),
+            shifts: st.scan.shifts.clone(),
+            recipe_shift: s.map(|v| (100.0 * v).round() / 100.0),
+            ..ExportInfo::new(m.dof_labels(), ev)
+        };
+        export(job, dir, &m, &st.state, info)?;
     }
     let out = job.dir()?;
     let rows: Vec<ThPairRow> = st
@@ -590,8 +669,8 @@ fn turek_hron(job: &Job, export_dir: Option<&Path>, m: TurekHronFsi, st: th::Eig
             None => warnings.push("--figures: no dominant pair to draw".into()),
         }
     }
-    if job.args.vtk {
-        warnings.push("--vtk: the turek_hron kind has no VTK output yet".into());
+    if job.vtk() {
+        write_th_vtk(job, &out, &m, &st)?;
     }
     let timings = ThEigenTimings {
         base_state_seconds: st.base_state.solve.seconds,
@@ -627,6 +706,45 @@ fn turek_hron(job: &Job, export_dir: Option<&Path>, m: TurekHronFsi, st: th::Eig
             st.total_seconds
         ),
         None => println!("{name} level {}: no converged oscillating eigenvalue (see summary.json)", st.level),
+    }
+    Ok(())
+}
+
+/// `--vtk` of a Turek-Hron eigen solve: the base state (eigen_base.vtu, the
+/// fluid; eigen_base_structure.vtu, the flag) and every converged pair with
+/// omega >= 0, row k of eigenvalues.csv as eigenvector_k.vtu and
+/// eigenvector_k_structure.vtu (the base state's fields and the mode's real
+/// and imaginary parts, phase set so that duy(A) is real and positive).
+fn write_th_vtk(job: &Job, out: &OutDir, m: &TurekHronFsi, st: &th::EigenStudy) -> Result<()> {
+    let tag = |g: &mut crate::io::vtk::UnstructuredGrid| {
+        g.add_field_numbers("u_mean_m_per_s", &[m.params.u_mean]);
+        g.add_field_numbers("re", &[m.groups.re]);
+        g.add_field_numbers("level", &[st.level as f64]);
+    };
+    for (suffix, mut g) in m.grids(0.0, &st.state, None)? {
+        tag(&mut g);
+        job.write_vtk(g, &out.file(&format!("eigen_base{suffix}.vtu")))?;
+    }
+    let dominant = st.dominant.as_ref().map(|d| [d.re, d.im]);
+    for (k, p) in st.scan.eigenvalues.iter().enumerate().filter(|(_, p)| p.converged && p.im >= 0.0) {
+        let x = phase_aligned(m, &p.vector);
+        for (suffix, mut g) in m.grids(0.0, &st.state, Some(&x))? {
+            tag(&mut g);
+            g.add_field_numbers("lambda", &[p.re, p.im]);
+            g.add_field_numbers("growth_rate_per_s", &[p.growth_rate_per_s]);
+            g.add_field_numbers("frequency_hz", &[p.frequency_hz]);
+            g.add_field_numbers("structure_share", &[p.structure_share]);
+            g.add_field_text("label", &p.label);
+            g.add_field_text("dominant", if dominant == Some([p.re, p.im]) { "yes" } else { "no" });
+            g.add_field_text(
+                "convention",
+                &format!(
+                    "mode field v: q(t) = q0 + Re(v exp(lambda t)), lambda in U/D, fields *_re/_im = Re v, Im v, phase: duy(A) real and positive; {}",
+                    crate::studies::CONVENTION
+                ),
+            );
+            job.write_vtk(g, &out.file(&format!("eigenvector_{k}{suffix}.vtu")))?;
+        }
     }
     Ok(())
 }

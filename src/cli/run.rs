@@ -280,8 +280,21 @@ fn turek_hron(job: &Job, m: TurekHronFsi, st: th::RunStudy) -> Result<i32> {
     if !st.periodicity.periodic {
         warnings.push(format!("uy(A) {}: no comparison with the published limit cycle", st.periodicity.verdict));
     }
-    if job.args.vtk {
-        warnings.push("--vtk: the turek_hron kind has no VTK output yet".into());
+    if job.vtk() {
+        let mut entries = Vec::new();
+        for (k, (t, q)) in st.snapshots.iter().enumerate() {
+            let t_s = t * m.groups.time_scale;
+            let mut files = Vec::new();
+            for (suffix, mut g) in m.grids(*t, q, None)? {
+                g.add_field_numbers("time", &[t_s]);
+                g.add_field_numbers("u_mean_m_per_s", &[m.params.u_mean]);
+                let name = format!("run_{k:04}{suffix}.vtu");
+                job.write_vtk(g, &out.file(&name))?;
+                files.push(name);
+            }
+            entries.push((t_s, files));
+        }
+        write_pvd(&out.file("run.pvd"), &entries)?;
     }
     let timings =
         FsiRunTimings { total_seconds: st.total_seconds, seconds_per_step: st.seconds_per_step, base_state_seconds: st.base_state_seconds };

@@ -179,8 +179,10 @@ fn turek_hron(job: &Job, scene: TurekHronScene, st: th::SteadyStudy) -> Result<(
     let out = job.dir()?;
     out.write_records("quantities.csv", &st.quantities)?;
     let mut warnings = Vec::new();
-    if job.args.vtk {
-        warnings.push("--vtk: the turek_hron kind has no VTK output yet".into());
+    if job.vtk() {
+        for (suffix, g) in scene.grids(&st.state)? {
+            job.write_vtk(g, &out.file(&format!("steady{suffix}.vtu")))?;
+        }
     }
     if job.args.figures {
         crate::figures::turek_hron::mesh_figure(&out, st.steady.level)?;

@@ -53,11 +53,18 @@ pub fn export_eigenproblem(
     Ok((nj, write_matrix_market(&dir.join("M.mtx"), pattern, c, &cm)?))
 }
 
-/// The SciPy recipe that works on the exported pencil (M is singular and
-/// nonsymmetric, so `eigs(J, M=M, sigma=s)` is wrong: SciPy's generalized
-/// mode assumes M symmetric positive definite).
-pub const SCIPY_RECIPE: &str = "import scipy.io, scipy.sparse.linalg as sla; \
-J = scipy.io.mmread('J.mtx').tocsc(); M = scipy.io.mmread('M.mtx').tocsc(); s = 0.05 + 2.7j; \
+/// The SciPy recipe that works on the exported pencil with the shift s
+/// (M is singular and nonsymmetric, so `eigs(J, M=M, sigma=s)` is wrong:
+/// SciPy's generalized mode assumes M symmetric positive definite).
+pub fn scipy_recipe(s: [f64; 2]) -> String {
+    let sign = if s[1] < 0.0 { '-' } else { '+' };
+    format!(
+        "import scipy.io, scipy.sparse.linalg as sla; \
+J = scipy.io.mmread('J.mtx').tocsc(); M = scipy.io.mmread('M.mtx').tocsc(); s = {} {sign} {}j; \
 lu = sla.splu((J - s * M).astype(complex)); \
 op = sla.LinearOperator(J.shape, matvec=lambda x: lu.solve(M @ x), dtype=complex); \
-mu = sla.eigs(op, k=6, which='LM', return_eigenvectors=False); lam = s + 1 / mu";
+mu = sla.eigs(op, k=6, which='LM', return_eigenvectors=False); lam = s + 1 / mu",
+        s[0],
+        s[1].abs()
+    )
+}

@@ -42,7 +42,7 @@ use crate::elements::kernel::{ElemOut, Kernel};
 use crate::elements::shape::geometry;
 use crate::elements::shape::q9_shape;
 use crate::error::{Result, VelumError};
-use crate::io::vtk::{UnstructuredGrid, Q9_TO_VTK, VTK_BIQUADRATIC_QUAD, VTK_LINE};
+use crate::io::vtk::UnstructuredGrid;
 use crate::mesh::channel::{ChannelMesh, ChannelVariant, PlateFace};
 use crate::mesh::plate::{Face, PlateMesh};
 use crate::models::channel::{
@@ -50,7 +50,7 @@ use crate::models::channel::{
     set_pressure_algebraic, FluidLayout,
 };
 use crate::models::solid2d::{clamp_upstream_face, edge_block, face_edge_specs, plate_block, plate_kernel, Solid2dParams};
-use crate::models::{ModelInfo, ModelParameters};
+use crate::models::{fields, ModelInfo, ModelParameters};
 use crate::physics::beam::{BeamElem, BeamKernel};
 use crate::physics::fluid::FluidKernel;
 use crate::physics::loads::{cantilever_mode, cantilever_root, mode_load};
@@ -887,24 +887,7 @@ impl Parametric for Fsi {
     }
 }
 
-/// Sampled fields of a state for figures and VTK (transient side, issue 5).
-///
-/// Nodal values on the deformed fluid mesh: positions x_n, velocities u_n and
-/// the pressure p (bilinear on the corner nodes, interpolated to midside and
-/// centre nodes with the Q1 shape functions psi_k(s, t) of each element); the
-/// structure's own nodes (2-d solid: its Q9 mesh; beam: its Hermite nodes)
-/// with reference position, current position R and velocity V = dR/dt.
-#[derive(Debug, Clone)]
-pub struct FieldSample {
-    pub pos: Vec<[f64; 2]>,
-    pub vel: Vec<[f64; 2]>,
-    pub pressure: Vec<f64>,
-    pub structure_ref: Vec<[f64; 2]>,
-    pub structure_pos: Vec<[f64; 2]>,
-    pub structure_vel: Vec<[f64; 2]>,
-    /// Q9 elements of the 2-d solid (local order 3 j + i); empty for the beam.
-    pub structure_elems: Vec<[usize; 9]>,
-}
+pub use super::fields::FieldSample;
 
 impl Fsi {
     /// Fields of state q at time t (the inflow offsets of time t, so a ramped
@@ -921,51 +904,20 @@ impl Fsi {
     }
 
     fn sample_raw(&self, raw: &[f64]) -> FieldSample {
-        let nn = self.mesh.fluid.n_nodes();
-        let pos: Vec<[f64; 2]> = (0..nn).map(|n| [raw[self.lay.pos(n, 0)], raw[self.lay.pos(n, 1)]]).collect();
-        let vel: Vec<[f64; 2]> = (0..nn).map(|n| [raw[self.lay.vel(n, 0)], raw[self.lay.vel(n, 1)]]).collect();
-        let mut p = vec![f64::NAN; nn];
-        for n in 0..nn {
-            if let Some(pi) = self.mesh.fluid.pressure_index(n) {
-                p[n] = raw[self.lay.pres(pi)];
-            }
-        }
-        for el in &self.mesh.fluid.elems {
-            let c = [p[el[0]], p[el[2]], p[el[6]], p[el[8]]];
-            for a in 0..9 {
-                if p[el[a]].is_nan() {
-                    let (s, t) = ((a % 3) as f64 - 1.0, (a / 3) as f64 - 1.0);
-                    let psi = [
-                        0.25 * (1.0 - s) * (1.0 - t),
-                        0.25 * (1.0 + s) * (1.0 - t),
-                        0.25 * (1.0 - s) * (1.0 + t),
-                        0.25 * (1.0 + s) * (1.0 + t),
-                    ];
-                    p[el[a]] = (0..4).map(|k| psi[k] * c[k]).sum();
-                }
-            }
-        }
-        let (mut sr, mut sp, mut sv, mut se) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let f = FieldSample::default().fluid(&self.mesh.fluid, &self.lay, raw);
         match &self.structure {
             Structure::Beam { xi, .. } => {
                 let g = self.mesh.geom;
-                for (i, &x) in xi.iter().enumerate() {
-                    let b = self.base + BEAM_DOFS * i;
-                    sr.push([g.x_clamp + x, g.y0]);
-                    sp.push([raw[b], raw[b + 2]]);
-                    sv.push([raw[b + 4], raw[b + 6]]);
+                let b = |i: usize| self.base + BEAM_DOFS * i;
+                FieldSample {
+                    structure_ref: xi.iter().map(|&x| [g.x_clamp + x, g.y0]).collect(),
+                    structure_pos: (0..xi.len()).map(|i| [raw[b(i)], raw[b(i) + 2]]).collect(),
+                    structure_vel: (0..xi.len()).map(|i| [raw[b(i) + 4], raw[b(i) + 6]]).collect(),
+                    ..f
                 }
             }
-            Structure::Solid { mesh, .. } => {
-                for i in 0..mesh.n_nodes() {
-                    sr.push(mesh.coords(i));
-                    sp.push([raw[PlateMesh::raw_dof(self.base, i, 0)], raw[PlateMesh::raw_dof(self.base, i, 1)]]);
-                    sv.push([raw[PlateMesh::raw_dof(self.base, i, 2)], raw[PlateMesh::raw_dof(self.base, i, 3)]]);
-                }
-                se = mesh.elements.clone();
-            }
+            Structure::Solid { mesh, .. } => f.solid(mesh, self.base, raw),
         }
-        FieldSample { pos, vel, pressure: p, structure_ref: sr, structure_pos: sp, structure_vel: sv, structure_elems: se }
     }
 }
 
@@ -975,23 +927,8 @@ impl Fsi {
     /// parts of velocity, pressure and mesh displacement
     /// (eigen_{velocity,pressure,displacement}_{re,im}).
     pub fn fluid_grid(&self, t: f64, q: &[f64], eig: Option<&[c64]>) -> Result<UnstructuredGrid> {
-        let f = self.sample_fields(t, q);
-        let mut g = UnstructuredGrid::from_2d(&f.pos);
-        for el in &self.mesh.fluid.elems {
-            let nodes: Vec<usize> = Q9_TO_VTK.iter().map(|&a| el[a]).collect();
-            g.add_cell(VTK_BIQUADRATIC_QUAD, &nodes)?;
-        }
-        g.add_point_vector2("velocity", &f.vel)?;
-        g.add_point_scalar("pressure", f.pressure)?;
-        if let Some(v) = eig {
-            for (name, part) in eigen_parts(v) {
-                let s = self.sample_perturbation(&part);
-                g.add_point_vector2(&format!("eigen_velocity_{name}"), &s.vel)?;
-                g.add_point_scalar(&format!("eigen_pressure_{name}"), s.pressure)?;
-                g.add_point_vector2(&format!("eigen_displacement_{name}"), &s.pos)?;
-            }
-        }
-        Ok(g)
+        let mode = fields::mode_samples(eig, |v| self.sample_perturbation(v));
+        fields::fluid_grid(&self.mesh.fluid.elems, self.sample_fields(t, q), mode)
     }
 
     /// VTK grid of the structure's own mesh on its deformed configuration: the
@@ -1000,29 +937,8 @@ impl Fsi {
     /// With an eigenvector v, also the structure's mode on its own mesh:
     /// mode_displacement_{re,im} (perturbation of R) and mode_velocity_{re,im}.
     pub fn structure_grid(&self, t: f64, q: &[f64], eig: Option<&[c64]>) -> Result<UnstructuredGrid> {
-        let f = self.sample_fields(t, q);
-        let mut g = UnstructuredGrid::from_2d(&f.structure_pos);
-        if f.structure_elems.is_empty() {
-            for i in 1..f.structure_pos.len() {
-                g.add_cell(VTK_LINE, &[i - 1, i])?;
-            }
-        } else {
-            for el in &f.structure_elems {
-                let nodes: Vec<usize> = Q9_TO_VTK.iter().map(|&a| el[a]).collect();
-                g.add_cell(VTK_BIQUADRATIC_QUAD, &nodes)?;
-            }
-        }
-        let disp: Vec<[f64; 2]> = f.structure_pos.iter().zip(&f.structure_ref).map(|(p, r)| [p[0] - r[0], p[1] - r[1]]).collect();
-        g.add_point_vector2("displacement", &disp)?;
-        g.add_point_vector2("velocity", &f.structure_vel)?;
-        if let Some(v) = eig {
-            for (name, part) in eigen_parts(v) {
-                let s = self.sample_perturbation(&part);
-                g.add_point_vector2(&format!("mode_displacement_{name}"), &s.structure_pos)?;
-                g.add_point_vector2(&format!("mode_velocity_{name}"), &s.structure_vel)?;
-            }
-        }
-        Ok(g)
+        let mode = fields::mode_samples(eig, |v| self.sample_perturbation(v));
+        fields::structure_grid(self.sample_fields(t, q), mode)
     }
 }
 
@@ -1034,21 +950,26 @@ impl Fsi {
     /// [X, X', Y, Y', VX, VX', VY, VY'] per station (component 0..7) or solid
     /// [X, Y, VX, VY] per node.
     pub fn dof_labels(&self) -> Vec<super::DofLabel> {
-        let raw_label = |a: usize| -> super::DofLabel {
-            self.lay.label(a).unwrap_or_else(|| {
-                let s = a - self.base;
-                let (field, node, component) = match &self.structure {
-                    Structure::Beam { .. } => ("beam", s / BEAM_DOFS, s % BEAM_DOFS),
-                    Structure::Solid { .. } => ("solid", s / 4, s % 4),
-                };
-                super::DofLabel { field, node, component }
-            })
-        };
-        (0..self.asm.map.n_free).map(|j| raw_label(self.asm.map.raw_index(j))).collect()
+        fields::fsi_dof_labels(&self.asm.map, &self.lay, |a| {
+            let s = a - self.base;
+            let (field, node, component) = match &self.structure {
+                Structure::Beam { .. } => ("beam", s / BEAM_DOFS, s % BEAM_DOFS),
+                Structure::Solid { .. } => ("solid", s / 4, s % 4),
+            };
+            super::DofLabel { field, node, component }
+        })
     }
-}
-
-/// The real and imaginary parts of a complex vector, named "re" and "im".
-fn eigen_parts(v: &[c64]) -> [(&'static str, Vec<f64>); 2] {
-    [("re", v.iter().map(|z| z.re).collect()), ("im", v.iter().map(|z| z.im).collect())]
+    /// Reference position (x, y in H) of the node of each unknown (the order
+    /// of [`Self::dof_labels`]): fluid, pressure and control nodes, the beam's
+    /// stations on the clamp line, the solid's nodes.
+    pub fn dof_positions(&self) -> Vec<[f64; 2]> {
+        let controls: Vec<[f64; 2]> = self.mesh.control_points().iter().map(|c| c.reference).collect();
+        fields::fsi_dof_positions(&self.asm.map, &self.lay, &self.mesh.fluid, &controls, |a| {
+            let s = a - self.base;
+            match &self.structure {
+                Structure::Beam { xi, .. } => [self.mesh.geom.x_clamp + xi[s / BEAM_DOFS], self.mesh.geom.y0],
+                Structure::Solid { mesh, .. } => mesh.coords(s / 4),
+            }
+        })
+    }
 }

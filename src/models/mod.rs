@@ -4,6 +4,7 @@
 
 pub mod beam1d;
 pub mod channel;
+pub mod fields;
 pub mod fsi;
 pub mod solid2d;
 pub mod turek_hron;

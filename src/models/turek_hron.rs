@@ -1103,3 +1103,76 @@ pub(crate) fn relative_errors(v: &TurekHronObservables, p: Option<&PublishedStea
         Some(p) => TurekHronObservables { ux: rel(v.ux, p.ux), uy: rel(v.uy, p.uy), drag: rel(v.drag, p.drag), lift: rel(v.lift, p.lift) },
     }
 }
+
+// ---------------------------------------------------------------- VTK grids and dof labels
+
+impl TurekHronFsi {
+    /// Fields of state q at time t (the inflow of time t).
+    pub fn sample_fields(&self, t: f64, q: &[f64]) -> super::fields::FieldSample {
+        self.sample_raw(&self.raw(t, q))
+    }
+    /// Fields of a perturbation v (an eigenvector part), linear in v:
+    /// positions are displacement perturbations.
+    pub fn sample_perturbation(&self, v: &[f64]) -> super::fields::FieldSample {
+        self.sample_raw(&self.raw_perturbation(v))
+    }
+    fn sample_raw(&self, raw: &[f64]) -> super::fields::FieldSample {
+        super::fields::FieldSample::default().fluid(&self.mesh.fluid, &self.lay, raw).solid(&self.mesh.flag, self.base, raw)
+    }
+    /// VTK grid of the fluid on the moved mesh (velocity, pressure; with an
+    /// eigenvector, eigen_{velocity,pressure,displacement}_{re,im}).
+    pub fn fluid_grid(&self, t: f64, q: &[f64], eig: Option<&[faer::c64]>) -> Result<crate::io::vtk::UnstructuredGrid> {
+        let mode = super::fields::mode_samples(eig, |v| self.sample_perturbation(v));
+        super::fields::fluid_grid(&self.mesh.fluid.elems, self.sample_fields(t, q), mode)
+    }
+    /// VTK grid of the flag's Q9 mesh on its current configuration
+    /// (displacement, velocity; with an eigenvector, mode_{displacement,velocity}_{re,im}).
+    pub fn flag_grid(&self, t: f64, q: &[f64], eig: Option<&[faer::c64]>) -> Result<crate::io::vtk::UnstructuredGrid> {
+        let mode = super::fields::mode_samples(eig, |v| self.sample_perturbation(v));
+        super::fields::structure_grid(self.sample_fields(t, q), mode)
+    }
+    /// Both grids with the file-name suffix of each ("" the fluid, "_structure" the flag).
+    pub fn grids(&self, t: f64, q: &[f64], eig: Option<&[faer::c64]>) -> Result<Vec<(&'static str, crate::io::vtk::UnstructuredGrid)>> {
+        Ok(vec![("", self.fluid_grid(t, q, eig)?), ("_structure", self.flag_grid(t, q, eig)?)])
+    }
+    /// The field, node and component of each unknown (free dof) in order:
+    /// fluid_velocity (fluid node, x|y), pressure (pressure node), and the flag
+    /// [X, Y, VX, VY] per flag node (component 0..3); the mesh positions and
+    /// the node update's control points are slaved to the flag.
+    pub fn dof_labels(&self) -> Vec<super::DofLabel> {
+        super::fields::fsi_dof_labels(&self.asm.map, &self.lay, |a| {
+            let s = a - self.base;
+            super::DofLabel { field: "flag", node: s / 4, component: s % 4 }
+        })
+    }
+    /// Reference position (x, y in D) of the node of each unknown (the order of [`Self::dof_labels`]).
+    pub fn dof_positions(&self) -> Vec<[f64; 2]> {
+        let controls: Vec<[f64; 2]> = self.mesh.control_points().iter().map(|c| c.reference).collect();
+        super::fields::fsi_dof_positions(&self.asm.map, &self.lay, &self.mesh.fluid, &controls, |a| {
+            self.mesh.flag.coords((a - self.base) / 4)
+        })
+    }
+}
+
+impl TurekHronCfd {
+    /// VTK grid of the fluid around the rigid cylinder and flag (velocity, pressure).
+    pub fn fluid_grid(&self, q: &[f64]) -> Result<crate::io::vtk::UnstructuredGrid> {
+        let (raw, _) = self.raw_state(0.0, q, &vec![0.0; q.len()]);
+        let f = super::fields::FieldSample::default().fluid(&self.mesh.fluid, &self.model.layout, &raw);
+        super::fields::fluid_grid(&self.mesh.fluid.elems, f, None)
+    }
+}
+
+impl TurekHronScene {
+    /// The VTK grids of a steady state with their file-name suffixes: the
+    /// fluid ("") and the flag ("_structure") of the FSI model, the fluid of
+    /// the CFD model, the flag of the CSM model (the in-vacuo plate's grid,
+    /// with its stresses on the scale E_s).
+    pub fn grids(&self, q: &[f64]) -> Result<Vec<(&'static str, crate::io::vtk::UnstructuredGrid)>> {
+        Ok(match self {
+            TurekHronScene::Csm(m) => vec![("_structure", m.solid.vtk_grid(q)?)],
+            TurekHronScene::Cfd(m) => vec![("", m.fluid_grid(q)?)],
+            TurekHronScene::Fsi(m) => m.grids(0.0, q, None)?,
+        })
+    }
+}

@@ -274,7 +274,7 @@ pub fn run_checkpoints(case: &Case) -> bool {
 
 /// The transient of any case (`[time]`). `snapshots`: keep the states a VTK
 /// series needs (every `time.vtk_every`, else `time.output_every` steps);
-/// without, an in-vacuo run keeps 12 and an FSI run none. `control`:
+/// without, an in-vacuo run keeps 12 and an FSI or Turek-Hron run none. `control`:
 /// checkpoints and resume where [`run_checkpoints`] says so.
 pub fn run(case: &Case, progress: &dyn Progress, snapshots: bool, control: &RunControl) -> Result<Run> {
     let tc = &case.time;
@@ -292,7 +292,8 @@ pub fn run(case: &Case, progress: &dyn Progress, snapshots: bool, control: &RunC
             Run::Channel { model, result }
         }
         ProblemKind::TurekHron => {
-            let (model, result) = turek_hron::run_controlled(case, progress, control)?;
+            let every = if snapshots { tc.vtk_every.unwrap_or(tc.output_every) } else { 0 };
+            let (model, result) = turek_hron::run_with_snapshots(case, progress, control, every)?;
             Run::TurekHron { model, result }
         }
         ProblemKind::Fsi => {

@@ -1090,6 +1090,10 @@ pub struct RunStudy {
     pub total_seconds: f64,
     #[serde(skip)]
     pub trace: Vec<TraceRow>,
+    /// States (nondimensional time t in D/U, q) for a VTK series: every
+    /// `snapshot_every`-th step of [`run_with_snapshots`] and the start (none otherwise).
+    #[serde(skip)]
+    pub snapshots: Vec<(f64, Vec<f64>)>,
 }
 
 /// The largest |uy(A) - uy_base| [m] up to which the eigenvector start's trace
@@ -1104,6 +1108,17 @@ pub fn run(case: &Case, progress: &dyn Progress) -> Result<(TurekHronFsi, RunStu
 /// [`run`] with checkpoints, resume and interruption ([`RunControl`]); the
 /// checkpoint's payload is the trace so far.
 pub fn run_controlled(case: &Case, progress: &dyn Progress, control: &RunControl) -> Result<(TurekHronFsi, RunStudy)> {
+    run_with_snapshots(case, progress, control, 0)
+}
+
+/// [`run_controlled`] keeping the state of every `snapshot_every`-th step
+/// and the start (0: none; a resumed run keeps those after its restart).
+pub fn run_with_snapshots(
+    case: &Case,
+    progress: &dyn Progress,
+    control: &RunControl,
+    snapshot_every: usize,
+) -> Result<(TurekHronFsi, RunStudy)> {
     let resume = control.resume_as::<Vec<TraceRow>>(case)?;
     let t_all = Instant::now();
     let setup = TurekHronSetup::from_case(case)?;
@@ -1199,6 +1214,10 @@ pub fn run_controlled(case: &Case, progress: &dyn Progress, control: &RunControl
         trace = c.payload;
         steps_done = c.header.step;
     }
+    let mut snapshots = Vec::new();
+    if snapshot_every > 0 && steps_done == 0 {
+        snapshots.push((0.0, q.clone()));
+    }
     let mut clock = CheckpointClock::new(control);
     let checkpoint = |i: usize, q: &[f64], stepper: &Stepper, trace: &Vec<TraceRow>| Checkpoint {
         header: CheckpointHeader::of(case, i),
@@ -1232,6 +1251,9 @@ pub fn run_controlled(case: &Case, progress: &dyn Progress, control: &RunControl
         let last = plan_steps.finished(i, stepper.t);
         if i % tc.output_every == 0 || last {
             trace.push(sample(stepper.t, &q, Some((&qn, stepper.last_h)), prev.as_ref().map(|(p, h)| (p.as_slice(), *h))));
+        }
+        if snapshot_every > 0 && (i % snapshot_every == 0 || last) {
+            snapshots.push((stepper.t, q.clone()));
         }
         if clock.due(i) || last {
             clock.write(control, &checkpoint(i, &q, &stepper, &trace))?;
@@ -1339,6 +1361,7 @@ pub fn run_controlled(case: &Case, progress: &dyn Progress, control: &RunControl
         base_state_seconds,
         total_seconds: t_all.elapsed().as_secs_f64(),
         trace,
+        snapshots,
     };
     Ok((m, study))
 }
