@@ -119,7 +119,7 @@ fn export(job: &Job, dir: &Path, sys: &dyn System, q: &[f64], info: ExportInfo) 
         comments.push(format!("Re = {re}"));
     }
     if let Some(p) = &info.parameter {
-        comments.push(format!("{} = {}", p.name, p.value));
+        comments.push(format!("parameter {} = {}", p.name, p.value));
     }
     comments.push("unknowns: see dofs.csv and eigenproblem.json beside this file".into());
     let (nonzeros_j, nonzeros_m) = export_eigenproblem(dir, sys.pattern(), &a.k, &a.c, &comments)?;
