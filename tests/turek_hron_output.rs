@@ -22,13 +22,8 @@ fn load(name: &str, sets: &[&str]) -> Case {
 fn velum(tag: &str, args: &[&str], extra: &[&Path]) -> PathBuf {
     let d = std::env::temp_dir().join(format!("velum-thout-{}-{tag}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_velum"))
-        .args(args)
-        .args(extra)
-        .args(["--quiet", "--out"])
-        .arg(&d)
-        .output()
-        .unwrap();
+    let out =
+        std::process::Command::new(env!("CARGO_BIN_EXE_velum")).args(args).args(extra).args(["--quiet", "--out"]).arg(&d).output().unwrap();
     assert!(out.status.success(), "velum {args:?}: {}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     d
 }
@@ -179,11 +174,8 @@ fn eigen_vtk_and_export_of_fsi2_level_1() {
     let (m, st) = velum::studies::turek_hron::eigen(&case, &velum::io::Silent).unwrap();
     let mm = std::env::temp_dir().join(format!("velum-thout-{}-mm", std::process::id()));
     let _ = std::fs::remove_dir_all(&mm);
-    let d = velum(
-        "eigen",
-        &["eigen", "cases/turek_hron_fsi2.toml", "--set", "mesh.level=1", "--vtk", "--export-matrices"],
-        &[mm.as_path()],
-    );
+    let d =
+        velum("eigen", &["eigen", "cases/turek_hron_fsi2.toml", "--set", "mesh.level=1", "--vtk", "--export-matrices"], &[mm.as_path()]);
     // the base state and every converged pair with omega >= 0 (row k of eigenvalues.csv)
     read_vtu(&d.join("eigen_base.vtu")).is_fluid_of(&m);
     read_vtu(&d.join("eigen_base_structure.vtu")).is_flag_of(&m);
