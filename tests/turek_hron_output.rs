@@ -328,3 +328,27 @@ fn run_vtk_writes_a_series_of_fluid_and_flag_grids() {
         assert!(pvd.contains(&format!("file=\"run_{k:04}_structure.vtu\"")));
     }
 }
+
+/// The mode fields of the grids are the linearisation of the state's fields:
+/// sample(q0 + v) - sample(q0) = sample_perturbation(v) for the fluid's
+/// positions (the node update of the flag), velocities and pressure and the
+/// flag's positions and velocities.
+#[test]
+fn mode_fields_are_the_linearised_state_fields() {
+    let m = TurekHronFsi::from_case(&load("turek_hron_fsi2.toml", &["mesh.level=1"])).unwrap();
+    let q0 = m.initial_guess();
+    let v: Vec<f64> = (0..q0.len()).map(|i| 1e-3 * ((i as f64) * 0.7).sin()).collect();
+    let q1: Vec<f64> = q0.iter().zip(&v).map(|(a, b)| a + b).collect();
+    let (s0, s1, dv) = (m.sample_fields(0.0, &q0), m.sample_fields(0.0, &q1), m.sample_perturbation(&v));
+    let diff = |a: &[[f64; 2]], b: &[[f64; 2]], d: &[[f64; 2]]| {
+        assert!(d.iter().any(|z| z[0].abs() + z[1].abs() > 1e-6), "a zero perturbation");
+        a.iter().zip(b).zip(d).fold(0.0f64, |e, ((x, y), z)| e.max((y[0] - x[0] - z[0]).abs()).max((y[1] - x[1] - z[1]).abs()))
+    };
+    assert!(diff(&s0.pos, &s1.pos, &dv.pos) < 1e-14, "positions");
+    assert!(diff(&s0.vel, &s1.vel, &dv.vel) < 1e-14, "velocities");
+    assert!(diff(&s0.structure_pos, &s1.structure_pos, &dv.structure_pos) < 1e-14, "flag positions");
+    assert!(diff(&s0.structure_vel, &s1.structure_vel, &dv.structure_vel) < 1e-14, "flag velocities");
+    let dp = s0.pressure.iter().zip(&s1.pressure).zip(&dv.pressure).fold(0.0f64, |e, ((x, y), z)| e.max((y - x - z).abs()));
+    assert!(dp < 1e-14 && dv.pressure.iter().any(|p| p.abs() > 1e-6), "pressure {dp}");
+    assert_eq!(s0.structure_ref, (0..m.mesh.flag.n_nodes()).map(|i| m.mesh.flag.coords(i)).collect::<Vec<_>>());
+}
