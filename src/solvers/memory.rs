@@ -2,10 +2,11 @@
 //! and before any numeric factorisation, and its check against the memory
 //! available.
 //!
-//! Symbols: n unknowns; a = nnz of the shared pattern of J and M; F = the
-//! entries of chol(A^T A) in the LU's column order (the symbolic analysis'
-//! column counts, [`SymbolicFactor::fill_bound`]): faer's supernodal LU stores
-//! L and U on that structure, so E = 2F - n entries in all; m the Krylov
+//! Symbols: n unknowns; a = nnz of the shared pattern of J and M; F from
+//! [`SymbolicFactor::fill_bound`] with E = 2F - n the L + U entries: for
+//! faer's supernodal LU F is the entries of chol(A^T A) in its column order
+//! (L and U are stored on that structure); for the multifrontal LU, E is its
+//! fronts' L + U entries before delayed pivots; m the Krylov
 //! dimension; k the shift-invert solves that run at once (one per shift, at
 //! most one per rayon thread); r the resident memory when the estimate is made
 //! (the model, its mesh and pattern, read from /proc/self/status).
