@@ -36,6 +36,11 @@
 //! swapped out), one triangular solve and one GEMM per block for the rest of
 //! the front (faer's dense kernels).
 //!
+//! Threads: independent subtrees of the front tree (split by their flop
+//! counts, `MfSymbolic::split`) are factorised on the rayon threads, the top
+//! of the tree after them; the fronts are kept in supernode order, so the
+//! factors and every solve are bitwise the same on any number of threads.
+//!
 //! Solves: B = P_r^T L U P_c^T with the pivot rows r_k and columns c_k of all
 //! fronts in order. B y = w: forward with L front by front (scatter and
 //! gather through the fronts' row lists), backward with U in reverse; the
@@ -88,6 +93,10 @@ pub(crate) struct MfSymbolic {
     asm: Vec<(usize, usize, usize)>,
     /// L + U entries (strict L, U with its diagonal) if no pivot is delayed.
     fill: usize,
+    /// Parent supernode (NONE at a root) and the flops of each subtree
+    /// (partial LU of its fronts without delays).
+    parent: Vec<usize>,
+    work: Vec<f64>,
 }
 
 impl MfSymbolic {
@@ -201,7 +210,19 @@ impl MfSymbolic {
             let r = rows_ptr[s + 1] - rows_ptr[s];
             fill += w * w + 2 * w * r;
         }
-        Ok(MfSymbolic { n, fwd, begin, end, rows_ptr, rows, child_ptr, children, asm_ptr, asm, fill })
+        // subtree work: a front of c pivots and r further rows costs about
+        // 2/3 c^3 + 2 c^2 r + 2 c r^2 flops (children have smaller indices)
+        let mut work = vec![0.0f64; ns];
+        for s in 0..ns {
+            let c = (end[s] - begin[s]) as f64;
+            let r = (rows_ptr[s + 1] - rows_ptr[s]) as f64;
+            work[s] += 2.0 / 3.0 * c * c * c + 2.0 * c * c * r + 2.0 * c * r * r;
+            if parent[s] != NONE {
+                let w = work[s];
+                work[parent[s]] += w;
+            }
+        }
+        Ok(MfSymbolic { n, fwd, begin, end, rows_ptr, rows, child_ptr, children, asm_ptr, asm, fill, parent, work })
     }
 
     /// L + U entries (strict L plus U with its diagonal, zeros inside the
@@ -212,6 +233,58 @@ impl MfSymbolic {
 
     fn n_supernodes(&self) -> usize {
         self.begin.len()
+    }
+
+    /// Disjoint subtrees for `threads` workers and the rest of the tree (the
+    /// "top"), each as a list of supernodes, children first. The heaviest
+    /// subtree is split into its children (its root moves to the top) until
+    /// none holds more than 1/(2 threads) of the work, or there are 8 per
+    /// thread. One thread, or a small tree: no subtrees.
+    fn split(&self, threads: usize) -> (Vec<Vec<usize>>, Vec<usize>) {
+        let ns = self.n_supernodes();
+        let all = || (0..ns).collect::<Vec<usize>>();
+        let total: f64 = (0..ns).filter(|&s| self.parent[s] == NONE).map(|s| self.work[s]).sum();
+        if threads < 2 || ns < 64 || !(total > 1e7) {
+            return (Vec::new(), all());
+        }
+        let mut cand: Vec<usize> = (0..ns).filter(|&s| self.parent[s] == NONE).collect();
+        let mut in_top = vec![false; ns];
+        let limit = total / (2 * threads) as f64;
+        while let Some((i, &heavy)) = cand.iter().enumerate().max_by(|a, b| self.work[*a.1].total_cmp(&self.work[*b.1])) {
+            let kids = &self.children[self.child_ptr[heavy]..self.child_ptr[heavy + 1]];
+            if self.work[heavy] <= limit || kids.is_empty() || cand.len() + kids.len() > 8 * threads {
+                break;
+            }
+            cand.swap_remove(i);
+            in_top[heavy] = true;
+            cand.extend_from_slice(kids);
+        }
+        if cand.len() < 2 {
+            return (Vec::new(), all());
+        }
+        // supernode -> subtree: walk up to the first candidate (or the top)
+        let mut owner = vec![NONE; ns];
+        for (t, &c) in cand.iter().enumerate() {
+            owner[c] = t;
+        }
+        let mut tasks: Vec<Vec<usize>> = vec![Vec::new(); cand.len()];
+        let mut top = Vec::new();
+        for s in (0..ns).rev() {
+            // parents have larger indices: owner[parent] is known when s is visited
+            if owner[s] == NONE && !in_top[s] {
+                let p = self.parent[s];
+                owner[s] = if p == NONE { NONE } else { owner[p] };
+            }
+        }
+        for s in 0..ns {
+            if in_top[s] || owner[s] == NONE {
+                top.push(s);
+            } else {
+                tasks[owner[s]].push(s);
+            }
+        }
+        tasks.retain(|t| !t.is_empty());
+        (tasks, top)
     }
 }
 
@@ -268,6 +341,8 @@ fn symmetric_pattern(pat: SymbolicSparseColMatRef<'_, usize>) -> SymbolicSparseC
 /// (k' x (nf - k'), column major).
 #[derive(Debug)]
 struct Front<T> {
+    /// The supernode (fronts are solved in supernode order whatever the threads).
+    sn: usize,
     rows: Vec<usize>,
     cols: Vec<usize>,
     k: usize,
@@ -336,23 +411,77 @@ pub(crate) fn factor<T: LuScalar>(
     num.delayed = 0;
     num.entries = 0;
     num.l_entries = 0;
-    let mut pending: Vec<Option<Contribution<T>>> = (0..ns).map(|_| None).collect();
+    // independent subtrees on the rayon threads, then the top of the tree
+    let (tasks, top) = sym.split(rayon::current_num_threads());
+    let parts: Vec<Result<Part<T>>> = {
+        use rayon::prelude::*;
+        tasks.par_iter().map(|list| factor_list(sym, &scaled, list, u, Vec::new())).collect()
+    };
+    let mut incoming = Vec::new();
+    for part in parts {
+        let part = part?;
+        num.absorb(part.fronts, part.delayed, part.entries, part.l_entries);
+        incoming.extend(part.out);
+    }
+    let part = factor_list(sym, &scaled, &top, u, incoming)?;
+    num.absorb(part.fronts, part.delayed, part.entries, part.l_entries);
+    // the sequential order, so that solves round the same on any number of threads
+    num.fronts.sort_unstable_by_key(|f| f.sn);
+    Ok(())
+}
+
+/// The fronts of one list of supernodes (children before parents) and the
+/// contribution blocks it leaves for supernodes outside the list.
+struct Part<T> {
+    fronts: Vec<Front<T>>,
+    delayed: usize,
+    entries: usize,
+    l_entries: usize,
+    out: Vec<(usize, Contribution<T>)>,
+}
+
+impl<T> MfNumeric<T> {
+    fn absorb(&mut self, fronts: Vec<Front<T>>, delayed: usize, entries: usize, l_entries: usize) {
+        self.fronts.extend(fronts);
+        self.delayed += delayed;
+        self.entries += entries;
+        self.l_entries += l_entries;
+    }
+}
+
+/// Factorise the supernodes of `list` in order, with the contribution blocks
+/// `incoming` (child index, block) from outside the list.
+fn factor_list<T: LuScalar>(
+    sym: &MfSymbolic,
+    scaled: &[T],
+    list: &[usize],
+    u: f64,
+    incoming: Vec<(usize, Contribution<T>)>,
+) -> Result<Part<T>> {
+    let n = sym.n;
+    let mut pending: std::collections::HashMap<usize, Contribution<T>> = incoming.into_iter().collect();
+    let mut part = Part { fronts: Vec::with_capacity(list.len()), delayed: 0, entries: 0, l_entries: 0, out: Vec::new() };
     let mut rpos = vec![NONE; n];
     let mut cpos = vec![NONE; n];
     let zero = T::zero_val();
     let mut front: Vec<T> = Vec::new();
-    for s in 0..ns {
+    let mut kid_cbs: Vec<Contribution<T>> = Vec::new();
+    for &s in list {
         let (b, e) = (sym.begin[s], sym.end[s]);
         let rs = &sym.rows[sym.rows_ptr[s]..sym.rows_ptr[s + 1]];
         let kids = &sym.children[sym.child_ptr[s]..sym.child_ptr[s + 1]];
+        kid_cbs.clear();
+        for c in kids {
+            if let Some(cb) = pending.remove(c) {
+                kid_cbs.push(cb);
+            }
+        }
         // row and column lists: own columns, delayed pivots, structure
         let mut rows: Vec<usize> = (b..e).collect();
         let mut cols: Vec<usize> = (b..e).collect();
-        for &c in kids {
-            if let Some(cb) = &pending[c] {
-                rows.extend_from_slice(&cb.rows[..cb.ndelay]);
-                cols.extend_from_slice(&cb.cols[..cb.ndelay]);
-            }
+        for cb in &kid_cbs {
+            rows.extend_from_slice(&cb.rows[..cb.ndelay]);
+            cols.extend_from_slice(&cb.cols[..cb.ndelay]);
         }
         let kfs = rows.len();
         rows.extend_from_slice(rs);
@@ -375,20 +504,21 @@ pub(crate) fn factor<T: LuScalar>(
             }
             f[j * nf + i] += scaled[k];
         }
-        for &c in kids {
-            if let Some(cb) = pending[c].take() {
-                let m = cb.rows.len();
-                let lr: Vec<usize> = cb.rows.iter().map(|&r| rpos[r]).collect();
-                for (jj, &cc) in cb.cols.iter().enumerate() {
-                    let j = cpos[cc];
-                    if j == NONE || lr.contains(&NONE) {
-                        return Err(VelumError::solver("multifrontal LU", "a contribution falls outside its parent"));
-                    }
-                    let src = &cb.val[jj * m..(jj + 1) * m];
-                    let dst = &mut f[j * nf..(j + 1) * nf];
-                    for (ii, &i) in lr.iter().enumerate() {
-                        dst[i] += src[ii];
-                    }
+        for cb in kid_cbs.drain(..) {
+            let m = cb.rows.len();
+            let lr: Vec<usize> = cb.rows.iter().map(|&r| rpos[r]).collect();
+            if lr.contains(&NONE) {
+                return Err(VelumError::solver("multifrontal LU", "a contribution falls outside its parent"));
+            }
+            for (jj, &cc) in cb.cols.iter().enumerate() {
+                let j = cpos[cc];
+                if j == NONE {
+                    return Err(VelumError::solver("multifrontal LU", "a contribution falls outside its parent"));
+                }
+                let src = &cb.val[jj * m..(jj + 1) * m];
+                let dst = &mut f[j * nf..(j + 1) * nf];
+                for (ii, &i) in lr.iter().enumerate() {
+                    dst[i] += src[ii];
                 }
             }
         }
@@ -406,25 +536,26 @@ pub(crate) fn factor<T: LuScalar>(
         for &c in &cols {
             cpos[c] = NONE;
         }
-        num.delayed += kfs - k;
+        part.delayed += kfs - k;
         let m = nf - k;
         if !root {
             let mut val = Vec::with_capacity(m * m);
             for j in k..nf {
                 val.extend_from_slice(&f[j * nf + k..(j + 1) * nf]);
             }
-            pending[s] = Some(Contribution { rows: rows[k..].to_vec(), cols: cols[k..].to_vec(), ndelay: kfs - k, val });
+            pending.insert(s, Contribution { rows: rows[k..].to_vec(), cols: cols[k..].to_vec(), ndelay: kfs - k, val });
         }
         let l = f[..k * nf].to_vec();
         let mut u12 = Vec::with_capacity(k * m);
         for j in k..nf {
             u12.extend_from_slice(&f[j * nf..j * nf + k]);
         }
-        num.entries += k * nf + k * m;
-        num.l_entries += k * k.saturating_sub(1) / 2 + m * k;
-        num.fronts.push(Front { rows, cols, k, l, u12 });
+        part.entries += k * nf + k * m;
+        part.l_entries += k * k.saturating_sub(1) / 2 + m * k;
+        part.fronts.push(Front { sn: s, rows, cols, k, l, u12 });
     }
-    Ok(())
+    part.out = pending.into_iter().collect();
+    Ok(part)
 }
 
 /// Ruiz equilibration (Ruiz 2001), [`EQUILIBRATION_SWEEPS`] sweeps: row and
@@ -816,6 +947,30 @@ mod tests {
             let (l, u) = sym.exact_fill(&vals).unwrap();
             assert!(l + u >= pat.row_idx().len(), "fill {l} + {u}");
         }
+    }
+
+    #[test]
+    fn subtrees_on_two_threads_give_the_same_factors_as_one() {
+        let (pat, vals) = saddle(45, 11);
+        let n = pat.ncols();
+        let b: Vec<f64> = (0..n).map(|i| ((i * 31) % 17) as f64 - 8.0).collect();
+        let solve_on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                let sym = SymbolicFactor::with_kind(&pat, LuKind::Multifrontal).unwrap();
+                if let super::super::linear::Symbolic::Multi(m) = sym.lu_for_tests() {
+                    let (tasks, _) = m.split(threads);
+                    assert!(threads == 1 || tasks.len() >= 2, "the test matrix should split into subtrees");
+                }
+                let mut lu = SparseLu::<f64>::new(&sym);
+                lu.factor(&vals).unwrap();
+                let mut x = b.clone();
+                let res = lu.checked_solve(&mut x).unwrap();
+                assert!(res < 1e-13, "residual {res:e}");
+                x
+            })
+        };
+        assert_eq!(solve_on(1), solve_on(2), "the subtree split must not change a digit");
     }
 
     #[test]
