@@ -22,7 +22,9 @@
 //!   perturbation [m] amplitude of uy(A) of the eigenvector start
 //!   structural_shifts  in-vacuo flag modes at whose frequencies `velum eigen` and
 //!                  `velum track` add shifts i omega_n (besides `eigen.shifts`, in U/D)
-//! For this kind, `[mesh]` takes only `level`, and `[time]` is in seconds.
+//! For this kind, `[mesh]` takes only `level` (1 ..= 8) and `sequence` ("corner",
+//! the default: nested power-law levels towards the flag's corners; "uniform":
+//! the old fixed geometric grading), and `[time]` is in seconds.
 
 use super::{finite, non_negative, positive, Constitutive, MeshSection};
 use crate::error::{Result, VelumError};
@@ -187,8 +189,13 @@ impl TurekHronSection {
         Ok(())
     }
 
-    /// `[mesh]` of a Turek-Hron case: only `level` applies.
+    /// `[mesh]` of a Turek-Hron case: only `level` and `sequence` apply.
     pub(crate) fn validate_mesh(mesh: &MeshSection) -> Result<()> {
+        if let Some(s) = mesh.sequence.as_deref() {
+            if crate::mesh::channel::MeshSequence::parse(s).is_none() {
+                return Err(VelumError::case("mesh.sequence", format!("must be \"corner\" or \"uniform\" (got \"{s}\")")));
+            }
+        }
         if let Some(l) = mesh.level {
             if l == 0 || l > 8 {
                 return Err(VelumError::case("mesh.level", format!("must be between 1 and 8 (got {l})")));
@@ -202,7 +209,7 @@ impl TurekHronSection {
             ("grading_y", mesh.grading_y.is_some()),
         ] {
             if set {
-                return Err(VelumError::case(format!("mesh.{field}"), "is not used by problems of kind turek_hron (only mesh.level)"));
+                return Err(VelumError::case(format!("mesh.{field}"), "is not used by problems of kind turek_hron (only mesh.level and mesh.sequence)"));
             }
         }
         Ok(())

@@ -280,7 +280,7 @@ fn dominant_of(case: &Case) -> Result<(TurekHronFsi, Vec<f64>, ThPair)> {
     let mut m = TurekHronFsi::from_case(case)?;
     let (q, _) = solve_fsi(&mut m, &NewtonSettings::of(case))?;
     let n = case.turek_hron.as_ref().map(|t| t.structural_shifts).unwrap_or(3).max(3);
-    let inv = invacuo_flag_modes(&m.params, setup.level, n)?;
+    let inv = invacuo_flag_modes(&m.params, setup.level, &setup.mesh_opts, n)?;
     let sc = scan(&m, &q, &shifts(case, &m, &inv), &EigenSettings::of(case))?;
     let d = dominant_pair(&sc).ok_or_else(|| VelumError::solver("flutter mode figure", "no converged oscillating eigenpair"))?;
     Ok((m, q, d))

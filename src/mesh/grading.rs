@@ -86,7 +86,7 @@ mod tests {
 /// parameter t of the block; outside, the spacing is uniform with the slope
 /// the core reaches at its edge (C1 mapping). power = 1 (or radius = 0): no
 /// refinement at that end.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct PowerEnd {
     pub power: f64,
     pub radius: f64,

@@ -65,7 +65,7 @@
 //! `locate` is only exact away from the curved first column.
 
 use crate::error::{Result, VelumError};
-use crate::mesh::channel::{graded, Fine, FluidMesh, JacobianStats};
+use crate::mesh::channel::{exp_graded, graded, power_graded, Fine, FluidMesh, JacobianStats, MeshSequence, PowerEnd};
 use crate::mesh::node_update::{Affine, MovingMesh, NodeUpdate};
 use crate::mesh::plate::PlateMesh;
 use std::collections::HashMap;
@@ -193,6 +193,46 @@ pub struct TurekHronMeshOpts {
     pub grading_outlet: f64,
     /// Across the flag thickness, towards both faces (used from 3 elements on).
     pub grading_thickness: f64,
+    /// Level sequence: the fixed geometric ratios above (`Uniform`, the old
+    /// one) or the level-independent power-law maps of `corner` (`Corner`,
+    /// nested levels); case field `mesh.sequence`.
+    pub sequence: MeshSequence,
+    /// Power-law ends of the `Corner` sequence (the `grading_*` ratios are then unused).
+    pub corner: ThCornerGrading,
+}
+
+/// Power-law ends of the `Corner` sequence (radii in D; [`PowerEnd`],
+/// `mesh::grading::PowerMap`): every distribution is the map x(t) of the
+/// uniform parameter t = i/n, fixed in the block, so the stations of level l
+/// are among those of level l + 1.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct ThCornerGrading {
+    /// Flag x from its root corners on [x_a, x_b] (and the spokes from the cylinder).
+    pub root: PowerEnd,
+    /// Flag x towards its tip corners on [x_b, x_t].
+    pub tip: PowerEnd,
+    /// Wake x from the tip on [x_t, x_w].
+    pub wake: PowerEnd,
+    /// Rows below / above the flag towards its faces (and the NE / SE arcs towards the root corners).
+    pub face: PowerEnd,
+    /// Across the flag towards both faces (radius clipped to each half).
+    pub thickness: PowerEnd,
+    /// Outlet [x_w, L]: x = x_w + (L - x_w)(r^t - 1)/(r - 1), sizes growing by r to the outlet.
+    pub outlet_ratio: f64,
+}
+
+impl Default for ThCornerGrading {
+    /// See [`TurekHronMeshOpts::corner`].
+    fn default() -> Self {
+        ThCornerGrading {
+            root: PowerEnd::new(2.0, 0.5),
+            tip: PowerEnd::new(3.0, 0.5),
+            wake: PowerEnd::new(3.0, 0.5),
+            face: PowerEnd::new(3.0, 0.3),
+            thickness: PowerEnd::new(3.0, 0.1),
+            outlet_ratio: 3.0,
+        }
+    }
 }
 
 impl Default for TurekHronMeshOpts {
@@ -215,11 +255,40 @@ impl Default for TurekHronMeshOpts {
             grading_wake: 6.0,
             grading_outlet: 3.0,
             grading_thickness: 2.0,
+            sequence: MeshSequence::Uniform,
+            corner: ThCornerGrading::default(),
         }
     }
 }
 
 impl TurekHronMeshOpts {
+    /// The old sequence (`mesh.sequence = "uniform"`): geometric grading with
+    /// the fixed ratios, level l multiplying the counts by 2^(l-1); the same as
+    /// `default()`.
+    pub fn uniform() -> Self {
+        Self::default()
+    }
+    /// The corner sequence (`mesh.sequence = "corner"`): power-law maps
+    /// towards the flag's four corners ([`ThCornerGrading::default`]), nested levels.
+    pub fn corner() -> Self {
+        TurekHronMeshOpts { sequence: MeshSequence::Corner, ..Self::default() }
+    }
+    /// The options of a sequence.
+    pub fn for_sequence(sequence: MeshSequence) -> Self {
+        match sequence {
+            MeshSequence::Uniform => Self::uniform(),
+            MeshSequence::Corner => Self::corner(),
+        }
+    }
+
+    /// Element edges of every parameter distribution of the mesh at `level`
+    /// (absolute coordinates; inlet / top / bottom on [0, 1]).
+    pub fn stations(&self, geom: &TurekHronGeometry, level: u32) -> Result<TurekHronStations> {
+        geom.validate()?;
+        self.validate()?;
+        Ok(stations(geom, self, level_factor(level)?))
+    }
+
     /// A very coarse mesh (about a hundred elements) for Jacobian checks.
     pub fn tiny() -> Self {
         TurekHronMeshOpts {
@@ -270,6 +339,18 @@ impl TurekHronMeshOpts {
         }
         if !(self.wake_length.is_finite() && self.wake_length > 0.0) {
             return Err(VelumError::case("mesh.wake_length", "must be positive"));
+        }
+        let c = &self.corner;
+        for (name, e) in [("root", c.root), ("tip", c.tip), ("wake", c.wake), ("face", c.face), ("thickness", c.thickness)] {
+            if !(e.power >= 1.0 && e.power <= 10.0 && e.radius >= 0.0 && e.radius.is_finite()) {
+                return Err(VelumError::case(
+                    "mesh.sequence",
+                    format!("corner grading `{name}`: power must be in [1, 10] and radius >= 0 (got {} and {})", e.power, e.radius),
+                ));
+            }
+        }
+        if !(c.outlet_ratio.is_finite() && (1.0..=1000.0).contains(&c.outlet_ratio)) {
+            return Err(VelumError::case("mesh.sequence", format!("corner outlet ratio must lie in [1, 1000] (got {})", c.outlet_ratio)));
         }
         Ok(())
     }
@@ -528,24 +609,71 @@ fn node_fractions(st: &[f64]) -> Vec<f64> {
     v
 }
 
-fn uniform(n: usize) -> Vec<f64> {
-    node_fractions(&(0..=n).map(|i| i as f64 / n as f64).collect::<Vec<_>>())
+/// Element edges of the mesh's parameter distributions at one level.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct TurekHronStations {
+    /// Flag (and spokes) [x_a, x_b], from the root.
+    pub x_root: Vec<f64>,
+    /// Flag [x_b, x_t].
+    pub x_tip: Vec<f64>,
+    /// Across the flag [y_b, y_t].
+    pub y: Vec<f64>,
+    /// Rows below the flag [0, y_b].
+    pub below: Vec<f64>,
+    /// Rows above the flag [y_t, H].
+    pub above: Vec<f64>,
+    /// Moving wake [x_t, x_w].
+    pub wake: Vec<f64>,
+    /// Outlet [x_w, L].
+    pub outlet: Vec<f64>,
+    /// Blocks W, N, S along the arc (uniform, on [0, 1]).
+    pub inlet: Vec<f64>,
+    pub top: Vec<f64>,
+    pub bottom: Vec<f64>,
 }
 
-/// Flag stations: x on [x_a, x_b] (root part) and [x_b, x_t] (tip part), y on [y_b, y_t].
-struct FlagStations {
-    x_root: Vec<f64>,
-    x_tip: Vec<f64>,
-    y: Vec<f64>,
-}
-
-fn flag_stations(g: &TurekHronGeometry, o: &TurekHronMeshOpts, m: usize) -> FlagStations {
-    let x_root = graded(g.x_attach(), g.x_box(), o.n_radial * m, o.grading_radial, Fine::Start);
-    let x_tip = graded(g.x_box(), g.x_tip(), o.n_flag * m, o.grading_flag, Fine::End);
+fn stations(g: &TurekHronGeometry, o: &TurekHronMeshOpts, m: usize) -> TurekHronStations {
+    let (xa, xb, xt, xw) = (g.x_attach(), g.x_box(), g.x_tip(), g.x_tip() + o.wake_length);
+    let (yb, yt, h, l) = (g.y_bottom_face(), g.y_top_face(), g.height, g.length);
     let nt = o.n_thickness * m;
-    let gt = if nt >= 3 { o.grading_thickness } else { 1.0 };
-    let y = graded(g.y_bottom_face(), g.y_top_face(), nt, gt, Fine::Both);
-    FlagStations { x_root, x_tip, y }
+    let unit = |n: usize| (0..=n).map(|i| i as f64 / n as f64).collect::<Vec<_>>();
+    let none = PowerEnd::NONE;
+    let c = &o.corner;
+    let (x_root, x_tip, y, below, above, wake, outlet) = match o.sequence {
+        MeshSequence::Uniform => {
+            let gt = if nt >= 3 { o.grading_thickness } else { 1.0 };
+            (
+                graded(xa, xb, o.n_radial * m, o.grading_radial, Fine::Start),
+                graded(xb, xt, o.n_flag * m, o.grading_flag, Fine::End),
+                graded(yb, yt, nt, gt, Fine::Both),
+                graded(0.0, yb, o.n_below * m, o.grading_rows, Fine::End),
+                graded(yt, h, o.n_above * m, o.grading_rows, Fine::Start),
+                graded(xt, xw, o.n_wake * m, o.grading_wake, Fine::Start),
+                graded(xw, l, o.n_outlet * m, o.grading_outlet, Fine::Start),
+            )
+        }
+        MeshSequence::Corner => (
+            power_graded(xa, xb, o.n_radial * m, c.root, none),
+            power_graded(xb, xt, o.n_flag * m, none, c.tip),
+            power_graded(yb, yt, nt, c.thickness, c.thickness),
+            power_graded(0.0, yb, o.n_below * m, none, c.face),
+            power_graded(yt, h, o.n_above * m, c.face, none),
+            power_graded(xt, xw, o.n_wake * m, c.wake, none),
+            exp_graded(xw, l, o.n_outlet * m, c.outlet_ratio),
+        ),
+    };
+    TurekHronStations {
+        x_root,
+        x_tip,
+        y,
+        below,
+        above,
+        wake,
+        outlet,
+        inlet: unit(o.n_inlet * m),
+        top: unit(o.n_top * m),
+        bottom: unit(o.n_bottom * m),
+    }
 }
 
 fn level_factor(level: u32) -> Result<usize> {
@@ -560,7 +688,7 @@ pub(crate) fn flag_mesh(geom: &TurekHronGeometry, level: u32, opts: &TurekHronMe
     geom.validate()?;
     opts.validate()?;
     let m = level_factor(level)?;
-    let st = flag_stations(geom, opts, m);
+    let st = stations(geom, opts, m);
     let mut xs = st.x_root.clone();
     xs.extend_from_slice(&st.x_tip[1..]);
     let mut pm = PlateMesh::from_stations(&xs, &st.y)?;
@@ -598,7 +726,7 @@ impl TurekHronMesh {
         let g = *geom;
         let flag = flag_mesh(&g, level, opts)?;
         let m = level_factor(level)?;
-        let st = flag_stations(&g, opts, m);
+        let st = stations(&g, opts, m);
         let (ncol, nrow) = flag.grid();
         let nr = st.x_root.len() - 1; // root-part elements
                                       // control points: bottom face, tip face interior, top face
@@ -660,11 +788,11 @@ impl TurekHronMesh {
         let f_rad = node_fractions(&st.x_root);
         let f_flag = node_fractions(&st.x_tip);
         let f_thk = node_fractions(&st.y);
-        let f_below = node_fractions(&graded(0.0, yb, opts.n_below * m, opts.grading_rows, Fine::End));
-        let f_above = node_fractions(&graded(yt, h, opts.n_above * m, opts.grading_rows, Fine::Start));
-        let f_wake = node_fractions(&graded(xt, xw, opts.n_wake * m, opts.grading_wake, Fine::Start));
-        let f_out = node_fractions(&graded(xw, l, opts.n_outlet * m, opts.grading_outlet, Fine::Start));
-        let (f_in, f_top, f_bot) = (uniform(opts.n_inlet * m), uniform(opts.n_top * m), uniform(opts.n_bottom * m));
+        let f_below = node_fractions(&st.below);
+        let f_above = node_fractions(&st.above);
+        let f_wake = node_fractions(&st.wake);
+        let f_out = node_fractions(&st.outlet);
+        let (f_in, f_top, f_bot) = (node_fractions(&st.inlet), node_fractions(&st.top), node_fractions(&st.bottom));
         let line = |a: [f64; 2], c: [f64; 2]| move |f: f64| [a[0] + f * (c[0] - a[0]), a[1] + f * (c[1] - a[1])];
         let arc = |a0: f64, a1: f64| move |f: f64| on_circle(a0 + f * (a1 - a0));
         use ThBoundary as B;

@@ -44,6 +44,7 @@ use crate::elements::shape::q9_shape;
 use crate::error::{Result, VelumError};
 use crate::mesh::node_update::MovingMesh;
 use crate::mesh::plate::PlateMesh;
+use crate::mesh::channel::MeshSequence;
 use crate::mesh::turek_hron::{flag_mesh, ThBoundary, TurekHronGeometry, TurekHronMesh, TurekHronMeshOpts};
 use crate::models::channel::{
     connectivity, fix_positions, fluid_residual_raw, poiseuille, set_pressure_algebraic, FluidLayout, FluidModel,
@@ -298,9 +299,20 @@ impl TurekHronSetup {
             benchmark: s.benchmark,
             level: case.mesh.level.unwrap_or(1),
             geometry: TurekHronGeometry::benchmark(),
-            mesh_opts: TurekHronMeshOpts::default(),
+            mesh_opts: mesh_opts(case),
         })
     }
+}
+
+/// The level sequence of Turek-Hron cases without `mesh.sequence`.
+pub const DEFAULT_SEQUENCE: MeshSequence = MeshSequence::Corner;
+
+/// Mesh options of a Turek-Hron case: `mesh.sequence` ("corner", the
+/// default [`DEFAULT_SEQUENCE`], or "uniform", the old fixed geometric
+/// grading; validated by the case reader).
+pub fn mesh_opts(case: &Case) -> TurekHronMeshOpts {
+    let sequence = case.mesh.sequence.as_deref().and_then(MeshSequence::parse).unwrap_or(DEFAULT_SEQUENCE);
+    TurekHronMeshOpts::for_sequence(sequence)
 }
 
 /// No slip on the walls and the cylinder (fluid nodes that are not flag

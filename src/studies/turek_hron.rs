@@ -48,7 +48,7 @@ use crate::assembly::{Assembled, Want};
 use crate::case::{Case, TimeScheme, TurekHronModel, TurekHronStart, TurekHronTest};
 use crate::error::{Result, VelumError};
 use crate::io::Progress;
-use crate::mesh::turek_hron::TurekHronMesh;
+use crate::mesh::turek_hron::{TurekHronMesh, TurekHronMeshOpts};
 use crate::models::turek_hron::{
     published_periodic, published_steady, relative_errors, PublishedPeriodic, PublishedSteady, TurekHronCfd, TurekHronCsm, TurekHronFsi,
     TurekHronGroups, TurekHronObservables, TurekHronParams, TurekHronScene, TurekHronSetup, LENGTH_SCALE,
@@ -158,10 +158,10 @@ pub struct InVacuoMode {
 
 /// The first `n` modes of the flag alone at these materials and mesh level:
 /// J x = lambda M x of the Q9 flag at rest (shift-invert at 0), lambda = +- i omega_n.
-pub fn invacuo_flag_modes(params: &TurekHronParams, level: u32, n: usize) -> Result<Vec<InVacuoMode>> {
+pub fn invacuo_flag_modes(params: &TurekHronParams, level: u32, opts: &TurekHronMeshOpts, n: usize) -> Result<Vec<InVacuoMode>> {
     let p = TurekHronParams { gravity: 0.0, u_mean: 0.0, ..*params };
     let setup_geom = crate::mesh::turek_hron::TurekHronGeometry::benchmark();
-    let mut csm = TurekHronCsm::new(p, setup_geom, level, &crate::mesh::turek_hron::TurekHronMeshOpts::default())?;
+    let mut csm = TurekHronCsm::new(p, setup_geom, level, opts)?;
     csm.set_load_factor(0.0);
     let q = csm.initial_state();
     let es = EigenSettings { nev: (2 * n).max(4), tol: 1e-11, ..Default::default() };
@@ -359,12 +359,13 @@ pub struct RigidPair {
 pub fn rigid_obstacle(
     p: &TurekHronParams,
     level: u32,
+    opts: &TurekHronMeshOpts,
     shifts: &[c64],
     es: &EigenSettings,
     ns: &NewtonSettings,
 ) -> Result<Option<RigidPair>> {
     let t0 = Instant::now();
-    let mut cfd = TurekHronCfd::new(*p, TurekHronMesh::benchmark(level)?)?;
+    let mut cfd = TurekHronCfd::new(*p, TurekHronMesh::build(&crate::mesh::turek_hron::TurekHronGeometry::benchmark(), level, opts)?)?;
     let (q, _) = solve_cfd(&mut cfd, ns)?;
     let f = cfd.steady_forces(&q);
     let ms = factor_and_scan(&cfd, &q, shifts, es, true)?.ms;
@@ -652,13 +653,13 @@ pub fn eigen(case: &Case, progress: &dyn Progress) -> Result<(TurekHronFsi, Eige
     let (q, solve) = solve_fsi(&mut m, &ns)?;
     progress.finish();
     let n_vac = case.turek_hron.as_ref().map(|t| t.structural_shifts).unwrap_or(3).max(3);
-    let in_vacuo = invacuo_flag_modes(&m.params, setup.level, n_vac)?;
+    let in_vacuo = invacuo_flag_modes(&m.params, setup.level, &setup.mesh_opts, n_vac)?;
     let sh = shifts(case, &m, &in_vacuo);
     let es = EigenSettings::of(case);
     progress.message("eigenvalues");
     let sc = scan(&m, &q, &sh, &es)?;
     progress.message("rigid wake");
-    let wake = rigid_obstacle(&m.params, setup.level, &sh, &es, &ns)?;
+    let wake = rigid_obstacle(&m.params, setup.level, &setup.mesh_opts, &sh, &es, &ns)?;
     let unstable: Vec<ThPair> = sc.eigenvalues.iter().filter(|p| p.converged && p.re > 0.0 && p.im >= 0.0).cloned().collect();
     let dominant = dominant_pair(&sc);
     let published = published_periodic(setup.benchmark);
@@ -799,7 +800,7 @@ pub fn track(case: &Case, progress: &dyn Progress) -> Result<(TurekHronFsi, Trac
     progress.message(&format!("base state at U = {u0} m/s"));
     let (mut q, _) = solve_fsi(&mut m, &ns)?;
     let n_vac = case.turek_hron.as_ref().map(|t| t.structural_shifts).unwrap_or(3).max(3);
-    let in_vacuo = invacuo_flag_modes(&materials, setup.level, n_vac)?;
+    let in_vacuo = invacuo_flag_modes(&materials, setup.level, &setup.mesh_opts, n_vac)?;
     let sh = shifts(case, &m, &in_vacuo);
     let es = EigenSettings::of(case);
     let sc = scan(&m, &q, &sh, &es)?;
@@ -1123,7 +1124,7 @@ pub fn run_controlled(case: &Case, progress: &dyn Progress, control: &RunControl
             progress.message("base state and eigenvector");
             m.set_inflow_ramp(false);
             let (qb, _) = solve_fsi(&mut m, &ns)?;
-            let inv = invacuo_flag_modes(&m.params, setup.level, th.structural_shifts.max(3))?;
+            let inv = invacuo_flag_modes(&m.params, setup.level, &setup.mesh_opts, th.structural_shifts.max(3))?;
             let sc = scan(&m, &qb, &shifts(case, &m, &inv), &EigenSettings::of(case))?;
             // the dominant oscillating pair (as `velum eigen` reports it): on FSI3 it is
             // the wake-coupled pair, not the most unstable flag-labelled one
