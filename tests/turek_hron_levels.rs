@@ -188,7 +188,7 @@ fn richardson(a: f64, b: f64, c: f64) -> Option<(f64, f64)> {
     Some((p, c + d2 / (2f64.powf(p) - 1.0)))
 }
 
-/// Steady FSI1 (and CFD1, CSM1 with VELUM_TH_ALL=1) over VELUM_TH_LEVELS
+/// Steady FSI1 (VELUM_TH_TESTS = fsi (default), cfd, csm or all) over VELUM_TH_LEVELS
 /// (default "2,3,4") on the options of [`env_opts`] (default: the corner
 /// sequence): values, differences, observed orders, Richardson limits and the
 /// estimate |R_inf - R_finest| / |R_inf|.
@@ -201,11 +201,12 @@ fn corner_convergence() {
     println!("options: {:?} {:?}", o.sequence, o.corner);
     let ns = newton_settings();
     let g = TurekHronGeometry::benchmark();
-    let all = std::env::var("VELUM_TH_ALL").is_ok();
-    let mut tests = vec![TurekHronTest::Fsi1];
-    if all {
-        tests.extend([TurekHronTest::Cfd1, TurekHronTest::Csm1]);
-    }
+    let tests: Vec<TurekHronTest> = match std::env::var("VELUM_TH_TESTS").as_deref() {
+        Ok("all") => vec![TurekHronTest::Fsi1, TurekHronTest::Cfd1, TurekHronTest::Csm1],
+        Ok("csm") => vec![TurekHronTest::Csm1],
+        Ok("cfd") => vec![TurekHronTest::Cfd1],
+        _ => vec![TurekHronTest::Fsi1],
+    };
     for t in tests {
         let mut rows: Vec<(u32, usize, Vec<f64>, f64)> = Vec::new();
         for &l in &levels {

@@ -31,6 +31,31 @@
 //! linear in the edge parameter), and the element-centre nodes follow from
 //! the blend below, so the isoparametric Q9 edges interpolate the circle.
 //!
+//! Two level sequences ([`TurekHronMeshOpts::sequence`], case field
+//! `mesh.sequence`, [`TurekHronMeshOpts::stations`]):
+//!
+//! * `Uniform` (the old one, `TurekHronMeshOpts::default()`): geometric
+//!   grading with fixed ratios (largest / smallest element, `grading_*`) per
+//!   block, recomputed for every element count, so the levels are not nested
+//!   and the smallest element is proportional to h: near the flag's tip
+//!   corners (fluid angle 270 degrees, Stokes velocity ~ r^lambda, lambda =
+//!   0.5445) and its clamped root corners (solid angle 78.5 degrees) the
+//!   errors fall at about first order.
+//! * `Corner` ([`TurekHronMeshOpts::corner`]): every distribution is a fixed
+//!   map x(t) of the uniform parameter t = i/n (`mesh::grading::PowerMap`:
+//!   x = end +- rho (t/t0)^p in a core of radius rho at a refined end, a C1
+//!   uniform middle; [`ThCornerGrading`]): p = 3 within 0.5 D of the tip along
+//!   the flag and the wake, p = 2 within 0.5 D of the root along the flag
+//!   (and the spokes, from the cylinder), p = 3 within 0.15 D of the flag
+//!   faces across the rows (the NE / SE arcs towards the root corners), p = 3
+//!   towards both faces across the thickness; the outlet x_w + (L - x_w)(3^t -
+//!   1)/2. Level l+1 splits every element of level l in two in each
+//!   direction (element vertices nested, h halving exactly), and elements at
+//!   distance r from a refined corner are h r^(1 - 1/p): the corner errors
+//!   O(h^(2 min(p lambda, 2))) give the observed order ~3 of the steady FSI1
+//!   quantities (docs/turek_hron.md). Level-1 counts as `Uniform` but 2
+//!   elements across the flag.
+//!
 //! Every node of a block is the discrete transfinite (Coons) interpolation of
 //! the block's four sides at its parameters (s_i, t_j) (fractions of the side
 //! stations, midpoints included):
@@ -228,7 +253,7 @@ impl Default for ThCornerGrading {
             root: PowerEnd::new(2.0, 0.5),
             tip: PowerEnd::new(3.0, 0.5),
             wake: PowerEnd::new(3.0, 0.5),
-            face: PowerEnd::new(3.0, 0.3),
+            face: PowerEnd::new(3.0, 0.15),
             thickness: PowerEnd::new(3.0, 0.1),
             outlet_ratio: 3.0,
         }
@@ -271,7 +296,7 @@ impl TurekHronMeshOpts {
     /// The corner sequence (`mesh.sequence = "corner"`): power-law maps
     /// towards the flag's four corners ([`ThCornerGrading::default`]), nested levels.
     pub fn corner() -> Self {
-        TurekHronMeshOpts { sequence: MeshSequence::Corner, ..Self::default() }
+        TurekHronMeshOpts { n_thickness: 2, sequence: MeshSequence::Corner, ..Self::default() }
     }
     /// The options of a sequence.
     pub fn for_sequence(sequence: MeshSequence) -> Self {
