@@ -609,7 +609,7 @@ fn cli_eigen_of_fsi2_finds_the_unstable_flag_pair_near_2_hz() {
 
 #[test]
 fn cli_track_of_fsi2_materials_finds_the_onset_in_re() {
-    // a short sweep at level 1 across the onset (Re_c = 62.65 at level 1 with the case's 12-step sweep; 58.31 at level 2)
+    // a short sweep at level 1 across the onset (old sequence: Re_c = 62.65 at level 1 with the case's 12-step sweep; 58.31 at level 2)
     let (code, out, s) = velum_cli(
         "track",
         &[
@@ -617,6 +617,8 @@ fn cli_track_of_fsi2_materials_finds_the_onset_in_re() {
             "cases/turek_hron_fsi2.toml",
             "--set",
             "mesh.level=1",
+            "--set",
+            "mesh.sequence=uniform",
             "--set",
             "track.re_start=70",
             "--set",
@@ -662,10 +664,11 @@ fn cli_track_of_fsi2_materials_finds_the_onset_in_re() {
 
 #[test]
 fn cli_steady_run_and_check_jacobian() {
-    let (code, out, s) = velum_cli("steady", &["steady", "cases/turek_hron_cfd1.toml", "--set", "mesh.level=1"]);
+    let (code, out, s) =
+        velum_cli("steady", &["steady", "cases/turek_hron_cfd1.toml", "--set", "mesh.level=1", "--set", "mesh.sequence=uniform"]);
     assert_eq!(code, Some(0), "{out}");
     let q = &s.unwrap()["results"]["quantities"];
-    // level 1: drag 14.2548 (-0.25 %), lift 1.13807 (+1.70 %)
+    // level 1 of the old sequence: drag 14.2548 (-0.25 %), lift 1.13807 (+1.70 %)
     assert_eq!(q[0]["quantity"], "drag");
     assert!((num(&q[0]["relative_error"]) + 0.0025).abs() < 3e-4, "{q}");
     let (code, out, s) =
@@ -766,6 +769,8 @@ fn fsi2_transient_from_a_small_eigenvector_start_grows_at_the_discrete_eigenvalu
             "--set",
             "mesh.level=1",
             "--set",
+            "mesh.sequence=uniform",
+            "--set",
             "turek_hron.start=base_eigenvector",
             "--set",
             "turek_hron.perturbation=1e-7",
@@ -778,7 +783,7 @@ fn fsi2_transient_from_a_small_eigenvector_start_grows_at_the_discrete_eigenvalu
     assert_eq!(g["fit"]["trustworthy"], true, "{g}");
     let (ds, dw) = (num(&g["relative_difference_sigma"]), num(&g["relative_difference_omega"]));
     assert!(ds.abs() < 1e-6 && dw.abs() < 1e-7, "transient against the discrete eigenvalue: sigma {ds:.2e}, omega {dw:.2e}");
-    // and the eigenvalue itself is the level-1 flutter pair (0.0708 + 1.1600i U/D)
+    // and the eigenvalue itself is the level-1 flutter pair of the old sequence (0.0708 + 1.1600i U/D)
     let ev = &g["eigenvalue"];
     assert!((num(&ev[0]) - 0.0708).abs() < 1e-3 && (num(&ev[1]) - 1.160).abs() < 1e-3, "{ev}");
 }

@@ -88,7 +88,11 @@ fn corner_sequence_is_nested_and_monotone() {
                 assert_eq!(f.len(), 2 * c.len() - 1, "level {level} {name}: not twice the elements");
                 for (i, x) in c.iter().enumerate() {
                     // the same map at t = i/n and 2i/2n: equal up to the rounding of t
-                    assert!((f[2 * i] - x).abs() < 1e-13 * (1.0 + x.abs()), "level {level} {name}: station {i} ({x}) not nested ({})", f[2 * i]);
+                    assert!(
+                        (f[2 * i] - x).abs() < 1e-13 * (1.0 + x.abs()),
+                        "level {level} {name}: station {i} ({x}) not nested ({})",
+                        f[2 * i]
+                    );
                 }
             }
             // the element next to the tip shrinks by 2^p per level (power-law core)
@@ -188,7 +192,7 @@ fn richardson(a: f64, b: f64, c: f64) -> Option<(f64, f64)> {
     Some((p, c + d2 / (2f64.powf(p) - 1.0)))
 }
 
-/// Steady FSI1 (VELUM_TH_TESTS = fsi (default), cfd, csm or all) over VELUM_TH_LEVELS
+/// Steady FSI1 (VELUM_TH_TESTS = fsi (default), cfd, cfd2, csm or all) over VELUM_TH_LEVELS
 /// (default "2,3,4") on the options of [`env_opts`] (default: the corner
 /// sequence): values, differences, observed orders, Richardson limits and the
 /// estimate |R_inf - R_finest| / |R_inf|.
@@ -205,6 +209,7 @@ fn corner_convergence() {
         Ok("all") => vec![TurekHronTest::Fsi1, TurekHronTest::Cfd1, TurekHronTest::Csm1],
         Ok("csm") => vec![TurekHronTest::Csm1],
         Ok("cfd") => vec![TurekHronTest::Cfd1],
+        Ok("cfd2") => vec![TurekHronTest::Cfd2],
         _ => vec![TurekHronTest::Fsi1],
     };
     for t in tests {
@@ -218,7 +223,7 @@ fn corner_convergence() {
                     let (a, f) = (m.displacement_a(&q), m.steady_forces(&q));
                     (m.n_dofs(), vec![a[0], a[1], f[0], f[1]])
                 }
-                TurekHronTest::Cfd1 => {
+                TurekHronTest::Cfd1 | TurekHronTest::Cfd2 => {
                     let mut m = TurekHronCfd::new(bench(t), TurekHronMesh::build(&g, l, &o).unwrap()).unwrap();
                     let (q, _) = solve_cfd(&mut m, &ns).unwrap();
                     let f = m.steady_forces(&q);
@@ -237,7 +242,7 @@ fn corner_convergence() {
         }
         let names: &[&str] = match t {
             TurekHronTest::Fsi1 => &["ux(A)", "uy(A)", "drag", "lift"],
-            TurekHronTest::Cfd1 => &["drag", "lift"],
+            TurekHronTest::Cfd1 | TurekHronTest::Cfd2 => &["drag", "lift"],
             _ => &["ux(A)", "uy(A)"],
         };
         let pubv = published_steady(t).unwrap();

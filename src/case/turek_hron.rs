@@ -209,7 +209,10 @@ impl TurekHronSection {
             ("grading_y", mesh.grading_y.is_some()),
         ] {
             if set {
-                return Err(VelumError::case(format!("mesh.{field}"), "is not used by problems of kind turek_hron (only mesh.level and mesh.sequence)"));
+                return Err(VelumError::case(
+                    format!("mesh.{field}"),
+                    "is not used by problems of kind turek_hron (only mesh.level and mesh.sequence)",
+                ));
             }
         }
         Ok(())

@@ -42,9 +42,9 @@ use crate::case::{Case, Constitutive, Outflow, ProblemKind, TurekHronModel, Ture
 use crate::elements::kernel::Kernel;
 use crate::elements::shape::q9_shape;
 use crate::error::{Result, VelumError};
+use crate::mesh::channel::MeshSequence;
 use crate::mesh::node_update::MovingMesh;
 use crate::mesh::plate::PlateMesh;
-use crate::mesh::channel::MeshSequence;
 use crate::mesh::turek_hron::{flag_mesh, ThBoundary, TurekHronGeometry, TurekHronMesh, TurekHronMeshOpts};
 use crate::models::channel::{
     connectivity, fix_positions, fluid_residual_raw, poiseuille, set_pressure_algebraic, FluidLayout, FluidModel,
