@@ -692,7 +692,10 @@ fn cli_bad_input_names_the_field() {
         (vec!["steady", "cases/turek_hron_fsi2.toml", "--set", "turek_hron.start=\"wobble\""], "turek_hron.start"),
         (vec!["eigen", "cases/turek_hron_fsi3.toml", "--set", "turek_hron.structural_shifts=20"], "turek_hron.structural_shifts"),
         (vec!["run", "cases/turek_hron_fsi3.toml", "--set", "time.dt=0"], "time.dt"),
-        (vec!["track", "cases/turek_hron_fsi2.toml", "--set", "track.accuracy=1e-4"], "track.accuracy"),
+        (
+            vec!["track", "cases/turek_hron_fsi2.toml", "--set", "track.accuracy=1e-4", "--set", "track.coarse_level=0"],
+            "track.coarse_level",
+        ),
         (vec!["validate", "turek-hron-convergence", "cases/fsi_solid2d.toml"], "problem.kind"),
     ] {
         let (code, out, _) = velum_cli("bad", &args);
@@ -705,25 +708,57 @@ fn cli_bad_input_names_the_field() {
 
 // ---------------------------------------------------------------- heavier CLI studies (ignored)
 
-/// Level 2: eigen and track of FSI2 and FSI3 (the numbers of docs/turek_hron.md).
+/// Level 2 of the old sequence: eigen and track of FSI2 and FSI3 (the numbers of docs/turek_hron.md).
 #[test]
 #[ignore]
 fn level_2_eigen_and_track_of_fsi2_and_fsi3() {
+    let old = ["--set", "mesh.sequence=uniform"];
     for (case, sigma, f_hz) in [("cases/turek_hron_fsi2.toml", 0.1011, 1.9105), ("cases/turek_hron_fsi3.toml", 0.1968, 5.4440)] {
-        let (code, out, s) = velum_cli("eigen2", &["eigen", case]);
+        let (code, out, s) = velum_cli("eigen2", &["eigen", case, old[0], old[1]]);
         println!("{out}");
         assert_eq!(code, Some(0));
         let d = &s.unwrap()["results"]["dominant"];
         assert!((num(&d["re"]) - sigma).abs() < 2e-3 && (num(&d["frequency_hz"]) - f_hz).abs() < 5e-3, "{d}");
     }
     // FSI2 materials: onset at Re 58.31 (1.523 Hz); FSI3 materials: see docs
-    let (code, out, s) = velum_cli("track2", &["track", "cases/turek_hron_fsi2.toml"]);
+    let (code, out, s) = velum_cli("track2", &["track", "cases/turek_hron_fsi2.toml", old[0], old[1]]);
     println!("{out}");
     assert_eq!(code, Some(0));
     assert!((num(&s.unwrap()["results"]["onset"]["re_c"]) - 58.307).abs() < 0.01);
-    let (code, out, _) = velum_cli("track3", &["track", "cases/turek_hron_fsi3.toml"]);
+    let (code, out, _) = velum_cli("track3", &["track", "cases/turek_hron_fsi3.toml", old[0], old[1]]);
     println!("{out}");
     assert_eq!(code, Some(0));
+}
+
+/// The accuracy-targeted onset of the FSI2 flag (corner sequence, levels 1-4,
+/// a few minutes): each Newton level converged, and the Richardson estimate of level 3
+/// (from levels 1-2-3) within 3x of its error against the levels 2-3-4 limit.
+#[test]
+#[ignore]
+fn fsi2_accuracy_targeted_onset() {
+    let (code, out, s) =
+        velum_cli("accuracy", &["track", "cases/turek_hron_fsi2.toml", "--set", "track.accuracy=1e-6", "--set", "track.max_level=4"]);
+    println!("{out}");
+    assert_eq!(code, Some(0), "{out}");
+    let a = &s.unwrap()["results"]["accuracy"];
+    let lv = a["levels"].as_array().unwrap();
+    assert_eq!(lv.len(), 4, "{a}");
+    assert!(lv.iter().all(|l| l["converged"].as_bool().unwrap()), "{a}");
+    let u: Vec<f64> = lv.iter().map(|l| num(&l["u_c"])).collect();
+    let rich = |a: f64, b: f64, c: f64| {
+        let p = ((b - a) / (c - b)).abs().log2();
+        (p, c + (c - b) / (2f64.powf(p) - 1.0))
+    };
+    let (p3, r3) = rich(u[0], u[1], u[2]);
+    let (p4, r4) = rich(u[1], u[2], u[3]);
+    let (est3, err3) = ((u[2] - r3).abs() / r3, (u[2] - r4).abs() / r4);
+    println!("orders {p3:.2} {p4:.2}; level 3: estimate {est3:.3e}, error against the 2-3-4 limit {err3:.3e}");
+    // measured: orders 3.43, 4.62; estimate 1.0e-3 against the error 4.2e-4
+    assert!(est3 / err3 < 3.0 && err3 / est3 < 3.0, "estimate {est3:e} against error {err3:e}");
+    // the reported estimate: levels 2-3-4 with the order capped at 4
+    let p = p4.min(4.0);
+    let r = u[3] + (u[3] - u[2]) / (2f64.powf(p) - 1.0);
+    assert!((num(&a["error_estimate"]) - (u[3] - r).abs() / r).abs() < 1e-9, "{a}");
 }
 
 /// FSI2 at level 1 from the steady state along the unstable eigenvector: early
@@ -738,6 +773,8 @@ fn fsi2_limit_cycle() {
             "cases/turek_hron_fsi2.toml",
             "--set",
             "mesh.level=1",
+            "--set",
+            "mesh.sequence=uniform",
             "--set",
             "turek_hron.start=base_eigenvector",
             "--set",

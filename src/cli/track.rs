@@ -313,9 +313,36 @@ fn turek_hron(job: &Job, m: TurekHronFsi, st: th::TrackStudy) -> Result<i32> {
     if st.onset.is_none() {
         warnings.push(format!("no onset: no sign change of Re(lambda) on any tracked branch in the sweep ({verdict})"));
     }
+    if let Some(a) = &st.accuracy {
+        out.write_records("onset_levels.csv", &a.levels)?;
+        warnings.extend(a.flags.iter().cloned());
+    }
     let timings =
         TrackTimings { total_seconds: st.total_seconds, base_seconds: st.track.seconds_base, eigen_seconds: st.track.seconds_eigen };
     out.write_json("summary.json", &job.summary("track", m.info(), timings, warnings, &st))?;
+    if let Some(a) = &st.accuracy {
+        let levels: Vec<String> = a.levels.iter().map(|l| format!("{}: {:.8}", l.level, l.u_c)).collect();
+        println!(
+            "{} materials, accuracy-targeted onset over levels [{}] (U_c [m/s]): U_c = {:.8} m/s (Re_c = {:.6}), f_c = {:.5} Hz at level {} ({} unknowns); estimate {} (order {}), limit U_c = {}, f_c = {}; target {:e} {}; {:.1} s",
+            th_name(&job.case),
+            levels.join(", "),
+            a.u_c,
+            a.re_c,
+            a.frequency_hz,
+            st.level,
+            st.unknowns,
+            a.error_estimate.map(|e| format!("{e:.2e}")).unwrap_or_else(|| "-".into()),
+            a.observed_order.map(|p| format!("{p:.2}")).unwrap_or_else(|| "-".into()),
+            a.u_c_extrapolated.map(|u| format!("{u:.8} m/s")).unwrap_or_else(|| "-".into()),
+            a.frequency_extrapolated_hz
+                .map(|f| format!("{f:.5} Hz (+- {:.1e})", a.frequency_error_estimate.unwrap_or(f64::NAN)))
+                .unwrap_or_else(|| "-".into()),
+            a.target,
+            if a.reached { "reached" } else { "NOT reached" },
+            st.total_seconds
+        );
+        return Ok(0);
+    }
     match &st.onset {
         Some(o) => println!(
             "{} materials, level {} ({} unknowns): onset U_c = {:.8} m/s (Re_c = {:.6}), f_c = {:.5} Hz (omega_c = {:.6} U/D), branch {}, {}, sweep bracket U in [{:.4}, {:.4}] m/s; {:.1} s{}",

@@ -317,11 +317,12 @@ pub fn memory_estimate(case: &Case, command: &str, levels: &[u32]) -> Result<Opt
     if !matches!(kind, ProblemKind::Fsi | ProblemKind::TurekHron) || command == "check-jacobian" {
         return Ok(None);
     }
-    // the accuracy-targeted onset (FSI only: Turek-Hron refuses track.accuracy itself) reaches track.max_level
-    let accurate = command == "track" && kind == ProblemKind::Fsi && case.track.as_ref().is_some_and(|t| t.accuracy.is_some());
+    // the accuracy-targeted onset reaches track.max_level (default 5 for FSI, 4 for Turek-Hron)
+    let accurate = command == "track" && case.track.as_ref().is_some_and(|t| t.accuracy.is_some());
+    let default_max = if kind == ProblemKind::TurekHron { 4 } else { 5 };
     let level = match levels.iter().max() {
         Some(&l) => Some(l),
-        None if accurate => case.track.as_ref().map(|t| t.max_level.unwrap_or(5)),
+        None if accurate => case.track.as_ref().map(|t| t.max_level.unwrap_or(default_max)),
         None => case.mesh.level,
     };
     let base = resident_bytes().unwrap_or(0.0);

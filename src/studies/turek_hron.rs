@@ -64,7 +64,7 @@ use crate::solvers::onset::{onset_newton, OnsetNewton, OnsetSettings, OnsetStart
 use crate::solvers::time::{discrete_eigenvalue, ErrorControl, StepCounts, StepPlan, StepSeconds, StepSettings, Stepper};
 use crate::solvers::track::{track as track_branches, TrackResult, TrackSettings};
 use crate::studies::check::CheckSettings;
-use crate::studies::pipeline::{factor_and_scan, labelled_scan};
+use crate::studies::pipeline::{factor_and_scan, labelled_scan, Prefixed};
 use crate::studies::run_control::{Checkpoint, CheckpointClock, CheckpointHeader, RunControl};
 use crate::studies::settings::OfCase;
 use crate::system::Parametric;
@@ -771,6 +771,228 @@ pub struct TrackStudy {
     pub warnings: Vec<String>,
     pub linear_scope: LinearScope,
     pub total_seconds: f64,
+    /// With `track.accuracy`: the onset over the mesh levels (the fields above are the
+    /// coarse level's sweep and onset; `level` and `unknowns` are the finest level's).
+    pub accuracy: Option<ThAccurateOnset>,
+}
+
+/// The onset on one mesh level of [`ThAccurateOnset`].
+#[derive(Debug, Clone, Serialize)]
+pub struct ThLevelOnset {
+    pub level: u32,
+    pub unknowns: usize,
+    pub u_c: f64,
+    pub re_c: f64,
+    /// omega at the onset [U/D] and f [Hz].
+    pub omega_c: f64,
+    pub frequency_hz: f64,
+    pub converged: bool,
+    /// Newton iterates on sigma(U) = 0 (each one eigen solve).
+    pub newton_iterations: usize,
+    /// Wall time of the level (the coarse level: sweep and Newton).
+    pub seconds: f64,
+}
+
+/// The accuracy-targeted onset (`track.accuracy`): the sweep and Newton on
+/// `track.coarse_level`; on every finer level the steady state at the coarser
+/// U_c, the oscillating pair nearest the coarser eigenvalue and Newton on
+/// sigma(U) = 0; after three levels the Richardson estimate of the finest U_c
+/// (nested corner sequence, h halving), until it is below `target` or
+/// `track.max_level` is reached.
+#[derive(Debug, Clone, Serialize)]
+pub struct ThAccurateOnset {
+    /// The finest level's onset.
+    pub u_c: f64,
+    pub re_c: f64,
+    pub frequency_hz: f64,
+    /// |U_c - U_inf| / U_inf with U_inf the Richardson limit of the three finest levels.
+    pub error_estimate: Option<f64>,
+    pub observed_order: Option<f64>,
+    /// The order of the estimate: the observed one, or `MAX_ORDER` (4) when it is above.
+    pub order_used: Option<f64>,
+    pub u_c_extrapolated: Option<f64>,
+    pub re_c_extrapolated: Option<f64>,
+    /// The Richardson limit of f_c and |f_c - f_inf| / f_inf (same order as U_c).
+    pub frequency_extrapolated_hz: Option<f64>,
+    pub frequency_error_estimate: Option<f64>,
+    pub target: f64,
+    pub reached: bool,
+    pub flags: Vec<String>,
+    pub levels: Vec<ThLevelOnset>,
+    pub total_seconds: f64,
+}
+
+/// Richardson limit with order `p` of the last two values (h halving).
+fn richardson_with(p: f64, b: f64, c: f64) -> f64 {
+    c + (c - b) / (2f64.powf(p) - 1.0)
+}
+
+/// [`track`] with `track.accuracy = tol`: see [`ThAccurateOnset`].
+fn accurate_track(case: &Case, tol: f64, progress: &dyn Progress) -> Result<(TurekHronFsi, TrackStudy)> {
+    use crate::studies::fsi::onset::MAX_ORDER;
+    let t0 = Instant::now();
+    let tr = case.track.clone().ok_or_else(|| VelumError::case("track", "section [track] is required for velum track"))?;
+    if !(tol.is_finite() && tol > 0.0 && tol < 1.0) {
+        return Err(VelumError::case("track.accuracy", format!("must be a relative error in (0, 1) (got {tol})")));
+    }
+    let (l0, lmax) = (tr.coarse_level.unwrap_or(1), tr.max_level.unwrap_or(4));
+    if l0 == 0 {
+        return Err(VelumError::case("track.coarse_level", "must be at least 1 for kind turek_hron"));
+    }
+    let at_level = |level: u32| {
+        let mut c = case.clone();
+        c.mesh.level = Some(level);
+        if let Some(t) = c.track.as_mut() {
+            t.accuracy = None;
+        }
+        c.validate().map(|_| c)
+    };
+    let plan = |level: u32| format!("level {level} ({} of at most {}): ", level - l0 + 1, lmax.saturating_sub(l0) + 1);
+    let tl = Instant::now();
+    let (mut m, mut study) = track(&at_level(l0)?, &Prefixed::new(progress, plan(l0)))?;
+    let Some(on) = study.onset.clone() else {
+        // no sign change on the coarse level: the sweep is the result (exit 3)
+        return Ok((m, study));
+    };
+    let mut flags = Vec::new();
+    if !on.converged {
+        flags.push(format!("level {l0}: the onset Newton did not converge ({})", on.method));
+    }
+    let mut levels = vec![ThLevelOnset {
+        level: l0,
+        unknowns: m.n_dofs(),
+        u_c: on.u_c,
+        re_c: on.re_c,
+        omega_c: on.omega_c,
+        frequency_hz: on.frequency_hz,
+        converged: on.converged,
+        newton_iterations: on.newton_iterations,
+        seconds: tl.elapsed().as_secs_f64(),
+    }];
+    let ns = NewtonSettings::of(case);
+    let mut es = EigenSettings::of(case);
+    es.nev = es.nev.clamp(3, 6);
+    let (mut estimate, mut observed, mut f_ex): (Option<(f64, f64, f64)>, Option<f64>, Option<(f64, f64)>) = (None, None, None);
+    for level in l0 + 1..=lmax {
+        if let Some(sig) = progress.interrupted() {
+            flags.push(format!("interrupted by {sig} before level {level}"));
+            break;
+        }
+        let tl = Instant::now();
+        let prev = levels.last().cloned().ok_or_else(|| VelumError::solver("onset", "no level"))?;
+        let lp = Prefixed::new(progress, plan(level));
+        lp.message(&format!("steady state at U = {:.8} m/s", prev.u_c));
+        let c = at_level(level)?;
+        let mut mf = TurekHronFsi::from_case(&c)?;
+        mf.set_u_mean(prev.u_c);
+        let (mut q, _) = solve_fsi(&mut mf, &ns)?;
+        // the oscillating pair nearest the coarser level's onset eigenvalue i omega_c
+        let lambda = c64::new(0.0, prev.omega_c);
+        let select = |pairs: &[EigenPair]| -> Option<usize> {
+            pairs
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| p.converged && p.im > 0.0)
+                .min_by(|a, b| (c64::new(a.1.re, a.1.im) - lambda).norm().total_cmp(&(c64::new(b.1.re, b.1.im) - lambda).norm()))
+                .map(|(i, _)| i)
+        };
+        let os = OnsetSettings {
+            eigen: es,
+            newton: ns,
+            cont: flow_continuation(0.05 * prev.u_c),
+            p_tol: tr.re_tol.min(1e-8),
+            max_iter: 12,
+            min_overlap: 0.5,
+        };
+        let w = vec![1.0; mf.n_dofs()];
+        let start = OnsetStart { lambda, vector: None, select: Some(&select), bracket: None };
+        let r = onset_newton(&mut mf, &mut q, start, &w, &os, |msg| lp.message(msg))?;
+        if !r.converged {
+            flags.push(format!("level {level}: Newton on sigma = 0 not converged ({})", r.warnings.join("; ")));
+        }
+        let ts = LENGTH_SCALE / r.p_c;
+        levels.push(ThLevelOnset {
+            level,
+            unknowns: mf.n_dofs(),
+            u_c: r.p_c,
+            re_c: r.p_c * LENGTH_SCALE / mf.params.nu_f,
+            omega_c: r.omega_c,
+            frequency_hz: hertz(r.omega_c, ts),
+            converged: r.converged,
+            newton_iterations: r.history.len(),
+            seconds: tl.elapsed().as_secs_f64(),
+        });
+        m = mf;
+        let us: Vec<f64> = levels.iter().map(|l| l.u_c).collect();
+        let fs: Vec<f64> = levels.iter().map(|l| l.frequency_hz).collect();
+        let n = us.len();
+        if n >= 3 {
+            match crate::analysis::extrapolation::richardson(us[n - 3], us[n - 2], us[n - 1]) {
+                Some((p_obs, lim_obs)) => {
+                    observed = Some(p_obs);
+                    let (p, lim) = if p_obs > MAX_ORDER {
+                        flags.push(format!(
+                            "levels {}-{}: observed order {p_obs:.2} above {MAX_ORDER} (pre-asymptotic); the error is estimated with order {MAX_ORDER}",
+                            levels[n - 3].level,
+                            levels[n - 1].level
+                        ));
+                        (MAX_ORDER, richardson_with(MAX_ORDER, us[n - 2], us[n - 1]))
+                    } else {
+                        (p_obs, lim_obs)
+                    };
+                    let err = (us[n - 1] - lim).abs() / lim.abs();
+                    estimate = Some((p, lim, err));
+                    let fl = richardson_with(p, fs[n - 2], fs[n - 1]);
+                    f_ex = Some((fl, (fs[n - 1] - fl).abs() / fl.abs()));
+                    if err < tol {
+                        break;
+                    }
+                }
+                None => {
+                    let err = (us[n - 1] - us[n - 2]).abs() / us[n - 1].abs();
+                    flags.push(format!(
+                        "levels {}-{}: U_c differences {:.3e}, {:.3e} not monotone; error estimated by the last difference {err:.2e}",
+                        levels[n - 3].level,
+                        levels[n - 1].level,
+                        us[n - 2] - us[n - 3],
+                        us[n - 1] - us[n - 2]
+                    ));
+                    estimate = Some((f64::NAN, us[n - 1], err));
+                    f_ex = Some((fs[n - 1], (fs[n - 1] - fs[n - 2]).abs() / fs[n - 1].abs()));
+                }
+            }
+        }
+    }
+    let fin = levels.last().cloned().ok_or_else(|| VelumError::solver("onset", "no level"))?;
+    let reached = estimate.is_some_and(|e| e.2 < tol);
+    if !reached {
+        flags.push(match estimate {
+            Some((_, _, e)) => format!("target {tol:e} not reached: estimate {e:.2e} at level {} (track.max_level = {lmax})", fin.level),
+            None => format!("no error estimate: fewer than three levels (track.max_level = {lmax})"),
+        });
+    }
+    let nu = m.params.nu_f;
+    study.level = fin.level;
+    study.unknowns = fin.unknowns;
+    study.total_seconds = t0.elapsed().as_secs_f64();
+    study.accuracy = Some(ThAccurateOnset {
+        u_c: fin.u_c,
+        re_c: fin.re_c,
+        frequency_hz: fin.frequency_hz,
+        error_estimate: estimate.map(|e| e.2),
+        observed_order: observed,
+        order_used: estimate.map(|e| e.0).filter(|p| p.is_finite()),
+        u_c_extrapolated: estimate.map(|e| e.1),
+        re_c_extrapolated: estimate.map(|e| e.1 * LENGTH_SCALE / nu),
+        frequency_extrapolated_hz: f_ex.map(|x| x.0),
+        frequency_error_estimate: f_ex.map(|x| x.1),
+        target: tol,
+        reached,
+        flags,
+        levels,
+        total_seconds: t0.elapsed().as_secs_f64(),
+    });
+    Ok((m, study))
 }
 
 /// U [m/s] of a Reynolds number Re = U D / nu_f.
@@ -785,12 +1007,9 @@ pub fn track(case: &Case, progress: &dyn Progress) -> Result<(TurekHronFsi, Trac
     let tr = case.track.clone().ok_or_else(|| {
         VelumError::case("track", "section [track] (re_start, re_end, steps: Re = U D / nu_f) is required for velum track")
     })?;
-    // the accuracy-targeted onset (levels, Richardson) exists for kind fsi only: refuse rather than ignore it
-    if tr.accuracy.is_some() {
-        return Err(VelumError::case(
-            "track.accuracy",
-            "is not supported for kind turek_hron (the sweep runs on mesh.level; use validate turek-hron-convergence)",
-        ));
+    // the accuracy-targeted onset: the sweep on track.coarse_level, Newton on the finer levels
+    if let Some(tol) = tr.accuracy {
+        return accurate_track(case, tol, progress);
     }
     let mut m = TurekHronFsi::from_case(case)?;
     let materials = m.params;
@@ -970,6 +1189,7 @@ pub fn track(case: &Case, progress: &dyn Progress) -> Result<(TurekHronFsi, Trac
         warnings,
         linear_scope: linear_scope(),
         total_seconds: t0.elapsed().as_secs_f64(),
+        accuracy: None,
     };
     Ok((m, study))
 }
