@@ -150,7 +150,8 @@ pub struct MeshSection {
     /// Channel mesh level sequence: "corner" (default; power-law refinement
     /// at the plate's tip and clamp, levels 0..8) or "uniform" (the old
     /// fixed geometric grading `grading`, default 3, levels 1..8). Without
-    /// this field, giving `grading` selects "uniform".
+    /// this field, giving `grading` selects "uniform". Turek-Hron: "corner"
+    /// (default; towards the flag's corners, levels 1..8) or "uniform".
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sequence: Option<String>,
 }

@@ -26,7 +26,13 @@
 //!   `track.re_end` (given as Re = U D / nu_f), the flag branches followed by
 //!   [`crate::solvers::track`] and the first sign change of sigma refined by
 //!   Newton on sigma(U) = 0 with the exact eigenvalue derivative
-//!   ([`crate::solvers::onset::onset_newton`]).
+//!   ([`crate::solvers::onset::onset_newton`]). With `track.accuracy`: that on
+//!   `track.coarse_level`, then on each finer level (nested corner sequence)
+//!   the steady state at the coarser U_c and Newton on sigma(U) = 0 from the
+//!   pair nearest the coarser i omega_c; from three levels on the Richardson
+//!   estimate |U_c - U_inf| / U_inf, U_inf = U_l + (U_l - U_{l-1})/(2^p - 1)
+//!   with the observed order p = log2(|U_{l-1} - U_{l-2}| / |U_l - U_{l-1}|)
+//!   (capped at 4), until below the target or `track.max_level` (default 4).
 //! * [`run`]: time integration (the case's `[time]` in seconds) from rest with
 //!   the ramp (1 - cos(pi t / t_r))/2, or from the steady state plus the
 //!   eigenvector; the trace ux(A), uy(A), drag, lift; the periodic statistics
