@@ -7,16 +7,18 @@
 //! in-vacuo mode-2 frequency, near the flutter eigenvalue), the nev = 6
 //! eigenvalues of J x = lambda M x nearest s, tolerance 1e-10, one thread.
 //!
-//! * velum: shift-invert Krylov-Schur on T = (J - s M)^{-1} M with faer's
-//!   supernodal complex LU of A = J - s M ([`crate::solvers::eigen::shift_invert`]);
-//!   the eigen stage is LU + Krylov, as SLEPc's is setup + solve.
+//! * velum: shift-invert Krylov-Schur on T = (J - s M)^{-1} M with the default
+//!   complex LU of A = J - s M (the multifrontal LU; [`crate::solvers::eigen::shift_invert`]);
+//!   the eigen stage is LU + Krylov, as SLEPc's is setup + solve. faer's
+//!   supernodal LU (`linear.lu = "amd_ata"`) is timed beside it (fill, factor, solve).
 //! * peer: `slepc_peer.py` (embedded here, written beside the exported J.mtx,
 //!   M.mtx and run with the system python3): SLEPc's Krylov-Schur, ST
 //!   sinvert, KSP preonly, PC lu with MUMPS, target s; then MUMPS alone on
 //!   A: factor time, factor entries INFOG(29), ordering, time of one solve.
 //!
-//! Per level: unknowns n, the exact L + U entries of velum's ordering
-//! ([`SymbolicFactor::exact_fill`]: strict L plus U with its diagonal) against
+//! Per level: unknowns n, the exact L + U entries of velum's factors
+//! ([`SymbolicFactor::exact_fill`]: strict L plus U with its diagonal, dense
+//! fronts counted whole as MUMPS counts them) against
 //! MUMPS's factor entries, complex factor and solve times of both, both eigen
 //! stages and their ratio velum / peer, and |lambda_velum - lambda_peer| of
 //! the eigenvalue nearest s. The two are run alternately (velum, peer, velum,
