@@ -375,7 +375,9 @@ impl SymbolicFactor {
     /// (Gilbert-Peierls) LU: the structural fill of the ordering, to compare
     /// with other solvers' factor sizes. The supernodal factors velum solves
     /// with store at least this (dense blocks within supernodes). Slow (the
-    /// simplicial kernel is several times slower): for benchmarks only.
+    /// simplicial kernel is several times slower): for benchmarks only. For
+    /// the multifrontal LU: the entries its fronts store after a factorisation
+    /// of `vals` (delayed pivots included, dense fronts counted whole).
     pub fn exact_fill<T: LuScalar>(&self, vals: &[T]) -> Result<(usize, usize)> {
         if vals.len() != self.pattern.row_idx().len() {
             return Err(VelumError::solver("LU fill", "value array does not match the pattern"));
