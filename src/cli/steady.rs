@@ -196,6 +196,12 @@ fn turek_hron(job: &Job, scene: TurekHronScene, st: th::SteadyStudy) -> Result<(
     if halvings > 0 {
         warnings.push(format!("continuation halved its step {halvings} times"));
     }
+    if let Some(b) = &st.branch {
+        for w in b.warnings() {
+            eprintln!("warning: {w}");
+            warnings.push(w);
+        }
+    }
     out.write_json(
         "summary.json",
         &job.summary("steady", scene.info(), Seconds { total_seconds: st.steady.solve.seconds }, warnings, &st),
@@ -213,12 +219,26 @@ fn turek_hron(job: &Job, scene: TurekHronScene, st: th::SteadyStudy) -> Result<(
             )
         })
         .collect();
+    let branch = st
+        .branch
+        .as_ref()
+        .map(|b| {
+            format!(
+                "; branch: uy(A) = {:+.3e} m = {:+.3} h, {}{}",
+                b.uy_a,
+                b.deflection_over_thickness,
+                if b.symmetric { "symmetric" } else { "deflected" },
+                if b.jumps.is_empty() { String::new() } else { format!(", continuation JUMPED {} times", b.jumps.len()) }
+            )
+        })
+        .unwrap_or_default();
     println!(
-        "{} level {} ({} unknowns): {}; {:.2} s",
+        "{} level {} ({} unknowns): {}{}; {:.2} s",
         th_name(&job.case),
         st.steady.level,
         st.steady.unknowns,
         q.join(", "),
+        branch,
         st.steady.solve.seconds
     );
     Ok(())

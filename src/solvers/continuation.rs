@@ -68,6 +68,22 @@ pub fn continue_to(
     lu: &mut SparseLu<f64>,
     mut on_step: impl FnMut(&ContinuationStep),
 ) -> Result<ContinuationReport> {
+    continue_to_observed(sys, q, target, s, ns, sym, lu, |st, _| on_step(st))
+}
+
+/// [`continue_to`], with the converged state of every accepted step passed
+/// to `on_step` (`Some(q)`; `None` for a rejected step).
+#[allow(clippy::too_many_arguments)]
+pub fn continue_to_observed(
+    sys: &mut dyn Parametric,
+    q: &mut Vec<f64>,
+    target: f64,
+    s: &ContinuationSettings,
+    ns: &NewtonSettings,
+    sym: &SymbolicFactor,
+    lu: &mut SparseLu<f64>,
+    mut on_step: impl FnMut(&ContinuationStep, Option<&[f64]>),
+) -> Result<ContinuationReport> {
     let t0 = std::time::Instant::now();
     let mut rep = ContinuationReport::default();
     let mut p = sys.parameter();
@@ -93,7 +109,7 @@ pub fn continue_to(
                 rep.newton_iterations += its;
                 rep.lu_seconds += lu_s;
                 let st = ContinuationStep { parameter: pn, accepted: true, newton_iterations: its, note: String::new() };
-                on_step(&st);
+                on_step(&st, Some(&qn));
                 rep.steps.push(st);
                 prev = Some((std::mem::replace(q, qn), p));
                 p = pn;
@@ -103,7 +119,7 @@ pub fn continue_to(
             }
             Err(e) => {
                 let st = ContinuationStep { parameter: pn, accepted: false, newton_iterations: 0, note: format!("{e}; halving the step") };
-                on_step(&st);
+                on_step(&st, None);
                 rep.steps.push(st);
                 rep.halvings += 1;
                 sys.set_parameter(p);
@@ -162,12 +178,50 @@ pub(crate) fn solve_and_continue(
     s: &ContinuationSettings,
     ns: &NewtonSettings,
     sym: &SymbolicFactor,
-    on_step: impl FnMut(&ContinuationStep),
+    mut on_step: impl FnMut(&ContinuationStep),
+) -> Result<SolveAndContinue> {
+    solve_and_continue_inner(sys, q, start, target, s, ns, sym, false, |st, _| on_step(st))
+}
+
+/// [`solve_and_continue`], with the converged state at `start` and at every
+/// accepted step passed to `on_step` (as in [`continue_to_observed`]; the
+/// first solve is reported as an accepted step at `start`).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn solve_and_continue_observed(
+    sys: &mut dyn Parametric,
+    q: &mut Vec<f64>,
+    start: f64,
+    target: f64,
+    s: &ContinuationSettings,
+    ns: &NewtonSettings,
+    sym: &SymbolicFactor,
+    on_step: impl FnMut(&ContinuationStep, Option<&[f64]>),
+) -> Result<SolveAndContinue> {
+    solve_and_continue_inner(sys, q, start, target, s, ns, sym, true, on_step)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn solve_and_continue_inner(
+    sys: &mut dyn Parametric,
+    q: &mut Vec<f64>,
+    start: f64,
+    target: f64,
+    s: &ContinuationSettings,
+    ns: &NewtonSettings,
+    sym: &SymbolicFactor,
+    report_start: bool,
+    mut on_step: impl FnMut(&ContinuationStep, Option<&[f64]>),
 ) -> Result<SolveAndContinue> {
     let mut lu = SparseLu::new(sym);
     sys.set_parameter(start);
     let first_newton_iterations = solve_here(&*sys, q, ns, sym, &mut lu)?;
-    let continuation =
-        if target != start { continue_to(sys, q, target, s, ns, sym, &mut lu, on_step)? } else { ContinuationReport::default() };
+    if report_start {
+        on_step(&ContinuationStep { parameter: start, accepted: true, newton_iterations: first_newton_iterations, note: "start".into() }, Some(q));
+    }
+    let continuation = if target != start {
+        continue_to_observed(sys, q, target, s, ns, sym, &mut lu, on_step)?
+    } else {
+        ContinuationReport::default()
+    };
     Ok(SolveAndContinue { first_newton_iterations, continuation })
 }

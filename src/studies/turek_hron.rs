@@ -109,6 +109,9 @@ pub struct SteadyStudy {
     pub groups: TurekHronGroups,
     /// The quantities the model has, with the published values (CSV rows).
     pub quantities: Vec<QuantityRow>,
+    /// FSI model: which steady branch the continuation returned, and its jumps.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub branch: Option<BranchReport>,
     #[serde(skip)]
     pub state: Vec<f64>,
 }
@@ -134,11 +137,11 @@ pub fn quantity_rows(v: &TurekHronObservables, p: Option<&PublishedSteady>) -> V
 /// The case's steady state and its benchmark quantities.
 pub fn steady(case: &Case, progress: &dyn Progress) -> Result<(TurekHronScene, SteadyStudy)> {
     progress.start("steady", 0);
-    let (scene, q, st) = steady_from_case(case)?;
+    let (scene, q, st, branch) = steady_from_case_with_branch(case)?;
     progress.finish();
     let groups = scene.params().groups();
     let quantities = quantity_rows(&st.values, st.published.as_ref());
-    Ok((scene, SteadyStudy { steady: st, groups, quantities, state: q }))
+    Ok((scene, SteadyStudy { steady: st, groups, quantities, branch, state: q }))
 }
 
 // ---------------------------------------------------------------- in-vacuo flag
@@ -1656,4 +1659,353 @@ pub struct TurekHronSteady {
     /// value / published - 1 where both exist.
     pub relative_error: TurekHronObservables,
     pub solve: SteadyOutcome,
+}
+
+// ---------------------------------------------------------------- steady branches (issue 22)
+//
+// Which steady state a continuation in U returned, and whether it jumped.
+//
+// Branch: uy(A) [m] and the lift [N/m] of the returned state; `symmetric` when
+// |uy(A)| < SYMMETRIC_DEFLECTION h (h the flag thickness, 0.02 m): the
+// channel is 0.05 D off-symmetric about the cylinder, so no state is exactly
+// symmetric, and the branch continuous with the rest state keeps the tip within
+// a fraction of a thickness of the axis.
+//
+// Jump check (secant-predictor error): along the accepted points
+// (U_k, y_k), y = uy(A) or the lift, the secant prediction of point k from
+// k-1 and k-2 is
+//   y_pred,k = y_{k-1} + (y_{k-1} - y_{k-2}) h_k / h_{k-1},  h_k = U_k - U_{k-1},
+// and its error e_k = |y_k - y_pred,k|. On a smooth path the error is
+// second order, e_k ~ |y''| h_k (h_k + h_{k-1}) / 2, so the previous error
+// predicts it: E_k = e_{k-1} h_k (h_k + h_{k-1}) / (h_{k-1} (h_{k-1} + h_{k-2}))
+// (for k = 2, with no previous error, E_2 = |y_pred,2 - y_1|, the predicted
+// change). Step k is a jump when
+//   e_k > factor max(E_k, floor Y_k),  Y_k = max_{j <= k} |y_j|
+// (`JumpCheck`: factor 10, floor 0.02), i.e. the change is much larger than
+// what the previous steps predicted and a sizeable part of the quantity.
+
+/// |uy(A)| below this many flag thicknesses: the (near-)symmetric branch.
+pub const SYMMETRIC_DEFLECTION: f64 = 0.25;
+
+/// One accepted point of a continuation in U.
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct PathPoint {
+    /// Mean inflow speed [m/s].
+    pub u_mean: f64,
+    /// Tip deflection uy(A) [m].
+    pub uy_a: f64,
+    /// Lift on cylinder + flag [N/m].
+    pub lift: f64,
+}
+
+/// Thresholds of the secant-predictor jump check (module section above).
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct JumpCheck {
+    pub factor: f64,
+    pub floor: f64,
+}
+
+impl Default for JumpCheck {
+    fn default() -> Self {
+        JumpCheck { factor: 10.0, floor: 0.02 }
+    }
+}
+
+/// A continuation step whose change the previous steps did not predict.
+#[derive(Debug, Clone, Serialize)]
+pub struct ContinuationJump {
+    /// U [m/s] of the step's end and of its start.
+    pub u_mean: f64,
+    pub u_previous: f64,
+    pub quantity: &'static str,
+    pub previous: f64,
+    pub value: f64,
+    /// Secant prediction y_pred,k.
+    pub predicted: f64,
+    /// e_k = |y_k - y_pred,k|.
+    pub error: f64,
+    /// max(E_k, floor Y_k).
+    pub expected_error: f64,
+}
+
+/// The jumps of a path of accepted continuation points (module section above).
+pub fn continuation_jumps(path: &[PathPoint], check: &JumpCheck) -> Vec<ContinuationJump> {
+    let mut out = Vec::new();
+    let quantities: [(&'static str, fn(&PathPoint) -> f64); 2] = [("uy(A)", |p| p.uy_a), ("lift", |p| p.lift)];
+    for (name, y) in quantities {
+        let mut prev_err: Option<f64> = None;
+        let mut ymax = path.iter().take(2).map(|p| y(p).abs()).fold(0.0, f64::max);
+        for k in 2..path.len() {
+            let (p0, p1, p2) = (&path[k - 2], &path[k - 1], &path[k]);
+            let (h0, h1) = (p1.u_mean - p0.u_mean, p2.u_mean - p1.u_mean);
+            ymax = ymax.max(y(p2).abs());
+            if h0 == 0.0 {
+                prev_err = None;
+                continue;
+            }
+            let pred = y(p1) + (y(p1) - y(p0)) * h1 / h0;
+            let e = (y(p2) - pred).abs();
+            let expected = match prev_err {
+                Some(ep) if k >= 3 => {
+                    let hm = path[k - 2].u_mean - path[k - 3].u_mean;
+                    ep * (h1 * (h1 + h0)).abs() / (h0 * (h0 + hm)).abs().max(f64::MIN_POSITIVE)
+                }
+                _ => (pred - y(p1)).abs(),
+            };
+            let expected = expected.max(check.floor * ymax);
+            if e > check.factor * expected {
+                out.push(ContinuationJump {
+                    u_mean: p2.u_mean,
+                    u_previous: p1.u_mean,
+                    quantity: name,
+                    previous: y(p1),
+                    value: y(p2),
+                    predicted: pred,
+                    error: e,
+                    expected_error: expected,
+                });
+            }
+            prev_err = Some(e);
+        }
+    }
+    out.sort_by(|a, b| a.u_mean.total_cmp(&b.u_mean));
+    out
+}
+
+/// Which steady branch `velum steady` returned (FSI model).
+#[derive(Debug, Clone, Serialize)]
+pub struct BranchReport {
+    /// uy(A) [m] and lift [N/m] of the returned state.
+    pub uy_a: f64,
+    pub lift: f64,
+    /// uy(A) / h (h the flag thickness): sign and size of the tip deflection.
+    pub deflection_over_thickness: f64,
+    /// |uy(A)| < SYMMETRIC_DEFLECTION h.
+    pub symmetric: bool,
+    /// The accepted continuation points in U (the first solve included).
+    pub path: Vec<PathPoint>,
+    /// Steps the secant-predictor check flags as jumps.
+    pub jumps: Vec<ContinuationJump>,
+}
+
+impl BranchReport {
+    /// The report of a path (its last point is the returned state).
+    pub fn of_path(path: Vec<PathPoint>, thickness: f64, check: &JumpCheck) -> Option<Self> {
+        let last = *path.last()?;
+        let r = last.uy_a / thickness;
+        let jumps = continuation_jumps(&path, check);
+        Some(BranchReport {
+            uy_a: last.uy_a,
+            lift: last.lift,
+            deflection_over_thickness: r,
+            symmetric: r.abs() < SYMMETRIC_DEFLECTION,
+            path,
+            jumps,
+        })
+    }
+    /// One warning line per jump.
+    pub fn warnings(&self) -> Vec<String> {
+        self.jumps
+            .iter()
+            .map(|j| {
+                format!(
+                    "continuation jumped between U = {:.4} and {:.4} m/s: {} went {:.4e} -> {:.4e} against the secant prediction {:.4e} \
+                     (error {:.2e}, more than 10x the {:.2e} the previous steps predicted): possibly another steady branch",
+                    j.u_previous, j.u_mean, j.quantity, j.previous, j.value, j.predicted, j.error, j.expected_error
+                )
+            })
+            .collect()
+    }
+}
+
+/// The path point of a converged FSI state.
+pub fn path_point(m: &TurekHronFsi, q: &[f64]) -> PathPoint {
+    PathPoint { u_mean: m.params.u_mean, uy_a: m.displacement_a(q)[1], lift: m.steady_forces(q)[1] }
+}
+
+/// [`solve_fsi`] with the continuation settings `cs` (None: the default
+/// steps), recording the path of accepted points.
+pub fn solve_fsi_with_path(
+    m: &mut TurekHronFsi,
+    ns: &NewtonSettings,
+    cs: Option<&ContinuationSettings>,
+) -> Result<(Vec<f64>, SteadyOutcome, Vec<PathPoint>)> {
+    let t0 = Instant::now();
+    let target = m.params.u_mean;
+    let start = target.min(u_start(&m.params));
+    let cs = cs.copied().unwrap_or_else(|| flow_continuation(start));
+    let mut q = m.initial_guess();
+    let sym = SymbolicFactor::new(m.pattern())?;
+    let mut states: Vec<(f64, Vec<f64>)> = Vec::new();
+    let done = crate::solvers::continuation::solve_and_continue_observed(m, &mut q, start, target, &cs, ns, &sym, |st, x| {
+        if let Some(x) = x {
+            states.push((st.parameter, x.to_vec()));
+        }
+    })?;
+    let mut path = Vec::with_capacity(states.len());
+    for (u, x) in &states {
+        m.set_u_mean(*u);
+        path.push(path_point(m, x));
+    }
+    m.set_u_mean(target);
+    let mut a = Assembled::default();
+    m.assemble(0.0, &q, &vec![0.0; q.len()], Want::RESIDUAL, &mut a)?;
+    let out = SteadyOutcome {
+        first_newton_iterations: done.first_newton_iterations,
+        continuation: done.continuation,
+        residual: max_norm(&a.r),
+        seconds: t0.elapsed().as_secs_f64(),
+    };
+    Ok((q, out, path))
+}
+
+/// [`steady_from_case`] with, for the FSI model, the branch it returned.
+pub fn steady_from_case_with_branch(case: &Case) -> Result<(TurekHronScene, Vec<f64>, TurekHronSteady, Option<BranchReport>)> {
+    let mut scene = TurekHronScene::from_case(case)?;
+    if let TurekHronScene::Fsi(m) = &mut scene {
+        let setup = TurekHronSetup::from_case(case)?;
+        let (q, solve, path) = solve_fsi_with_path(m, &NewtonSettings::from(&case.newton), None)?;
+        let branch = BranchReport::of_path(path, setup.geometry.flag_thickness * LENGTH_SCALE, &JumpCheck::default());
+        let values = scene.observables(&q);
+        let published = published_steady(setup.benchmark);
+        let relative_error = relative_errors(&values, published.as_ref());
+        let st = TurekHronSteady {
+            model: setup.model,
+            benchmark: setup.benchmark,
+            level: setup.level,
+            unknowns: scene.system().n_dofs(),
+            u_mean: setup.params.u_mean,
+            values,
+            published,
+            relative_error,
+            solve,
+        };
+        return Ok((scene, q, st, branch));
+    }
+    let (scene, q, st) = steady_from_case(case)?;
+    Ok((scene, q, st, None))
+}
+
+/// A station of [`branch_points`]: the steady state at U and its leading eigenvalues.
+#[derive(Debug, Clone, Serialize)]
+pub struct BranchPoint {
+    pub u_mean: f64,
+    pub re_number: f64,
+    pub ux_a: f64,
+    pub uy_a: f64,
+    pub drag: f64,
+    pub lift: f64,
+    /// Converged real eigenvalue (|omega| < 1e-8) of largest real part [U/D].
+    pub leading_real: Option<f64>,
+    /// Converged pair (omega >= 0) of largest real part [U/D], its frequency [Hz].
+    pub leading: Option<[f64; 2]>,
+    pub leading_hz: Option<f64>,
+    /// All converged eigenvalues found (omega >= 0) [U/D].
+    pub eigenvalues: Vec<[f64; 2]>,
+    pub seconds: f64,
+}
+
+/// The steady state of `m` (converged in `q` at the model's U) continued to
+/// each of `stations` [m/s] in turn (steps `cs`), with the eigenvalues at
+/// `shifts` (U/D) when `es` is given; also the accepted continuation points.
+pub fn branch_points(
+    m: &mut TurekHronFsi,
+    q: &mut Vec<f64>,
+    stations: &[f64],
+    cs: &ContinuationSettings,
+    ns: &NewtonSettings,
+    eig: Option<(&EigenSettings, &[c64])>,
+) -> Result<(Vec<BranchPoint>, Vec<PathPoint>)> {
+    let sym = SymbolicFactor::new(m.pattern())?;
+    let mut lu = SparseLu::new(&sym);
+    let mut states: Vec<(f64, Vec<f64>)> = Vec::new();
+    let mut points = Vec::new();
+    for &u in stations {
+        let t0 = Instant::now();
+        if u != m.params.u_mean {
+            crate::solvers::continuation::continue_to_observed(m, q, u, cs, ns, &sym, &mut lu, |st, x| {
+                if let Some(x) = x {
+                    states.push((st.parameter, x.to_vec()));
+                }
+            })?;
+        } else {
+            crate::solvers::continuation::solve_here(m, q, ns, &sym, &mut lu)?;
+            states.push((u, q.clone()));
+        }
+        let (a, f) = (m.displacement_a(q), m.steady_forces(q));
+        let (mut leading_real, mut leading, mut leading_hz, mut eigenvalues) = (None, None, None, Vec::new());
+        if let Some((es, shifts)) = eig {
+            let sc = scan(m, q, shifts, es)?;
+            let conv: Vec<&ThPair> = sc.eigenvalues.iter().filter(|p| p.converged && p.im >= -1e-8).collect();
+            leading_real = conv.iter().filter(|p| p.im.abs() < 1e-8).map(|p| p.re).max_by(f64::total_cmp);
+            leading = sc.leading.as_ref().map(|p| [p.re, p.im]);
+            leading_hz = sc.leading.as_ref().map(|p| p.frequency_hz);
+            eigenvalues = conv.iter().map(|p| [p.re, p.im]).collect();
+        }
+        points.push(BranchPoint {
+            u_mean: u,
+            re_number: m.groups.re,
+            ux_a: a[0],
+            uy_a: a[1],
+            drag: f[0],
+            lift: f[1],
+            leading_real,
+            leading,
+            leading_hz,
+            eigenvalues,
+            seconds: t0.elapsed().as_secs_f64(),
+        });
+    }
+    let u_now = m.params.u_mean;
+    let mut path = Vec::with_capacity(states.len());
+    for (u, x) in &states {
+        m.set_u_mean(*u);
+        path.push(path_point(m, x));
+    }
+    m.set_u_mean(u_now);
+    Ok((points, path))
+}
+
+/// Set the gravity g [m/s^2] of the FSI model (body force -rho_s g e_y on the flag).
+pub fn set_fsi_gravity(m: &mut TurekHronFsi, g: f64) {
+    m.params.gravity = g;
+    m.groups = m.params.groups();
+    m.solid.body_force = [0.0, -m.groups.gravity_body_force];
+}
+
+/// Push the flag sideways and let it go: the steady state in `q` (converged
+/// at the model's U) continued in the gravity g through the values `gravities`
+/// (natural continuation, each leg's step halved on Newton failure down to
+/// 1e-3 of it), e.g. [-2, 0]: pushed up by 2 m/s^2, then released. Returns
+/// the path (g, uy(A), lift) of accepted points; the model keeps the last g.
+pub fn gravity_push(m: &mut TurekHronFsi, q: &mut Vec<f64>, gravities: &[f64], ns: &NewtonSettings) -> Result<Vec<[f64; 3]>> {
+    let sym = SymbolicFactor::new(m.pattern())?;
+    let mut lu = SparseLu::new(&sym);
+    let mut out = Vec::new();
+    let mut g = m.params.gravity;
+    for &target in gravities {
+        let leg = (target - g).abs();
+        let mut step = target - g;
+        while (target - g).abs() > 1e-14 {
+            let gn = if (target - g).abs() <= step.abs() { target } else { g + step };
+            set_fsi_gravity(m, gn);
+            let mut qn = q.clone();
+            match solve_here(m, &mut qn, ns, &sym, &mut lu) {
+                Ok(_) => {
+                    *q = qn;
+                    g = gn;
+                    let p = path_point(m, q);
+                    out.push([g, p.uy_a, p.lift]);
+                }
+                Err(e) => {
+                    set_fsi_gravity(m, g);
+                    step *= 0.5;
+                    if step.abs() < 1e-3 * leg {
+                        return Err(VelumError::not_converged("gravity push", format!("g = {g} reached towards {target}: {e}")));
+                    }
+                }
+            }
+        }
+    }
+    Ok(out)
 }

@@ -1,0 +1,157 @@
+//! The steady branches of the Turek-Hron FSI3 scene (issue 22): the
+//! secant-predictor jump check on synthetic paths, `velum steady` reporting
+//! the branch (level 1), and (ignored) the investigation of docs/turek_hron.md
+//! "Steady branches of FSI3": continuation in U with the leading eigenvalues at
+//! U = 0.5, 1, 1.5, 2 m/s, the flag pushed up and down at U = 2 m/s (gravity
+//! homotopy) and released, and the stability of every state found.
+//!
+//!   cargo test --release --test turek_hron_branches
+//!   VELUM_LEVEL=2 cargo test --release --test turek_hron_branches fsi3_branches -- --ignored --nocapture
+
+use std::path::Path;
+use velum::case::Case;
+use velum::models::turek_hron::TurekHronFsi;
+use velum::solvers::continuation::ContinuationSettings;
+use velum::solvers::eigen::EigenSettings;
+use velum::studies::turek_hron::*;
+
+fn pt(u: f64, uy: f64, lift: f64) -> PathPoint {
+    PathPoint { u_mean: u, uy_a: uy, lift }
+}
+
+/// A smooth path with growing steps (uy ~ U^2, lift ~ U^2 + U^3) has no jump;
+/// the same path with one point moved to another branch has one, at that step.
+#[test]
+fn jump_check_flags_an_unpredicted_change_and_not_a_smooth_path() {
+    let mut u = 0.02;
+    let mut h = 0.02;
+    let mut smooth = Vec::new();
+    while u <= 2.0 {
+        smooth.push(pt(u, 4e-4 * u * u, 20.0 * u * u + 5.0 * u * u * u));
+        u += h;
+        h = (h * 1.5).min(0.08);
+    }
+    let check = JumpCheck::default();
+    let j = continuation_jumps(&smooth, &check);
+    assert!(j.is_empty(), "smooth path flagged: {j:?}");
+    // the last point on a branch with 6x the deflection and 3x the lift (the level-3 FSI3 symptom)
+    let mut jumped = smooth.clone();
+    let last = jumped.last_mut().unwrap();
+    last.uy_a *= 6.0;
+    last.lift *= 3.0;
+    let u_last = last.u_mean;
+    let j = continuation_jumps(&jumped, &check);
+    assert_eq!(j.len(), 2, "{j:?}");
+    assert!(j.iter().all(|x| x.u_mean == u_last));
+    assert!(j.iter().any(|x| x.quantity == "uy(A)") && j.iter().any(|x| x.quantity == "lift"));
+    // a jump in the middle of the path, then smooth again on the new branch: flagged once per quantity
+    let mut mid = smooth.clone();
+    let k = mid.len() / 2;
+    for p in mid.iter_mut().skip(k) {
+        p.uy_a += 5e-3;
+    }
+    let j = continuation_jumps(&mid, &check);
+    assert_eq!(j.len(), 1, "{j:?}");
+    assert_eq!(j[0].u_mean, mid[k].u_mean);
+    assert_eq!(j[0].quantity, "uy(A)");
+    let b = BranchReport::of_path(jumped, 0.02, &check).unwrap();
+    assert!(!b.symmetric && b.deflection_over_thickness > SYMMETRIC_DEFLECTION);
+    assert_eq!(b.warnings().len(), 2);
+    let b = BranchReport::of_path(smooth, 0.02, &check).unwrap();
+    assert!(b.symmetric && b.warnings().is_empty());
+}
+
+fn load(name: &str, sets: &[&str]) -> Case {
+    let s: Vec<String> = sets.iter().map(|x| x.to_string()).collect();
+    Case::load(&Path::new("cases").join(name), &s).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+fn velum_cli(tag: &str, args: &[&str]) -> (Option<i32>, String, Option<serde_json::Value>) {
+    let d = std::env::temp_dir().join(format!("velum-thb-{}-{tag}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_velum")).args(args).args(["--quiet", "--out"]).arg(&d).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "velum {args:?} panicked: {err}");
+    let summary = std::fs::read_to_string(d.join("summary.json")).ok().map(|s| serde_json::from_str(&s).unwrap());
+    (out.status.code(), format!("{}{err}", String::from_utf8_lossy(&out.stdout)), summary)
+}
+
+/// `velum steady` of FSI3 at level 1 names the branch in the one-line result
+/// and in summary.json (the returned uy(A) and lift, the accepted path).
+#[test]
+fn cli_steady_of_fsi3_reports_the_branch() {
+    let (code, out, s) = velum_cli("steady", &["steady", "cases/turek_hron_fsi3.toml", "--set", "mesh.level=1"]);
+    assert_eq!(code, Some(0), "{out}");
+    assert!(out.contains("branch: uy(A) = "), "{out}");
+    let r = &s.unwrap()["results"];
+    let b = &r["branch"];
+    let uy = b["uy_a"].as_f64().unwrap();
+    let q = r["quantities"].as_array().unwrap();
+    let uy_row = q.iter().find(|x| x["quantity"] == "uy(A)").unwrap()["value"].as_f64().unwrap();
+    assert_eq!(uy, uy_row);
+    assert!(b["symmetric"].is_boolean() && b["lift"].is_f64());
+    let path = b["path"].as_array().unwrap();
+    assert!(path.len() >= 3, "{b}");
+    assert!((path.last().unwrap()["u_mean"].as_f64().unwrap() - 2.0).abs() < 1e-12);
+    assert!(b["jumps"].is_array());
+    // CFD: no branch
+    let (code, out, s) = velum_cli("cfd", &["steady", "cases/turek_hron_cfd1.toml", "--set", "mesh.level=1"]);
+    assert_eq!(code, Some(0), "{out}");
+    assert!(s.unwrap()["results"]["branch"].is_null() && !out.contains("branch:"));
+}
+
+fn print_points(tag: &str, pts: &[BranchPoint]) {
+    for p in pts {
+        println!(
+            "{tag}: U {:.3} Re {:.1}: uy(A) {:+.5e} m, ux(A) {:+.4e}, drag {:.3}, lift {:+.3} N/m; leading real {:?}, leading {:?} ({:?} Hz); {:.1} s",
+            p.u_mean, p.re_number, p.uy_a, p.ux_a, p.drag, p.lift, p.leading_real, p.leading, p.leading_hz, p.seconds
+        );
+        println!("{tag}:   eigenvalues {:?}", p.eigenvalues.iter().map(|e| format!("{:+.4}{:+.4}i", e[0], e[1])).collect::<Vec<_>>());
+    }
+}
+
+/// docs/turek_hron.md "Steady branches of FSI3": level from VELUM_LEVEL (default 2);
+/// VELUM_MAX_STEP [m/s] the continuation's largest step (default: the steady solve's 0.08);
+/// VELUM_EIGEN=0 skips the eigenvalues.
+#[test]
+#[ignore]
+fn fsi3_branches() {
+    let level: u32 = std::env::var("VELUM_LEVEL").ok().and_then(|s| s.parse().ok()).unwrap_or(2);
+    let max_step: f64 = std::env::var("VELUM_MAX_STEP").ok().and_then(|s| s.parse().ok()).unwrap_or(0.08);
+    let eig = std::env::var("VELUM_EIGEN").map(|s| s != "0").unwrap_or(true);
+    let lv = format!("mesh.level={level}");
+    let case = load("turek_hron_fsi3.toml", &[&lv, "turek_hron.u_mean=0.02"]);
+    let ns = newton_settings();
+    let mut m = TurekHronFsi::from_case(&case).unwrap();
+    let t0 = std::time::Instant::now();
+    let (mut q, _, path0) = solve_fsi_with_path(&mut m, &ns, None).unwrap();
+    assert_eq!(path0.len(), 1);
+    let cs = ContinuationSettings { initial_step: 0.02_f64.min(max_step), min_step: 1e-6, max_step, grow: 1.5, easy_iterations: 4 };
+    let es = EigenSettings { nev: 8, ..Default::default() };
+    let shifts = [faer::c64::new(0.0, 0.0), faer::c64::new(0.0, 1.8)];
+    let e = if eig { Some((&es, &shifts[..])) } else { None };
+    let (pts, path) = branch_points(&mut m, &mut q, &[0.5, 1.0, 1.5, 1.75, 2.0], &cs, &ns, e).unwrap();
+    println!("level {level}, {} unknowns, max step {max_step} m/s, {:.1} s", q.len(), t0.elapsed().as_secs_f64());
+    for p in &path {
+        println!("path: U {:.5} uy(A) {:+.5e} lift {:+.4}", p.u_mean, p.uy_a, p.lift);
+    }
+    let jumps = continuation_jumps(&path, &JumpCheck::default());
+    println!("jumps: {jumps:#?}");
+    print_points("continuation", &pts);
+    let q_sym = q.clone();
+    for (tag, g) in [("pushed up", -2.0), ("pushed down", 2.0)] {
+        let mut qp = q_sym.clone();
+        match gravity_push(&mut m, &mut qp, &[g, 0.0], &ns) {
+            Ok(gp) => {
+                for r in &gp {
+                    println!("{tag}: g {:+.4} uy(A) {:+.5e} lift {:+.4}", r[0], r[1], r[2]);
+                }
+                let (pp, _) = branch_points(&mut m, &mut qp, &[2.0], &cs, &ns, e).unwrap();
+                print_points(tag, &pp);
+            }
+            Err(err) => println!("{tag}: {err}"),
+        }
+        set_fsi_gravity(&mut m, 0.0);
+    }
+    println!("total {:.1} s", t0.elapsed().as_secs_f64());
+}
