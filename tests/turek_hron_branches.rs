@@ -14,6 +14,7 @@ use velum::models::turek_hron::TurekHronFsi;
 use velum::solvers::continuation::ContinuationSettings;
 use velum::solvers::eigen::EigenSettings;
 use velum::studies::turek_hron::*;
+use velum::system::Parametric;
 
 fn pt(u: f64, uy: f64, lift: f64) -> PathPoint {
     PathPoint { u_mean: u, uy_a: uy, lift }
@@ -110,15 +111,28 @@ fn print_points(tag: &str, pts: &[BranchPoint]) {
     }
 }
 
+fn env_list(name: &str, default: &[f64]) -> Vec<f64> {
+    match std::env::var(name) {
+        Ok(s) if !s.trim().is_empty() => s.split(',').map(|x| x.trim().parse().unwrap()).collect(),
+        _ => default.to_vec(),
+    }
+}
+
 /// docs/turek_hron.md "Steady branches of FSI3": level from VELUM_LEVEL (default 2);
 /// VELUM_MAX_STEP [m/s] the continuation's largest step (default: the steady solve's 0.08);
-/// VELUM_EIGEN=0 skips the eigenvalues.
+/// VELUM_EIGEN=0 skips the eigenvalues; VELUM_STATIONS the U [m/s] visited in turn (the
+/// state at 2 m/s is kept; a station continuation cannot reach ends the list);
+/// VELUM_PUSH the gravities g [m/s^2] of the pushes at U = 2 (each: g, then 0);
+/// VELUM_DOWN the U each distinct pushed state is then continued to.
 #[test]
 #[ignore]
 fn fsi3_branches() {
     let level: u32 = std::env::var("VELUM_LEVEL").ok().and_then(|s| s.parse().ok()).unwrap_or(2);
     let max_step: f64 = std::env::var("VELUM_MAX_STEP").ok().and_then(|s| s.parse().ok()).unwrap_or(0.08);
     let eig = std::env::var("VELUM_EIGEN").map(|s| s != "0").unwrap_or(true);
+    let stations = env_list("VELUM_STATIONS", &[0.5, 1.0, 1.5, 1.75, 1.9, 1.95, 2.0]);
+    let pushes = env_list("VELUM_PUSH", &[-2.0, 2.0]);
+    let down = env_list("VELUM_DOWN", &[]);
     let lv = format!("mesh.level={level}");
     let case = load("turek_hron_fsi3.toml", &[&lv, "turek_hron.u_mean=0.02"]);
     let ns = newton_settings();
@@ -130,28 +144,59 @@ fn fsi3_branches() {
     let es = EigenSettings { nev: 8, ..Default::default() };
     let shifts = [faer::c64::new(0.0, 0.0), faer::c64::new(0.0, 1.8)];
     let e = if eig { Some((&es, &shifts[..])) } else { None };
-    let (pts, path) = branch_points(&mut m, &mut q, &[0.5, 1.0, 1.5, 1.75, 2.0], &cs, &ns, e).unwrap();
+    let mut path = path0;
+    let mut q2: Option<Vec<f64>> = None;
+    for &u in &stations {
+        match branch_points(&mut m, &mut q, &[u], &cs, &ns, e) {
+            Ok((pts, pp)) => {
+                print_points("continuation", &pts);
+                path.extend(pp);
+                if u == 2.0 {
+                    q2 = Some(q.clone());
+                }
+            }
+            Err(err) => {
+                println!("continuation to U = {u}: {err} (last converged U = {})", m.params.u_mean);
+                break;
+            }
+        }
+    }
     println!("level {level}, {} unknowns, max step {max_step} m/s, {:.1} s", q.len(), t0.elapsed().as_secs_f64());
     for p in &path {
         println!("path: U {:.5} uy(A) {:+.5e} lift {:+.4}", p.u_mean, p.uy_a, p.lift);
     }
     let jumps = continuation_jumps(&path, &JumpCheck::default());
     println!("jumps: {jumps:#?}");
-    print_points("continuation", &pts);
-    let q_sym = q.clone();
-    for (tag, g) in [("pushed up", -2.0), ("pushed down", 2.0)] {
+    let Some(q_sym) = q2 else { return };
+    let uy_sym = m.displacement_a(&q_sym)[1];
+    for &g in &pushes {
+        let tag = format!("push g={g}");
         let mut qp = q_sym.clone();
+        set_fsi_gravity(&mut m, 0.0);
+        m.set_parameter(2.0);
         match gravity_push(&mut m, &mut qp, &[g, 0.0], &ns) {
             Ok(gp) => {
                 for r in &gp {
                     println!("{tag}: g {:+.4} uy(A) {:+.5e} lift {:+.4}", r[0], r[1], r[2]);
                 }
                 let (pp, _) = branch_points(&mut m, &mut qp, &[2.0], &cs, &ns, e).unwrap();
-                print_points(tag, &pp);
+                print_points(&tag, &pp);
+                if (pp[0].uy_a - uy_sym).abs() > 1e-4 {
+                    println!("{tag}: a second steady state at U = 2 m/s");
+                    for &u in &down {
+                        match branch_points(&mut m, &mut qp, &[u], &cs, &ns, e) {
+                            Ok((pts, _)) => print_points(&format!("{tag} continued"), &pts),
+                            Err(err) => {
+                                println!("{tag} continued to U = {u}: {err} (last converged U = {})", m.params.u_mean);
+                                break;
+                            }
+                        }
+                    }
+                }
             }
             Err(err) => println!("{tag}: {err}"),
         }
-        set_fsi_gravity(&mut m, 0.0);
     }
+    set_fsi_gravity(&mut m, 0.0);
     println!("total {:.1} s", t0.elapsed().as_secs_f64());
 }
