@@ -55,11 +55,15 @@ fn jump_check_flags_an_unpredicted_change_and_not_a_smooth_path() {
     assert_eq!(j.len(), 1, "{j:?}");
     assert_eq!(j[0].u_mean, mid[k].u_mean);
     assert_eq!(j[0].quantity, "uy(A)");
-    let b = BranchReport::of_path(jumped, 0.02, &check).unwrap();
+    let b = BranchReport::of_path(jumped, 0.02, 1e4, &check).unwrap();
     assert!(!b.symmetric && b.deflection_over_thickness > SYMMETRIC_DEFLECTION);
     assert_eq!(b.warnings().len(), 2);
-    let b = BranchReport::of_path(smooth, 0.02, &check).unwrap();
+    let b = BranchReport::of_path(smooth.clone(), 0.02, 1e4, &check).unwrap();
     assert!(b.symmetric && b.warnings().is_empty());
+    // the same small tip deflection with a lift of half the drag: not symmetric
+    let drag = 2.0 * smooth.last().unwrap().lift;
+    let b = BranchReport::of_path(smooth, 0.02, drag, &check).unwrap();
+    assert!(!b.symmetric && (b.lift_over_drag - 0.5).abs() < 1e-12, "{b:?}");
 }
 
 fn load(name: &str, sets: &[&str]) -> Case {

@@ -1665,11 +1665,14 @@ pub struct TurekHronSteady {
 //
 // Which steady state a continuation in U returned, and whether it jumped.
 //
-// Branch: uy(A) [m] and the lift [N/m] of the returned state; `symmetric` when
-// |uy(A)| < SYMMETRIC_DEFLECTION h (h the flag thickness, 0.02 m): the
-// channel is 0.05 D off-symmetric about the cylinder, so no state is exactly
-// symmetric, and the branch continuous with the rest state keeps the tip within
-// a fraction of a thickness of the axis.
+// Branch: uy(A) [m] and the lift L [N/m] of the returned state, and L / drag;
+// `symmetric` when |uy(A)| < SYMMETRIC_DEFLECTION h (h the flag thickness,
+// 0.02 m) and |L| < SYMMETRIC_LIFT drag. The cylinder sits 0.05 D below the
+// channel's axis, so no state is exactly symmetric; below the steady-wake
+// transition of FSI3 (docs/turek_hron.md, "Steady branches of FSI3") the
+// lift is a few N/m (|L| / drag < 0.02) and the tip within a tenth of a
+// thickness of the axis; past it the lift is some 0.6 drag and the tip lifted
+// by half a thickness.
 //
 // Jump check (secant-predictor error): along the accepted points
 // (U_k, y_k), y = uy(A) or the lift, the secant prediction of point k from
@@ -1684,8 +1687,10 @@ pub struct TurekHronSteady {
 // (`JumpCheck`: factor 10, floor 0.02), i.e. the change is much larger than
 // what the previous steps predicted and a sizeable part of the quantity.
 
-/// |uy(A)| below this many flag thicknesses: the (near-)symmetric branch.
+/// |uy(A)| below this many flag thicknesses (and |lift| < SYMMETRIC_LIFT drag): a near-symmetric state.
 pub const SYMMETRIC_DEFLECTION: f64 = 0.25;
+/// |lift| / drag below this (and |uy(A)| < SYMMETRIC_DEFLECTION h): a near-symmetric state.
+pub const SYMMETRIC_LIFT: f64 = 0.1;
 
 /// One accepted point of a continuation in U.
 #[derive(Debug, Clone, Copy, Serialize, PartialEq)]
@@ -1780,7 +1785,9 @@ pub struct BranchReport {
     pub lift: f64,
     /// uy(A) / h (h the flag thickness): sign and size of the tip deflection.
     pub deflection_over_thickness: f64,
-    /// |uy(A)| < SYMMETRIC_DEFLECTION h.
+    /// lift / drag of the returned state.
+    pub lift_over_drag: f64,
+    /// |uy(A)| < SYMMETRIC_DEFLECTION h and |lift| < SYMMETRIC_LIFT drag.
     pub symmetric: bool,
     /// The accepted continuation points in U (the first solve included).
     pub path: Vec<PathPoint>,
@@ -1789,16 +1796,18 @@ pub struct BranchReport {
 }
 
 impl BranchReport {
-    /// The report of a path (its last point is the returned state).
-    pub fn of_path(path: Vec<PathPoint>, thickness: f64, check: &JumpCheck) -> Option<Self> {
+    /// The report of a path (its last point is the returned state, of drag `drag` [N/m]).
+    pub fn of_path(path: Vec<PathPoint>, thickness: f64, drag: f64, check: &JumpCheck) -> Option<Self> {
         let last = *path.last()?;
         let r = last.uy_a / thickness;
+        let ld = last.lift / drag;
         let jumps = continuation_jumps(&path, check);
         Some(BranchReport {
             uy_a: last.uy_a,
             lift: last.lift,
             deflection_over_thickness: r,
-            symmetric: r.abs() < SYMMETRIC_DEFLECTION,
+            lift_over_drag: ld,
+            symmetric: r.abs() < SYMMETRIC_DEFLECTION && ld.abs() < SYMMETRIC_LIFT,
             path,
             jumps,
         })
@@ -1865,7 +1874,8 @@ pub fn steady_from_case_with_branch(case: &Case) -> Result<(TurekHronScene, Vec<
     if let TurekHronScene::Fsi(m) = &mut scene {
         let setup = TurekHronSetup::from_case(case)?;
         let (q, solve, path) = solve_fsi_with_path(m, &NewtonSettings::from(&case.newton), None)?;
-        let branch = BranchReport::of_path(path, setup.geometry.flag_thickness * LENGTH_SCALE, &JumpCheck::default());
+        let drag = m.steady_forces(&q)[0];
+        let branch = BranchReport::of_path(path, setup.geometry.flag_thickness * LENGTH_SCALE, drag, &JumpCheck::default());
         let values = scene.observables(&q);
         let published = published_steady(setup.benchmark);
         let relative_error = relative_errors(&values, published.as_ref());
