@@ -99,6 +99,13 @@ fn cli_steady_of_fsi3_reports_the_branch() {
     assert!(path.len() >= 3, "{b}");
     assert!((path.last().unwrap()["u_mean"].as_f64().unwrap() - 2.0).abs() < 1e-12);
     assert!(b["jumps"].is_array());
+    // level 1's default steps (0.2 m/s growing to 0.8 m/s) stride over the steady-wake transition
+    // near U = 1.8 m/s: the check flags it and the path is re-solved with smaller steps
+    let dj = b["default_path_jumps"].as_array().expect("the default path jumps at level 1");
+    assert!(!dj.is_empty());
+    let refs = b["refinements"].as_array().unwrap();
+    assert!(!refs.is_empty() && refs[0]["max_step"].as_f64() == Some(REFINED_STEPS[0]), "{b}");
+    assert!(b["path"].as_array().unwrap().len() > 30, "the refined path is returned: {b}");
     // CFD: no branch
     let (code, out, s) = velum_cli("cfd", &["steady", "cases/turek_hron_cfd1.toml", "--set", "mesh.level=1"]);
     assert_eq!(code, Some(0), "{out}");

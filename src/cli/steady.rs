@@ -224,11 +224,20 @@ fn turek_hron(job: &Job, scene: TurekHronScene, st: th::SteadyStudy) -> Result<(
         .as_ref()
         .map(|b| {
             format!(
-                "; branch: uy(A) = {:+.3e} m = {:+.3} h, {}{}",
+                "; branch: uy(A) = {:+.3e} m = {:+.3} h, lift/drag = {:+.3}, {}{}",
                 b.uy_a,
                 b.deflection_over_thickness,
-                if b.symmetric { "symmetric" } else { "deflected" },
-                if b.jumps.is_empty() { String::new() } else { format!(", continuation JUMPED {} times", b.jumps.len()) }
+                b.lift_over_drag,
+                if b.symmetric { "near-symmetric" } else { "asymmetric" },
+                match (b.refinements.last(), b.jumps.is_empty()) {
+                    (Some(r), true) => format!(
+                        ", the default path jumped, refined to {} m/s steps: {} state",
+                        r.max_step,
+                        if b.refined_state_differs { "ANOTHER" } else { "the same" }
+                    ),
+                    (_, false) => format!(", continuation JUMPED {} times", b.jumps.len()),
+                    (None, true) => String::new(),
+                }
             )
         })
         .unwrap_or_default();

@@ -1791,9 +1791,34 @@ pub struct BranchReport {
     pub symmetric: bool,
     /// The accepted continuation points in U (the first solve included).
     pub path: Vec<PathPoint>,
-    /// Steps the secant-predictor check flags as jumps.
+    /// Steps the secant-predictor check flags as jumps (on the returned path).
     pub jumps: Vec<ContinuationJump>,
+    /// The jumps of the default continuation, when it had some and the path
+    /// was refined (`refinements`); the returned state is the refined path's.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub default_path_jumps: Vec<ContinuationJump>,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub refinements: Vec<PathRefinement>,
+    /// A refinement reached a state other than the default path's (uy(A) or lift differ by > 1e-4 relative).
+    pub refined_state_differs: bool,
 }
+
+/// A re-solve of a path that jumped, with the largest continuation step `max_step`.
+#[derive(Debug, Clone, Serialize)]
+pub struct PathRefinement {
+    pub max_step: f64,
+    pub points: usize,
+    pub uy_a: f64,
+    pub lift: f64,
+    pub jumps: usize,
+    pub seconds: f64,
+    /// The re-solve failed (the default path's state is kept).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
+/// Largest steps [m/s] of the re-solves of a path that jumped, in turn (FSI `velum steady`).
+pub const REFINED_STEPS: [f64; 2] = [0.05, 0.025];
 
 impl BranchReport {
     /// The report of a path (its last point is the returned state, of drag `drag` [N/m]).
@@ -1810,20 +1835,37 @@ impl BranchReport {
             symmetric: r.abs() < SYMMETRIC_DEFLECTION && ld.abs() < SYMMETRIC_LIFT,
             path,
             jumps,
+            default_path_jumps: Vec::new(),
+            refinements: Vec::new(),
+            refined_state_differs: false,
         })
     }
-    /// One warning line per jump.
+    /// One warning line per jump of the returned path, and one if a refined
+    /// path reached another state than the default one, or failed.
     pub fn warnings(&self) -> Vec<String> {
-        self.jumps
-            .iter()
-            .map(|j| {
+        let mut w: Vec<String> = Vec::new();
+        if self.refined_state_differs {
+            if let (Some(d), Some(r)) = (self.default_path_jumps.first(), self.refinements.iter().rev().find(|r| r.error.is_none())) {
+                w.push(format!(
+                    "the default continuation jumped near U = {:.3} m/s to another steady state; the path refined to steps of {} m/s \
+                     returns uy(A) = {:.4e} m, lift = {:.4e} N/m",
+                    d.u_mean, r.max_step, r.uy_a, r.lift
+                ));
+            }
+        }
+        for r in &self.refinements {
+            if let Some(e) = &r.error {
+                w.push(format!("the continuation jumped and its refinement to steps of {} m/s failed ({e}): the jumped state is returned", r.max_step));
+            }
+        }
+        w.extend(self.jumps.iter().map(|j| {
                 format!(
                     "continuation jumped between U = {:.4} and {:.4} m/s: {} went {:.4e} -> {:.4e} against the secant prediction {:.4e} \
                      (error {:.2e}, more than 10x the {:.2e} the previous steps predicted): possibly another steady branch",
                     j.u_previous, j.u_mean, j.quantity, j.previous, j.value, j.predicted, j.error, j.expected_error
                 )
-            })
-            .collect()
+        }));
+        w
     }
 }
 
@@ -1873,9 +1915,64 @@ pub fn steady_from_case_with_branch(case: &Case) -> Result<(TurekHronScene, Vec<
     let mut scene = TurekHronScene::from_case(case)?;
     if let TurekHronScene::Fsi(m) = &mut scene {
         let setup = TurekHronSetup::from_case(case)?;
-        let (q, solve, path) = solve_fsi_with_path(m, &NewtonSettings::from(&case.newton), None)?;
+        let ns = NewtonSettings::from(&case.newton);
+        let h = setup.geometry.flag_thickness * LENGTH_SCALE;
+        let check = JumpCheck::default();
+        let t0 = Instant::now();
+        let (mut q, mut solve, path) = solve_fsi_with_path(m, &ns, None)?;
         let drag = m.steady_forces(&q)[0];
-        let branch = BranchReport::of_path(path, setup.geometry.flag_thickness * LENGTH_SCALE, drag, &JumpCheck::default());
+        let mut branch = BranchReport::of_path(path, h, drag, &check);
+        // a path that jumped is re-solved with smaller steps; the finest re-solve's state is returned
+        if let Some(b0) = branch.take() {
+            let (uy0, lift0) = (b0.uy_a, b0.lift);
+            let default_path_jumps = b0.jumps.clone();
+            let mut refinements = Vec::new();
+            let mut best = b0;
+            for max_step in REFINED_STEPS {
+                if best.jumps.is_empty() {
+                    break;
+                }
+                let t1 = Instant::now();
+                let cs = ContinuationSettings { initial_step: max_step, min_step: 1e-4 * max_step, max_step, grow: 1.5, easy_iterations: 4 };
+                match solve_fsi_with_path(m, &ns, Some(&cs)) {
+                    Ok((q2, s2, p2)) => {
+                        let drag = m.steady_forces(&q2)[0];
+                        let Some(b2) = BranchReport::of_path(p2, h, drag, &check) else { break };
+                        refinements.push(PathRefinement {
+                            max_step,
+                            points: b2.path.len(),
+                            uy_a: b2.uy_a,
+                            lift: b2.lift,
+                            jumps: b2.jumps.len(),
+                            seconds: t1.elapsed().as_secs_f64(),
+                            error: None,
+                        });
+                        (q, solve, best) = (q2, s2, b2);
+                    }
+                    Err(e) => {
+                        m.set_u_mean(setup.params.u_mean);
+                        refinements.push(PathRefinement {
+                            max_step,
+                            points: 0,
+                            uy_a: f64::NAN,
+                            lift: f64::NAN,
+                            jumps: 0,
+                            seconds: t1.elapsed().as_secs_f64(),
+                            error: Some(e.to_string()),
+                        });
+                        break;
+                    }
+                }
+            }
+            if !refinements.is_empty() {
+                let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(f64::MIN_POSITIVE);
+                best.refined_state_differs = rel(best.uy_a, uy0) > 1e-4 || rel(best.lift, lift0) > 1e-4;
+                best.default_path_jumps = default_path_jumps;
+                best.refinements = refinements;
+                solve.seconds = t0.elapsed().as_secs_f64();
+            }
+            branch = Some(best);
+        }
         let values = scene.observables(&q);
         let published = published_steady(setup.benchmark);
         let relative_error = relative_errors(&values, published.as_ref());
