@@ -216,12 +216,12 @@ fn solve_and_continue_inner(
     sys.set_parameter(start);
     let first_newton_iterations = solve_here(&*sys, q, ns, sym, &mut lu)?;
     if report_start {
-        on_step(&ContinuationStep { parameter: start, accepted: true, newton_iterations: first_newton_iterations, note: "start".into() }, Some(q));
+        on_step(
+            &ContinuationStep { parameter: start, accepted: true, newton_iterations: first_newton_iterations, note: "start".into() },
+            Some(q),
+        );
     }
-    let continuation = if target != start {
-        continue_to_observed(sys, q, target, s, ns, sym, &mut lu, on_step)?
-    } else {
-        ContinuationReport::default()
-    };
+    let continuation =
+        if target != start { continue_to_observed(sys, q, target, s, ns, sym, &mut lu, on_step)? } else { ContinuationReport::default() };
     Ok(SolveAndContinue { first_newton_iterations, continuation })
 }

@@ -40,6 +40,21 @@
 //!   FSI1) or the flutter eigenvalue (FSI2, FSI3), with unknowns and times.
 //! * [`checked_state`]: the model, state and rates at which `velum
 //!   check-jacobian` compares K and C with finite differences.
+//! * [`steady_from_case_with_branch`] (`velum steady`, FSI model): which steady
+//!   branch the continuation in U returned ([`BranchReport`]: uy(A), the lift,
+//!   uy(A) / h, lift / drag, `symmetric` when |uy(A)| < 0.25 h and
+//!   |lift| < 0.1 drag) and whether it jumped, by the secant-predictor error
+//!   check [`continuation_jumps`]: along the accepted points (U_k, y_k),
+//!   y = uy(A) or the lift, with h_k = U_k - U_{k-1},
+//!     y_pred,k = y_{k-1} + (y_{k-1} - y_{k-2}) h_k / h_{k-1},  e_k = |y_k - y_pred,k|,
+//!     E_k = e_{k-1} h_k (h_k + h_{k-1}) / (h_{k-1} (h_{k-1} + h_{k-2}))
+//!   (the second-order error the previous step predicts; E_2 = |y_pred,2 - y_1|),
+//!   and step k is a jump when e_k > factor max(E_k, floor max_{j<=k} |y_j|)
+//!   ([`JumpCheck`]: factor 10, floor 0.02). A path that jumps is solved again
+//!   with steps of at most [`REFINED_STEPS`] m/s and the refined state returned.
+//!   [`branch_points`] and [`gravity_push`] are the study of docs/turek_hron.md
+//!   "Steady branches of FSI3" (states and leading eigenvalues at stations in U;
+//!   the flag pushed by a gravity g and released).
 
 use crate::analysis::fit::Fit;
 use crate::analysis::periodic::{periodicity, Periodicity, PeriodicityTest};
@@ -1855,15 +1870,18 @@ impl BranchReport {
         }
         for r in &self.refinements {
             if let Some(e) = &r.error {
-                w.push(format!("the continuation jumped and its refinement to steps of {} m/s failed ({e}): the jumped state is returned", r.max_step));
+                w.push(format!(
+                    "the continuation jumped and its refinement to steps of {} m/s failed ({e}): the jumped state is returned",
+                    r.max_step
+                ));
             }
         }
         w.extend(self.jumps.iter().map(|j| {
-                format!(
-                    "continuation jumped between U = {:.4} and {:.4} m/s: {} went {:.4e} -> {:.4e} against the secant prediction {:.4e} \
+            format!(
+                "continuation jumped between U = {:.4} and {:.4} m/s: {} went {:.4e} -> {:.4e} against the secant prediction {:.4e} \
                      (error {:.2e}, more than 10x the {:.2e} the previous steps predicted): possibly another steady branch",
-                    j.u_previous, j.u_mean, j.quantity, j.previous, j.value, j.predicted, j.error, j.expected_error
-                )
+                j.u_previous, j.u_mean, j.quantity, j.previous, j.value, j.predicted, j.error, j.expected_error
+            )
         }));
         w
     }
@@ -1933,7 +1951,8 @@ pub fn steady_from_case_with_branch(case: &Case) -> Result<(TurekHronScene, Vec<
                     break;
                 }
                 let t1 = Instant::now();
-                let cs = ContinuationSettings { initial_step: max_step, min_step: 1e-4 * max_step, max_step, grow: 1.5, easy_iterations: 4 };
+                let cs =
+                    ContinuationSettings { initial_step: max_step, min_step: 1e-4 * max_step, max_step, grow: 1.5, easy_iterations: 4 };
                 match solve_fsi_with_path(m, &ns, Some(&cs)) {
                     Ok((q2, s2, p2)) => {
                         let drag = m.steady_forces(&q2)[0];
