@@ -196,6 +196,12 @@ fn turek_hron(job: &Job, scene: TurekHronScene, st: th::SteadyStudy) -> Result<(
     if halvings > 0 {
         warnings.push(format!("continuation halved its step {halvings} times"));
     }
+    if let Some(b) = &st.branch {
+        for w in b.warnings() {
+            eprintln!("warning: {w}");
+            warnings.push(w);
+        }
+    }
     out.write_json(
         "summary.json",
         &job.summary("steady", scene.info(), Seconds { total_seconds: st.steady.solve.seconds }, warnings, &st),
@@ -213,12 +219,35 @@ fn turek_hron(job: &Job, scene: TurekHronScene, st: th::SteadyStudy) -> Result<(
             )
         })
         .collect();
+    let branch = st
+        .branch
+        .as_ref()
+        .map(|b| {
+            format!(
+                "; branch: uy(A) = {:+.3e} m = {:+.3} h, lift/drag = {:+.3}, {}{}",
+                b.uy_a,
+                b.deflection_over_thickness,
+                b.lift_over_drag,
+                if b.symmetric { "near-symmetric" } else { "asymmetric" },
+                match (b.refinements.last(), b.jumps.is_empty()) {
+                    (Some(r), true) => format!(
+                        ", the default path jumped, refined to {} m/s steps: {} state",
+                        r.max_step,
+                        if b.refined_state_differs { "ANOTHER" } else { "the same" }
+                    ),
+                    (_, false) => format!(", continuation JUMPED {} times", b.jumps.len()),
+                    (None, true) => String::new(),
+                }
+            )
+        })
+        .unwrap_or_default();
     println!(
-        "{} level {} ({} unknowns): {}; {:.2} s",
+        "{} level {} ({} unknowns): {}{}; {:.2} s",
         th_name(&job.case),
         st.steady.level,
         st.steady.unknowns,
         q.join(", "),
+        branch,
         st.steady.solve.seconds
     );
     Ok(())
