@@ -1862,10 +1862,16 @@ pub fn steady_from_case(case: &Case) -> Result<(TurekHronScene, Vec<f64>, TurekH
     let setup = TurekHronSetup::from_case(case)?;
     let mut scene = TurekHronScene::from_case(case)?;
     let (q, solve) = solve_scene(&mut scene, case.load.increments, &NewtonSettings::from(&case.newton))?;
-    let values = scene.observables(&q);
+    let st = steady_result(&setup, &scene, &q, solve);
+    Ok((scene, q, st))
+}
+
+/// The steady result of a solved scene: its observables against the published values.
+fn steady_result(setup: &TurekHronSetup, scene: &TurekHronScene, q: &[f64], solve: SteadyOutcome) -> TurekHronSteady {
+    let values = scene.observables(q);
     let published = published_steady(setup.benchmark);
     let relative_error = relative_errors(&values, published.as_ref());
-    let st = TurekHronSteady {
+    TurekHronSteady {
         model: setup.model,
         benchmark: setup.benchmark,
         level: setup.level,
@@ -1875,8 +1881,7 @@ pub fn steady_from_case(case: &Case) -> Result<(TurekHronScene, Vec<f64>, TurekH
         published,
         relative_error,
         solve,
-    };
-    Ok((scene, q, st))
+    }
 }
 
 /// Steady state of a scene at the case's parameters (CSM: gravity in `increments` load steps).
@@ -2219,20 +2224,7 @@ pub fn steady_from_case_with_branch(case: &Case) -> Result<(TurekHronScene, Vec<
             }
             branch = Some(best);
         }
-        let values = scene.observables(&q);
-        let published = published_steady(setup.benchmark);
-        let relative_error = relative_errors(&values, published.as_ref());
-        let st = TurekHronSteady {
-            model: setup.model,
-            benchmark: setup.benchmark,
-            level: setup.level,
-            unknowns: scene.system().n_dofs(),
-            u_mean: setup.params.u_mean,
-            values,
-            published,
-            relative_error,
-            solve,
-        };
+        let st = steady_result(&setup, &scene, &q, solve);
         return Ok((scene, q, st, branch));
     }
     let (scene, q, st) = steady_from_case(case)?;
