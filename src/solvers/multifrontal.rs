@@ -55,15 +55,12 @@
 use super::linear::LuScalar;
 use crate::error::{Result, VelumError};
 use faer::linalg::matmul::matmul;
-use faer::linalg::triangular_solve::{
-    solve_lower_triangular_in_place, solve_unit_lower_triangular_in_place, solve_unit_upper_triangular_in_place,
-    solve_upper_triangular_in_place,
-};
+use faer::linalg::triangular_solve::solve_unit_lower_triangular_in_place;
 use faer::prelude::{Reborrow, ReborrowMut};
 use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholeskyRaw, SymmetricOrdering};
 use faer::sparse::linalg::{SupernodalThreshold, SymbolicSupernodalParams};
 use faer::sparse::{SymbolicSparseColMat, SymbolicSparseColMatRef};
-use faer::{Accum, MatMut, MatRef, Par, Side};
+use faer::{Accum, MatMut, Par, Side};
 
 /// Columns per block of a front's partial factorisation.
 pub(crate) const BLOCK: usize = 32;
@@ -714,23 +711,13 @@ pub(crate) fn solve<T: LuScalar>(sym: &MfSymbolic, num: &MfNumeric<T>, b: &mut [
         // L: forward through the row lists
         for fr in &num.fronts {
             let nf = fr.rows.len();
-            let k = fr.k;
             tmp.clear();
             tmp.extend(fr.rows.iter().map(|&r| w[r]));
-            if k * nf >= DENSE_SOLVE {
-                let l = MatRef::from_column_major_slice(&fr.l, nf, k);
-                let (top, bot) = tmp.split_at_mut(k);
-                let mut t = MatMut::from_column_major_slice_mut(top, k, 1);
-                solve_unit_lower_triangular_in_place(l.submatrix(0, 0, k, k), t.rb_mut(), Par::Seq);
-                let bm = MatMut::from_column_major_slice_mut(bot, nf - k, 1);
-                matmul(bm, Accum::Add, l.submatrix(k, 0, nf - k, k), t.rb(), T::from_f64(-1.0), Par::Seq);
-            } else {
-                for i in 0..k {
-                    let ti = tmp[i];
-                    let li = &fr.l[i * nf..(i + 1) * nf];
-                    for r in i + 1..nf {
-                        tmp[r] -= li[r] * ti;
-                    }
+            for i in 0..fr.k {
+                let ti = tmp[i];
+                let li = &fr.l[i * nf..(i + 1) * nf];
+                for r in i + 1..nf {
+                    tmp[r] -= li[r] * ti;
                 }
             }
             for (v, &r) in tmp.iter().zip(&fr.rows) {
@@ -738,35 +725,24 @@ pub(crate) fn solve<T: LuScalar>(sym: &MfSymbolic, num: &MfNumeric<T>, b: &mut [
             }
         }
         // U: backward through the column lists
-        let mut xr: Vec<T> = Vec::new();
         for fr in num.fronts.iter().rev() {
             let nf = fr.rows.len();
             let k = fr.k;
             tmp.clear();
             tmp.extend(fr.rows[..k].iter().map(|&r| w[r]));
-            if k * nf >= DENSE_SOLVE {
-                xr.clear();
-                xr.extend(fr.cols[k..].iter().map(|&c| x[c]));
-                let l = MatRef::from_column_major_slice(&fr.l, nf, k);
-                let u12 = MatRef::from_column_major_slice(&fr.u12, k, nf - k);
-                let mut t = MatMut::from_column_major_slice_mut(&mut tmp, k, 1);
-                matmul(t.rb_mut(), Accum::Add, u12, MatRef::from_column_major_slice(&xr, nf - k, 1), T::from_f64(-1.0), Par::Seq);
-                solve_upper_triangular_in_place(l.submatrix(0, 0, k, k), t, Par::Seq);
-            } else {
-                for (c, &cc) in fr.cols[k..].iter().enumerate() {
-                    let xc = x[cc];
-                    let uc = &fr.u12[c * k..(c + 1) * k];
-                    for i in 0..k {
-                        tmp[i] -= uc[i] * xc;
-                    }
+            for (c, &cc) in fr.cols[k..].iter().enumerate() {
+                let xc = x[cc];
+                let uc = &fr.u12[c * k..(c + 1) * k];
+                for i in 0..k {
+                    tmp[i] -= uc[i] * xc;
                 }
-                for i in (0..k).rev() {
-                    let ui = &fr.l[i * nf..i * nf + i + 1];
-                    let ti = tmp[i].div_val(ui[i]);
-                    tmp[i] = ti;
-                    for r in 0..i {
-                        tmp[r] -= ui[r] * ti;
-                    }
+            }
+            for i in (0..k).rev() {
+                let ui = &fr.l[i * nf..i * nf + i + 1];
+                let ti = tmp[i].div_val(ui[i]);
+                tmp[i] = ti;
+                for r in 0..i {
+                    tmp[r] -= ui[r] * ti;
                 }
             }
             for i in 0..k {
@@ -784,31 +760,21 @@ pub(crate) fn solve<T: LuScalar>(sym: &MfSymbolic, num: &MfNumeric<T>, b: &mut [
             let k = fr.k;
             tmp.clear();
             tmp.extend(fr.cols.iter().map(|&c| w[c]));
-            if k * nf >= DENSE_SOLVE {
-                let l = MatRef::from_column_major_slice(&fr.l, nf, k);
-                let u12 = MatRef::from_column_major_slice(&fr.u12, k, nf - k);
-                let (top, bot) = tmp.split_at_mut(k);
-                let mut t = MatMut::from_column_major_slice_mut(top, k, 1);
-                solve_lower_triangular_in_place(l.submatrix(0, 0, k, k).adjoint(), t.rb_mut(), Par::Seq);
-                let bm = MatMut::from_column_major_slice_mut(bot, nf - k, 1);
-                matmul(bm, Accum::Add, u12.adjoint(), t.rb(), T::from_f64(-1.0), Par::Seq);
-            } else {
-                for c in 0..k {
-                    let uc = &fr.l[c * nf..c * nf + c + 1];
-                    let mut s = tmp[c];
-                    for i in 0..c {
-                        s -= uc[i].conj_val() * tmp[i];
-                    }
-                    tmp[c] = s.div_val(uc[c].conj_val());
+            for c in 0..k {
+                let uc = &fr.l[c * nf..c * nf + c + 1];
+                let mut s = tmp[c];
+                for i in 0..c {
+                    s -= uc[i].conj_val() * tmp[i];
                 }
-                for c in 0..nf - k {
-                    let uc = &fr.u12[c * k..(c + 1) * k];
-                    let mut s = tmp[k + c];
-                    for i in 0..k {
-                        s -= uc[i].conj_val() * tmp[i];
-                    }
-                    tmp[k + c] = s;
+                tmp[c] = s.div_val(uc[c].conj_val());
+            }
+            for c in 0..nf - k {
+                let uc = &fr.u12[c * k..(c + 1) * k];
+                let mut s = tmp[k + c];
+                for i in 0..k {
+                    s -= uc[i].conj_val() * tmp[i];
                 }
+                tmp[k + c] = s;
             }
             for (v, &c) in tmp.iter().zip(&fr.cols) {
                 w[c] = *v;
@@ -826,22 +792,13 @@ pub(crate) fn solve<T: LuScalar>(sym: &MfSymbolic, num: &MfNumeric<T>, b: &mut [
             let k = fr.k;
             tmp.clear();
             tmp.extend(fr.rows.iter().map(|&r| x[r]));
-            if k * nf >= DENSE_SOLVE {
-                let l = MatRef::from_column_major_slice(&fr.l, nf, k);
-                let (top, bot) = tmp.split_at_mut(k);
-                let mut t = MatMut::from_column_major_slice_mut(top, k, 1);
-                let bm = MatRef::from_column_major_slice(bot, nf - k, 1);
-                matmul(t.rb_mut(), Accum::Add, l.submatrix(k, 0, nf - k, k).adjoint(), bm, T::from_f64(-1.0), Par::Seq);
-                solve_unit_upper_triangular_in_place(l.submatrix(0, 0, k, k).adjoint(), t, Par::Seq);
-            } else {
-                for i in (0..k).rev() {
-                    let li = &fr.l[i * nf..(i + 1) * nf];
-                    let mut s = tmp[i];
-                    for r in i + 1..nf {
-                        s -= li[r].conj_val() * tmp[r];
-                    }
-                    tmp[i] = s;
+            for i in (0..k).rev() {
+                let li = &fr.l[i * nf..(i + 1) * nf];
+                let mut s = tmp[i];
+                for r in i + 1..nf {
+                    s -= li[r].conj_val() * tmp[r];
                 }
+                tmp[i] = s;
             }
             for i in 0..k {
                 x[fr.rows[i]] = tmp[i];
@@ -853,11 +810,6 @@ pub(crate) fn solve<T: LuScalar>(sym: &MfSymbolic, num: &MfNumeric<T>, b: &mut [
         }
     }
 }
-
-/// Fronts with k pivots and nf rows, k nf at least this, are solved with
-/// faer's dense triangular solves and matrix-vector products; smaller ones by
-/// plain loops (the kernels' call overhead).
-const DENSE_SOLVE: usize = 2048;
 
 /// Solve for every column of `rhs`.
 pub(crate) fn solve_mat<T: LuScalar>(sym: &MfSymbolic, num: &MfNumeric<T>, mut rhs: MatMut<'_, T>, adjoint: bool) {
