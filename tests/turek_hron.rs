@@ -11,6 +11,9 @@
 //!   cargo test --release --test turek_hron level_2_ -- --ignored --nocapture            (eigen + track of FSI2 and FSI3, ~10 min)
 //!   cargo test --release --test turek_hron fsi2_limit_cycle -- --ignored --nocapture    (level 1, 8 s of flow, under a minute)
 
+mod common;
+
+use common::cli::velum_cli;
 use std::path::Path;
 use velum::case::{Case, Outflow, TurekHronTest};
 use velum::mesh::channel::CantileverShape;
@@ -574,17 +577,6 @@ fn fsi2_fsi3_base_state_eigenvalues() {
 }
 
 // ---------------------------------------------------------------- the CLI verbs
-
-/// Run velum into a fresh directory; the exit code, stdout and summary.json (if written).
-fn velum_cli(tag: &str, args: &[&str]) -> (Option<i32>, String, Option<serde_json::Value>) {
-    let d = std::env::temp_dir().join(format!("velum-th-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_velum")).args(args).args(["--quiet", "--out"]).arg(&d).output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!err.contains("panicked"), "velum {args:?} panicked: {err}");
-    let summary = std::fs::read_to_string(d.join("summary.json")).ok().map(|s| serde_json::from_str(&s).unwrap());
-    (out.status.code(), format!("{}{err}", String::from_utf8_lossy(&out.stdout)), summary)
-}
 
 fn num(v: &serde_json::Value) -> f64 {
     v.as_f64().unwrap_or_else(|| panic!("not a number: {v}"))

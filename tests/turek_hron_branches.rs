@@ -8,6 +8,9 @@
 //!   cargo test --release --test turek_hron_branches
 //!   VELUM_LEVEL=2 cargo test --release --test turek_hron_branches fsi3_branches -- --ignored --nocapture
 
+mod common;
+
+use common::cli::velum_cli;
 use std::path::Path;
 use velum::case::Case;
 use velum::models::turek_hron::TurekHronFsi;
@@ -69,16 +72,6 @@ fn jump_check_flags_an_unpredicted_change_and_not_a_smooth_path() {
 fn load(name: &str, sets: &[&str]) -> Case {
     let s: Vec<String> = sets.iter().map(|x| x.to_string()).collect();
     Case::load(&Path::new("cases").join(name), &s).unwrap_or_else(|e| panic!("{name}: {e}"))
-}
-
-fn velum_cli(tag: &str, args: &[&str]) -> (Option<i32>, String, Option<serde_json::Value>) {
-    let d = std::env::temp_dir().join(format!("velum-thb-{}-{tag}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_velum")).args(args).args(["--quiet", "--out"]).arg(&d).output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!err.contains("panicked"), "velum {args:?} panicked: {err}");
-    let summary = std::fs::read_to_string(d.join("summary.json")).ok().map(|s| serde_json::from_str(&s).unwrap());
-    (out.status.code(), format!("{}{err}", String::from_utf8_lossy(&out.stdout)), summary)
 }
 
 /// `velum steady` of FSI3 at level 1 names the branch in the one-line result

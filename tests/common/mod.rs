@@ -6,8 +6,11 @@
 //! with no constraints (every dof free). A kernel that carries a parameter p
 //! (`ParamKernel`) makes the system `Parametric`, for continuation, tracking
 //! and the onset Newton. Each test file states its own kernel and answer.
+//! [`cli`] runs the binary.
 
 #![allow(dead_code)]
+
+pub mod cli;
 
 use faer::sparse::SymbolicSparseColMat;
 use velum::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
