@@ -58,7 +58,7 @@ use faer::linalg::matmul::matmul;
 use faer::linalg::triangular_solve::solve_unit_lower_triangular_in_place;
 use faer::prelude::{Reborrow, ReborrowMut};
 use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholeskyRaw, SymmetricOrdering};
-use faer::sparse::linalg::{SupernodalThreshold, SymbolicSupernodalParams};
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::{Accum, MatMut, Par, Side};
 
@@ -107,11 +107,9 @@ impl MfSymbolic {
             return Err(VelumError::solver("multifrontal LU", "matrix is not square"));
         }
         let s = symmetric_pattern(pat);
-        let params = CholeskySymbolicParams {
-            supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
-            supernodal_params: SymbolicSupernodalParams { relax: Some(RELAX) },
-            ..Default::default()
-        };
+        // faer's default supernode relaxation (amalgamation) shapes the fronts
+        let params =
+            CholeskySymbolicParams { supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL, ..Default::default() };
         let chol = factorize_symbolic_cholesky(s.as_ref(), Side::Upper, SymmetricOrdering::Amd, params)
             .map_err(|e| VelumError::solver("multifrontal symbolic", format!("{e:?}")))?;
         let (fwd, inv) = match chol.perm() {
@@ -287,11 +285,6 @@ impl MfSymbolic {
         (tasks, top)
     }
 }
-
-/// Supernode relaxation for the fronts (faer's rule: merge two adjacent
-/// supernodes of n columns in all if the merged one has a fraction of zeros
-/// below z, for the first (n, z) that applies).
-const RELAX: &[(usize, f64)] = &[(4, 1.0), (16, 0.8), (48, 0.1), (usize::MAX, 0.05)];
 
 /// The pattern of A + A^T (diagonal included).
 fn symmetric_pattern(pat: SymbolicSparseColMatRef<'_, usize>) -> SymbolicSparseColMat<usize> {
