@@ -418,13 +418,14 @@ impl SymbolicFactor {
         &self.lu
     }
 
-    /// The fill bound of the analysis: the entries of chol(A^T A) in the LU's
-    /// column order, which hold the structures of L and U under any partial
-    /// pivoting (nnz(L) + nnz(U) <= 2 fill - n); None for faer's high-level path.
+    /// The fill bound F of the analysis, with nnz(L) + nnz(U) <= 2 F - n: for
+    /// faer's low-level path the entries of chol(A^T A) in the LU's column
+    /// order, which hold the structures of L and U under any partial
+    /// pivoting; for the multifrontal LU half its fronts' L + U entries (plus
+    /// n) before delayed pivots; None for faer's high-level path.
     pub(crate) fn fill_bound(&self) -> Option<usize> {
         match &*self.lu {
             Symbolic::Low(l) => Some(l.fill),
-            // the multifrontal count is already L + U: report F with 2F - n = it
             Symbolic::Multi(m) => Some((m.fill() + self.pattern.ncols()).div_ceil(2)),
             Symbolic::High(_) => None,
         }
