@@ -317,7 +317,9 @@ struct ElemPlan {
     t_entries: Vec<(u32, f64)>, // (index into cols, coef)
     s_ptr: Vec<u32>,
     s_entries: Vec<(u32, f64, u8)>, // (index into rows, coef, group)
-    /// positions of (rows[r], cols[c]) in the value array, row-major n_r x n_c
+    /// positions of (rows[r], cols[c]) in the value array, column-major
+    /// (pos[c n_r + r]): a column's rows are sorted, so the writes of one column
+    /// go to nearby entries of the value array
     pos: Vec<u32>,
 }
 
@@ -430,7 +432,7 @@ impl Assembler {
                         let col = &ri[cp[c as usize]..cp[c as usize + 1]];
                         for (rr, &r) in p.rows.iter().enumerate() {
                             let k = col.binary_search(&(r as usize)).unwrap();
-                            pos[rr * nc + ci] = (cp[c as usize] + k) as u32;
+                            pos[ci * nr + rr] = (cp[c as usize] + k) as u32;
                         }
                     }
                     p.pos = pos;
@@ -584,7 +586,9 @@ fn add_into(a: &mut [f64], b: &[f64]) {
     }
 }
 
-/// G = S^T K_e T, scattered into `vals`.
+/// G = S^T K_e T, scattered into `vals`. Rows of K_e without a test entry
+/// (S = 0: e.g. node positions placed by the node update) are skipped; G is
+/// written column by column (the order of the positions, see [`ElemPlan::pos`]).
 fn scatter_matrix(plan: &ElemPlan, nl: usize, ke: &[f64], gs: &[f64; N_GROUPS], tmp: &mut Vec<f64>, g: &mut Vec<f64>, vals: &mut [f64]) {
     let nc = plan.cols.len();
     let nr = plan.rows.len();
@@ -594,6 +598,9 @@ fn scatter_matrix(plan: &ElemPlan, nl: usize, ke: &[f64], gs: &[f64; N_GROUPS], 
     tmp.clear();
     tmp.resize(nl * nc, 0.0);
     for i in 0..nl {
+        if plan.s_ptr[i] == plan.s_ptr[i + 1] {
+            continue;
+        }
         let row = &ke[i * nl..(i + 1) * nl];
         let trow = &mut tmp[i * nc..(i + 1) * nc];
         for j in 0..nl {
@@ -622,10 +629,12 @@ fn scatter_matrix(plan: &ElemPlan, nl: usize, ke: &[f64], gs: &[f64; N_GROUPS], 
             }
         }
     }
-    for (k, &p) in plan.pos.iter().enumerate() {
-        let v = g[k];
-        if v != 0.0 {
-            vals[p as usize] += v;
+    for (ci, pc) in plan.pos.chunks_exact(nr).enumerate() {
+        for (rr, &p) in pc.iter().enumerate() {
+            let v = g[rr * nc + ci];
+            if v != 0.0 {
+                vals[p as usize] += v;
+            }
         }
     }
 }

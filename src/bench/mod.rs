@@ -203,7 +203,7 @@ fn assembly_stage(sys: &dyn System, q: &[f64], threads: usize, reps: usize) -> R
 
 fn lu_stages(sys: &dyn System, a: &Assembled, threads: usize, reps: usize) -> Result<Vec<Stage>> {
     let mut out = Vec::new();
-    let (st, sym) = time_stage("lu_symbolic", threads, reps, || SymbolicFactor::new(sys.pattern()))?;
+    let (st, sym) = time_stage("lu_symbolic", threads, reps, || SymbolicFactor::fresh(sys.pattern(), Default::default()))?;
     out.push(st);
     let (st, mut lu) = time_stage("lu_numeric_first", threads, reps, || {
         let mut lu = SparseLu::<f64>::new(&sym);

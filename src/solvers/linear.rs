@@ -329,6 +329,15 @@ impl std::fmt::Debug for Spares {
     }
 }
 
+/// The last symbolic analysis of [`SymbolicFactor::with_kind`] (a memo of a
+/// deterministic function of the pattern and the variant).
+type Analysis = (LuKind, SymbolicSparseColMat<usize>, Arc<Symbolic>);
+static LAST_ANALYSIS: std::sync::Mutex<Option<Analysis>> = std::sync::Mutex::new(None);
+
+fn same_pattern(a: &SymbolicSparseColMat<usize>, b: &SymbolicSparseColMat<usize>) -> bool {
+    a.nrows() == b.nrows() && a.ncols() == b.ncols() && a.col_ptr() == b.col_ptr() && a.row_idx() == b.row_idx()
+}
+
 /// Symbolic LU of one pattern (shareable across scalar types).
 #[derive(Debug, Clone)]
 pub struct SymbolicFactor {
@@ -346,7 +355,25 @@ impl SymbolicFactor {
     }
 
     /// Symbolic factorisation of the given variant (module doc; case field `linear.lu`).
+    /// The last analysis is remembered (pattern, variant, analysis): a study that
+    /// asks again for the same pattern (base state, onset Newton, normal form on one
+    /// mesh) gets the same analysis without recomputing it. Numeric storage is not
+    /// shared between such calls.
     pub(crate) fn with_kind(pattern: &SymbolicSparseColMat<usize>, kind: LuKind) -> Result<Self> {
+        let mut last = LAST_ANALYSIS.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((k, pat, lu)) = last.as_ref() {
+            if *k == kind && same_pattern(pat, pattern) {
+                return Ok(SymbolicFactor { pattern: pattern.clone(), lu: lu.clone(), spares: Arc::default(), kind });
+            }
+        }
+        *last = None;
+        let fresh = Self::fresh(pattern, kind)?;
+        *last = Some((kind, pattern.clone(), fresh.lu.clone()));
+        Ok(fresh)
+    }
+
+    /// Symbolic factorisation of the given variant, always computed (benchmarks).
+    pub fn fresh(pattern: &SymbolicSparseColMat<usize>, kind: LuKind) -> Result<Self> {
         use faer::sparse::linalg::SupernodalThreshold as T;
         let lu = match kind {
             LuKind::AmdAta => {

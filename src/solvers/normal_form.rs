@@ -58,14 +58,17 @@
 //! Round-off is ~ eps ||K|| ||X|| / h^2 in T, large on fine meshes (stiff
 //! structure, small cells), and the three terms of c1 cancel to 1e-4 of their
 //! size on the moving mesh, so the step matters: c1 is evaluated at
-//! h_k = step 10^(k/2), k = -2..2 (step = 10^-2.5 by default), neighbours are
+//! h_k = step 10^(k/2), k = -1, 0, 1 (step = 10^-2 by default: the plateau
+//! between round-off and truncation of both plate models from level 0 to 2;
+//! a scan over k = -3..3 is in docs/criticality.md), neighbours are
 //! combined by Richardson (c1_R = (10 c1(h) - c1(sqrt(10) h)) / 9, O(h^4)), and
 //! the reported c1 is the candidate, a c1_R or a raw c1(h_k), that changes least
 //! over a decade of steps (c1_R(h_k) against c1_R(h_{k+1}); c1(h_k) against
 //! c1(h_{k-1}) and c1(h_{k+1})); that change, relative to |c1|, is the step
 //! sensitivity. When that is above `target_sensitivity` (1e-4) with the best
 //! value at the largest steps (round-off dominated, the 2-d solid's level 2),
-//! the scan is extended by half decades up to h = 0.1. One step costs 4 assemblies of
+//! the scan is extended by half decades up to `max_step` (by default it is not:
+//! max_step = 10^-1.5, the window's top). One step costs 4 assemblies of
 //! K and C (the 4 perturbed states, kept for both passes: before and after
 //! h20, h11 are known), plus one at Y0. Factorisations: one complex LU of K + 2 i omega C
 //! (= 2 i omega M - J) and one real LU of K, reused by every step.
@@ -102,11 +105,11 @@ pub struct NormalFormSettings {
 impl Default for NormalFormSettings {
     fn default() -> Self {
         NormalFormSettings {
-            step: 3.1622776601683794e-3,
+            step: 1e-2,
             scan: true,
             decisive_tol: 1e-3,
             target_sensitivity: 1e-4,
-            max_step: 0.1,
+            max_step: 3.1622776601683794e-2,
             lu: LuKind::default(),
         }
     }
@@ -486,7 +489,7 @@ pub fn hopf_normal_form(sys: &dyn System, pt: &HopfPoint, st: &NormalFormSetting
     // c1 at the steps step 10^(k/2), k = -2..=2; Richardson on neighbours (ratio sqrt(10),
     // O(h^2) error removed); the reported value is the extrapolation of the pair whose
     // extrapolation changes least to the next one (the plateau between round-off and truncation)
-    let mut ks: Vec<f64> = if st.scan { vec![-2.0, -1.0, 0.0, 1.0, 2.0] } else { vec![0.0] };
+    let mut ks: Vec<f64> = if st.scan { vec![-1.0, 0.0, 1.0] } else { vec![0.0] };
     let mut raw = Vec::new();
     for k in &ks {
         let s = st.step * 10f64.powf(0.5 * k);
