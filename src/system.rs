@@ -7,7 +7,7 @@
 //! [`Parametric`] system has one continuation parameter p (Re, a mean
 //! velocity U, or a load factor): r(q, 0; p) = 0 is continued in p.
 
-use crate::assembly::{Assembled, Want};
+use crate::assembly::{Assembled, Products, Want};
 use crate::error::Result;
 use faer::sparse::SymbolicSparseColMat;
 
@@ -19,6 +19,15 @@ pub trait System: Sync {
     fn pattern(&self) -> &SymbolicSparseColMat<usize>;
     /// r(q, qdot; t) and optionally K = dr/dq, C = dr/dqdot.
     fn assemble(&self, t: f64, q: &[f64], qdot: &[f64], want: Want, out: &mut Assembled) -> Result<()>;
+    /// Products with K and C at (q, qdot; t) ([`Products`]): K x_q + C x_qd for
+    /// each forward direction, (K^T y, C^T y) for each adjoint vector. The
+    /// default assembles K and C; systems built on one assembler form the
+    /// products element by element without them.
+    fn products(&self, t: f64, q: &[f64], qdot: &[f64], forward: &[(&[f64], &[f64])], adjoint: &[&[f64]]) -> Result<Products> {
+        let mut a = Assembled::default();
+        self.assemble(t, q, qdot, Want::MATRICES, &mut a)?;
+        Ok(Products::of_matrices(self.pattern(), &a.k, &a.c, forward, adjoint))
+    }
     /// Unknowns whose rate never enters r (pressures): true.
     fn algebraic(&self) -> &[bool];
     /// Names of the fields (blocks) the unknowns belong to, for diagnostics.
@@ -58,7 +67,7 @@ pub trait Parametric: System {
     }
 }
 
-/// `impl System for $ty` by handing n_dofs, pattern, assemble, algebraic,
+/// `impl System for $ty` by handing n_dofs, pattern, assemble, products, algebraic,
 /// field_names and dof_field to its field `$field` (itself a [`System`]);
 /// the diagnostics (`diagnose`, `inadmissible`, `error_controlled`) keep the
 /// trait's defaults.
@@ -80,6 +89,16 @@ macro_rules! delegate_system {
                 out: &mut $crate::assembly::Assembled,
             ) -> $crate::error::Result<()> {
                 $crate::system::System::assemble(&self.$field, t, q, qdot, want, out)
+            }
+            fn products(
+                &self,
+                t: f64,
+                q: &[f64],
+                qdot: &[f64],
+                forward: &[(&[f64], &[f64])],
+                adjoint: &[&[f64]],
+            ) -> $crate::error::Result<$crate::assembly::Products> {
+                $crate::system::System::products(&self.$field, t, q, qdot, forward, adjoint)
             }
             fn algebraic(&self) -> &[bool] {
                 $crate::system::System::algebraic(&self.$field)

@@ -257,3 +257,33 @@ fn eigenmode_vtk_fields_are_the_linearised_state_fields() {
         assert!(gs.to_xml().contains("Name=\"mode_velocity_im\""));
     }
 }
+
+#[test]
+fn element_products_match_the_assembled_matrices() {
+    use velum::assembly::Products;
+    for file in ["cases/fsi_beam1d.toml", "cases/fsi_solid2d.toml"] {
+        let c = case(file, &["mesh.level=1", "fsi.q=0.01"]);
+        let mut m = Fsi::from_case_opts(&c, Some(tiny())).unwrap();
+        m.set_load_factor(0.5);
+        let n = m.n_dofs();
+        let q: Vec<f64> = m.initial_state().iter().enumerate().map(|(i, v)| v + 0.01 * wiggle(i, 3)).collect();
+        let qd: Vec<f64> = (0..n).map(|i| 0.01 * wiggle(i, 4)).collect();
+        let xs: Vec<Vec<f64>> = (5..9).map(|s| (0..n).map(|i| wiggle(i, s)).collect()).collect();
+        let forward = [(&xs[0][..], &xs[1][..]), (&xs[1][..], &xs[0][..])];
+        let adjoint = [&xs[2][..], &xs[3][..]];
+        let got = m.products(0.0, &q, &qd, &forward, &adjoint).unwrap();
+        let mut a = Assembled::default();
+        m.assemble(0.0, &q, &qd, Want::MATRICES, &mut a).unwrap();
+        let want = Products::of_matrices(m.pattern(), &a.k, &a.c, &forward, &adjoint);
+        let rel = |x: &[f64], y: &[f64]| {
+            let scale = y.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+            x.iter().zip(y).fold(0.0f64, |e, (u, v)| e.max((u - v).abs())) / scale
+        };
+        for (x, y) in got.forward.iter().zip(&want.forward) {
+            assert!(rel(x, y) < 1e-12, "{file}: forward product differs by {:.2e}", rel(x, y));
+        }
+        for ((xk, xc), (yk, yc)) in got.adjoint.iter().zip(&want.adjoint) {
+            assert!(rel(xk, yk) < 1e-12 && rel(xc, yc) < 1e-12, "{file}: adjoint products differ by {:.2e}, {:.2e}", rel(xk, yk), rel(xc, yc));
+        }
+    }
+}

@@ -305,6 +305,66 @@ pub struct Assembled {
     pub c: Vec<f64>,
 }
 
+/// Products with K and C at one state without the matrices
+/// ([`Assembler::products`], [`crate::system::System::products`]).
+#[derive(Debug, Clone, Default)]
+pub struct Products {
+    /// K x_q + C x_qd for each forward direction (x_q, x_qd).
+    pub forward: Vec<Vec<f64>>,
+    /// (K^T y, C^T y) for each adjoint vector y.
+    pub adjoint: Vec<(Vec<f64>, Vec<f64>)>,
+}
+
+impl Products {
+    /// The products from assembled K and C on `pattern`.
+    pub fn of_matrices(pattern: &SymbolicSparseColMat<usize>, k: &[f64], c: &[f64], forward: &[(&[f64], &[f64])], adjoint: &[&[f64]]) -> Self {
+        let cp = pattern.col_ptr();
+        let ri = pattern.row_idx();
+        let n = pattern.nrows();
+        let fw = forward
+            .iter()
+            .map(|(xq, xd)| {
+                let mut y = vec![0.0; n];
+                for j in 0..pattern.ncols() {
+                    for p in cp[j]..cp[j + 1] {
+                        y[ri[p]] += k[p] * xq[j] + c[p] * xd[j];
+                    }
+                }
+                y
+            })
+            .collect();
+        let ad = adjoint
+            .iter()
+            .map(|y| {
+                let mut ky = vec![0.0; pattern.ncols()];
+                let mut cy = vec![0.0; pattern.ncols()];
+                for j in 0..pattern.ncols() {
+                    for p in cp[j]..cp[j + 1] {
+                        ky[j] += k[p] * y[ri[p]];
+                        cy[j] += c[p] * y[ri[p]];
+                    }
+                }
+                (ky, cy)
+            })
+            .collect();
+        Products { forward: fw, adjoint: ad }
+    }
+
+    fn zeros(n: usize, nf: usize, na: usize) -> Self {
+        Products { forward: vec![vec![0.0; n]; nf], adjoint: vec![(vec![0.0; n], vec![0.0; n]); na] }
+    }
+
+    fn add(&mut self, o: &Products) {
+        for (a, b) in self.forward.iter_mut().zip(&o.forward) {
+            a.iter_mut().zip(b).for_each(|(x, y)| *x += y);
+        }
+        for ((ak, ac), (bk, bc)) in self.adjoint.iter_mut().zip(&o.adjoint) {
+            ak.iter_mut().zip(bk).for_each(|(x, y)| *x += y);
+            ac.iter_mut().zip(bc).for_each(|(x, y)| *x += y);
+        }
+    }
+}
+
 /// Per-element scatter plan.
 #[derive(Debug, Clone)]
 struct ElemPlan {
@@ -577,6 +637,143 @@ impl Assembler {
         }
         *out = first;
         Ok(())
+    }
+}
+
+impl Assembler {
+    /// K x_q + C x_qd for each forward direction and (K^T y, C^T y) for each
+    /// adjoint vector at (q, qdot), element by element (K = sum_e S^T K_e T,
+    /// so K x = sum_e S^T K_e (T x) and K^T y = sum_e T^T K_e^T (S y)): the
+    /// kernels are evaluated as for [`Assembler::assemble`], the matrices are
+    /// not formed.
+    pub fn products(
+        &self,
+        kernels: &[&dyn Kernel],
+        offsets: &Offsets,
+        q: &[f64],
+        qdot: &[f64],
+        forward: &[(&[f64], &[f64])],
+        adjoint: &[&[f64]],
+    ) -> Result<Products> {
+        let n = self.n();
+        if kernels.len() != self.blocks.len() || q.len() != n || qdot.len() != n {
+            return Err(VelumError::solver("assembly", "products: kernels or state do not match the assembler"));
+        }
+        if forward.iter().any(|(a, b)| a.len() != n || b.len() != n) || adjoint.iter().any(|y| y.len() != n) {
+            return Err(VelumError::solver("assembly", "products: a vector does not match the system size"));
+        }
+        let nthreads = rayon::current_num_threads().max(1);
+        let total: usize = self.blocks.iter().map(|b| b.n_elem()).sum();
+        let chunk = (total / (4 * nthreads)).max(64);
+        let mut items = Vec::new();
+        for (b, blk) in self.blocks.iter().enumerate() {
+            let ne = blk.n_elem();
+            let mut s = 0;
+            while s < ne {
+                let e = (s + chunk).min(ne);
+                items.push((b, s, e));
+                s = e;
+            }
+        }
+        let per = items.len().div_ceil(nthreads.min(items.len().max(1))).max(1);
+        let (nf, na) = (forward.len(), adjoint.len());
+        let parts: Vec<Products> = items
+            .par_chunks(per)
+            .map(|its| {
+                let mut acc = Products::zeros(n, nf, na);
+                let mut eo = ElemOut::default();
+                let (mut ql, mut vl, mut xl, mut xdl, mut yl, mut t) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+                for &(b, s, e) in its {
+                    let blk = &self.blocks[b];
+                    let nl = blk.n_local;
+                    for el in s..e {
+                        let plan = &self.plans[b][el];
+                        let raw = &blk.raw[el * nl..(el + 1) * nl];
+                        let trial = |j: usize| &plan.t_entries[plan.t_ptr[j] as usize..plan.t_ptr[j + 1] as usize];
+                        let test = |i: usize| &plan.s_entries[plan.s_ptr[i] as usize..plan.s_ptr[i + 1] as usize];
+                        ql.clear();
+                        vl.clear();
+                        for (j, &a) in raw.iter().enumerate() {
+                            let (mut v, mut w) = (offsets.value[a], offsets.rate[a]);
+                            for &(ci, c) in trial(j) {
+                                let col = plan.cols[ci as usize] as usize;
+                                v += c * q[col];
+                                w += c * qdot[col];
+                            }
+                            ql.push(v);
+                            vl.push(w);
+                        }
+                        eo.reset(nl, true);
+                        kernels[b].eval(el, &ql, &vl, &mut eo);
+                        for (f, (xq, xd)) in forward.iter().enumerate() {
+                            xl.clear();
+                            xdl.clear();
+                            for j in 0..nl {
+                                let (mut v, mut w) = (0.0, 0.0);
+                                for &(ci, c) in trial(j) {
+                                    let col = plan.cols[ci as usize] as usize;
+                                    v += c * xq[col];
+                                    w += c * xd[col];
+                                }
+                                xl.push(v);
+                                xdl.push(w);
+                            }
+                            for i in 0..nl {
+                                let ts = test(i);
+                                if ts.is_empty() {
+                                    continue;
+                                }
+                                let (kr, cr) = (&eo.k[i * nl..(i + 1) * nl], &eo.c[i * nl..(i + 1) * nl]);
+                                let mut yi = 0.0;
+                                for j in 0..nl {
+                                    yi += kr[j] * xl[j] + cr[j] * xdl[j];
+                                }
+                                for &(rr, s, g) in ts {
+                                    acc.forward[f][plan.rows[rr as usize] as usize] += s * self.group_scale[g as usize] * yi;
+                                }
+                            }
+                        }
+                        for (a, y) in adjoint.iter().enumerate() {
+                            yl.clear();
+                            for i in 0..nl {
+                                let mut v = 0.0;
+                                for &(rr, s, g) in test(i) {
+                                    v += s * self.group_scale[g as usize] * y[plan.rows[rr as usize] as usize];
+                                }
+                                yl.push(v);
+                            }
+                            for (m, acc_m) in [(&eo.k, 0usize), (&eo.c, 1)] {
+                                t.clear();
+                                t.resize(nl, 0.0);
+                                for i in 0..nl {
+                                    let yi = yl[i];
+                                    if yi == 0.0 {
+                                        continue;
+                                    }
+                                    let row = &m[i * nl..(i + 1) * nl];
+                                    for j in 0..nl {
+                                        t[j] += row[j] * yi;
+                                    }
+                                }
+                                let out = if acc_m == 0 { &mut acc.adjoint[a].0 } else { &mut acc.adjoint[a].1 };
+                                for j in 0..nl {
+                                    for &(ci, c) in trial(j) {
+                                        out[plan.cols[ci as usize] as usize] += c * t[j];
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+                acc
+            })
+            .collect();
+        let mut parts = parts.into_iter();
+        let mut first = parts.next().unwrap_or_else(|| Products::zeros(n, nf, na));
+        for p in parts {
+            first.add(&p);
+        }
+        Ok(first)
     }
 }
 

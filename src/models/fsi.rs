@@ -35,7 +35,7 @@
 //! Lambda^2 = Lambda^2_ref (Re/Re_ref)^2; path `fixed`: Q and Lambda^2 fixed.
 //! Q_1d = Q (1 - nu^2) for the beam (PROBLEM.md).
 
-use crate::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
+use crate::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Products, Want};
 use crate::case::{Case, ChannelSection, LoadKind, RePath, StructureModel};
 use crate::elements::hermite::{gauss_legendre, hermite};
 use crate::elements::kernel::{ElemOut, Kernel};
@@ -842,6 +842,10 @@ impl System for Fsi {
     fn assemble(&self, t: f64, q: &[f64], qdot: &[f64], want: Want, out: &mut Assembled) -> Result<()> {
         let off = self.offsets_at(t);
         self.asm.assemble(&self.kernels_owned(), &off, q, qdot, want, out)
+    }
+    fn products(&self, t: f64, q: &[f64], qdot: &[f64], forward: &[(&[f64], &[f64])], adjoint: &[&[f64]]) -> Result<Products> {
+        let off = self.offsets_at(t);
+        self.asm.products(&self.kernels_owned(), &off, q, qdot, forward, adjoint)
     }
     fn algebraic(&self) -> &[bool] {
         self.asm.map.algebraic()

@@ -985,6 +985,17 @@ impl System for TurekHronFsi {
         let off = self.offsets_at(t);
         self.asm.assemble(&[&self.fluid as &dyn Kernel, &self.solid as &dyn Kernel], &off, q, qdot, want, out)
     }
+    fn products(
+        &self,
+        t: f64,
+        q: &[f64],
+        qdot: &[f64],
+        forward: &[(&[f64], &[f64])],
+        adjoint: &[&[f64]],
+    ) -> Result<crate::assembly::Products> {
+        let off = self.offsets_at(t);
+        self.asm.products(&[&self.fluid as &dyn Kernel, &self.solid as &dyn Kernel], &off, q, qdot, forward, adjoint)
+    }
     fn algebraic(&self) -> &[bool] {
         self.asm.map.algebraic()
     }

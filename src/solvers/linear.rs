@@ -329,10 +329,12 @@ impl std::fmt::Debug for Spares {
     }
 }
 
-/// The last symbolic analysis of [`SymbolicFactor::with_kind`] (a memo of a
-/// deterministic function of the pattern and the variant).
+/// The last [`MEMO_ANALYSES`] symbolic analyses of [`SymbolicFactor::with_kind`],
+/// least recently used first (a memo of a deterministic function of the pattern
+/// and the variant: the memory preflight and every solver of a level share one).
 type Analysis = (LuKind, SymbolicSparseColMat<usize>, Arc<Symbolic>);
-static LAST_ANALYSIS: std::sync::Mutex<Option<Analysis>> = std::sync::Mutex::new(None);
+static ANALYSES: std::sync::Mutex<Vec<Analysis>> = std::sync::Mutex::new(Vec::new());
+const MEMO_ANALYSES: usize = 4;
 
 fn same_pattern(a: &SymbolicSparseColMat<usize>, b: &SymbolicSparseColMat<usize>) -> bool {
     a.nrows() == b.nrows() && a.ncols() == b.ncols() && a.col_ptr() == b.col_ptr() && a.row_idx() == b.row_idx()
@@ -355,20 +357,23 @@ impl SymbolicFactor {
     }
 
     /// Symbolic factorisation of the given variant (module doc; case field `linear.lu`).
-    /// The last analysis is remembered (pattern, variant, analysis): a study that
-    /// asks again for the same pattern (base state, onset Newton, normal form on one
-    /// mesh) gets the same analysis without recomputing it. Numeric storage is not
-    /// shared between such calls.
+    /// The last few analyses are remembered (pattern, variant, analysis): a study
+    /// that asks again for the same pattern (memory preflight, base state, onset
+    /// Newton, normal form on one mesh) gets the same analysis without recomputing
+    /// it. Numeric storage is not shared between such calls.
     pub(crate) fn with_kind(pattern: &SymbolicSparseColMat<usize>, kind: LuKind) -> Result<Self> {
-        let mut last = LAST_ANALYSIS.lock().unwrap_or_else(|e| e.into_inner());
-        if let Some((k, pat, lu)) = last.as_ref() {
-            if *k == kind && same_pattern(pat, pattern) {
-                return Ok(SymbolicFactor { pattern: pattern.clone(), lu: lu.clone(), spares: Arc::default(), kind });
-            }
+        let mut memo = ANALYSES.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(i) = memo.iter().position(|(k, pat, _)| *k == kind && same_pattern(pat, pattern)) {
+            let hit = memo.remove(i);
+            let lu = hit.2.clone();
+            memo.push(hit);
+            return Ok(SymbolicFactor { pattern: pattern.clone(), lu, spares: Arc::default(), kind });
         }
-        *last = None;
         let fresh = Self::fresh(pattern, kind)?;
-        *last = Some((kind, pattern.clone(), fresh.lu.clone()));
+        if memo.len() >= MEMO_ANALYSES {
+            memo.remove(0);
+        }
+        memo.push((kind, pattern.clone(), fresh.lu.clone()));
         Ok(fresh)
     }
 

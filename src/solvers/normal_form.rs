@@ -43,8 +43,8 @@
 //! + Im c1 |z|^2. c1 scales with the eigenvector's normalisation: v -> s v gives
 //! c1 -> |s|^2 c1 ([`NormalForm::c1_scaled`]); |z| |v| does not change.
 //!
-//! Directional derivatives by central differences of the assembled K and C
-//! (both exact at any (q, dq/dt)) along a real direction d = (d_q, d_qd):
+//! Directional derivatives by central differences of K and C (both exact at
+//! any (q, dq/dt)) along a real direction d = (d_q, d_qd):
 //!
 //!   B(d, X)    ~ [Kf(Y0 + h d) X - Kf(Y0 - h d) X] / (2h),
 //!   T(d, d, X) ~ [Kf(Y0 + h d) X - 2 Kf(Y0) X + Kf(Y0 - h d) X] / h^2,
@@ -68,17 +68,22 @@
 //! sensitivity. When that is above `target_sensitivity` (1e-4) with the best
 //! value at the largest steps (round-off dominated, the 2-d solid's level 2),
 //! the scan is extended by half decades up to `max_step` (by default it is not:
-//! max_step = 10^-1.5, the window's top). One step costs 4 assemblies of
-//! K and C (the 4 perturbed states, kept for both passes: before and after
-//! h20, h11 are known), plus one at Y0. Factorisations: one complex LU of K + 2 i omega C
-//! (= 2 i omega M - J) and one real LU of K, reused by every step.
+//! max_step = 10^-1.5, the window's top). One step costs 4 evaluations of the
+//! element matrices (the 4 perturbed states), and none of them is assembled:
+//! [`System::products`] forms Kf(Y) a, Kf(Y) b and K(Y)^T wb, C(Y)^T wb
+//! (wb = conj w) element by element, which serves both passes, since the second
+//! pass needs only the projections
+//!   w^H B(d, H) ~ [ (K+^T wb - K-^T wb) . H_q + (C+^T wb - C-^T wb) . H_qd ] / (2h)
+//! for H = H11, H20 not known before the h20, h11 solves; plus one assembly at Y0.
+//! Factorisations: one complex LU of K + 2 i omega C (= 2 i omega M - J) and one
+//! real LU of K, reused by every step.
 //!
 //! Not decisive: |Re c1| <= `decisive_tol` |c1| (Re c1 about zero: a Bautin point
 //! nearby, the cubic normal form does not decide) or |Re c1| <= 10 times the step
 //! scan's change (the finite differences do not resolve its sign).
 
 use super::linear::{LuKind, SparseLu, SymbolicFactor};
-use crate::assembly::{Assembled, Want};
+use crate::assembly::{Assembled, Products, Want};
 use crate::error::{Result, VelumError};
 use crate::system::System;
 use faer::c64;
@@ -179,7 +184,7 @@ pub struct NormalForm {
     /// Relative residuals of the h20 and h11 solves (at the reported step).
     pub h20_residual: f64,
     pub h11_residual: f64,
-    /// Assemblies of K and C, and the times.
+    /// Evaluations of K and C (one assembly at the onset state, the rest element products at perturbed states), and the times.
     pub assemblies: usize,
     pub complex_lu_seconds: f64,
     pub real_lu_seconds: f64,
@@ -275,46 +280,67 @@ fn abs_step(q0: &[f64], d: &Dir, step: f64) -> f64 {
     step * (1.0 + q0n) / inf_norm(d).max(1e-300)
 }
 
-/// K and C at Y0 + h d and Y0 - h d (Y0 = (q0, 0)): the two assemblies of
-/// the central differences along `d`, kept so that both passes of a step
-/// (module doc) apply them.
+/// Products with K and C at Y0 + h d and Y0 - h d (Y0 = (q0, 0)), formed
+/// element by element without the matrices ([`System::products`]): Kf(Y0 +- h d) X
+/// for the forward directions X (first pass) and K(Y0 +- h d)^T wb, C(..)^T wb
+/// for wb = conj(w) (the second pass needs only w^H B(d, H) for the H not
+/// known yet: w^H Kf(Y) H = (K^T wb) . H_q + (C^T wb) . H_qd).
 pub(crate) struct Perturbed {
-    plus: Assembled,
-    minus: Assembled,
+    plus: Products,
+    minus: Products,
     h: f64,
 }
 
+fn finite(p: &Products) -> bool {
+    p.forward.iter().flatten().chain(p.adjoint.iter().flat_map(|(k, c)| k.iter().chain(c))).all(|x| x.is_finite())
+}
+
 impl Perturbed {
-    /// Assemble K and C at Y0 +- h d.
-    pub fn new(sys: &dyn System, q0: &[f64], d: &Dir, h: f64) -> Result<Self> {
+    /// The products at Y0 +- h d; `adjoint` holds Re w and Im w (or nothing).
+    pub fn new(sys: &dyn System, q0: &[f64], d: &Dir, h: f64, forward: &[Dir], adjoint: &[&[f64]]) -> Result<Self> {
         let shifted = |s: f64| -> (Vec<f64>, Vec<f64>) {
             (q0.iter().zip(&d.q).map(|(a, b)| a + s * b).collect(), d.qd.iter().map(|b| s * b).collect())
         };
-        let (qp, qdp) = shifted(h);
-        let plus = mat_of(sys, &qp, &qdp)?;
-        let (qm, qdm) = shifted(-h);
-        let minus = mat_of(sys, &qm, &qdm)?;
-        Ok(Perturbed { plus, minus, h })
+        let fw: Vec<(&[f64], &[f64])> = forward.iter().map(|x| (&x.q[..], &x.qd[..])).collect();
+        let at = |s: f64| -> Result<Products> {
+            let (q, qd) = shifted(s);
+            let p = sys.products(0.0, &q, &qd, &fw, adjoint)?;
+            if !finite(&p) {
+                return Err(VelumError::solver("normal form", "non-finite K or C at a perturbed state"));
+            }
+            Ok(p)
+        };
+        Ok(Perturbed { plus: at(h)?, minus: at(-h)?, h })
     }
 
-    /// For each X in `xs`: ( B(d, X), T(d, d, X) ), T only when `k0x` = Kf(Y0) X is given.
-    pub(crate) fn apply(
-        &self,
-        pat: &SymbolicSparseColMat<usize>,
-        xs: &[Dir],
-        k0x: Option<&[Vec<f64>]>,
-    ) -> Vec<(Vec<f64>, Option<Vec<f64>>)> {
+    /// For each forward direction X: ( B(d, X), T(d, d, X) ), T only when `k0x` = Kf(Y0) X is given.
+    pub(crate) fn derivatives(&self, k0x: Option<&[Vec<f64>]>) -> Vec<(Vec<f64>, Option<Vec<f64>>)> {
         let h = self.h;
-        xs.iter()
+        self.plus
+            .forward
+            .iter()
+            .zip(&self.minus.forward)
             .enumerate()
-            .map(|(i, x)| {
-                let p = kf_apply(pat, &self.plus.k, &self.plus.c, x);
-                let m = kf_apply(pat, &self.minus.k, &self.minus.c, x);
-                let b = p.iter().zip(&m).map(|(a, b)| (a - b) / (2.0 * h)).collect();
-                let t = k0x.map(|k0| p.iter().zip(&m).zip(&k0[i]).map(|((a, b), z)| (a - 2.0 * z + b) / (h * h)).collect());
+            .map(|(i, (p, m))| {
+                let b = p.iter().zip(m).map(|(a, b)| (a - b) / (2.0 * h)).collect();
+                let t = k0x.map(|k0| p.iter().zip(m).zip(&k0[i]).map(|((a, b), z)| (a - 2.0 * z + b) / (h * h)).collect());
                 (b, t)
             })
             .collect()
+    }
+
+    /// w^H B(d, X) for a complex direction X = (x_q, x_qd) (needs the adjoint products of Re w, Im w).
+    fn projected(&self, xq: &[c64], xd: &[c64]) -> c64 {
+        let (pr, pi) = (&self.plus.adjoint[0], &self.plus.adjoint[1]);
+        let (mr, mi) = (&self.minus.adjoint[0], &self.minus.adjoint[1]);
+        let mut s = c64::new(0.0, 0.0);
+        for j in 0..xq.len() {
+            // (K^T wb)_j = (K^T Re w)_j - i (K^T Im w)_j, differenced
+            let zk = c64::new(pr.0[j] - mr.0[j], -(pi.0[j] - mi.0[j]));
+            let zc = c64::new(pr.1[j] - mr.1[j], -(pi.1[j] - mi.1[j]));
+            s += zk * xq[j] + zc * xd[j];
+        }
+        s / (2.0 * self.h)
     }
 }
 
@@ -329,11 +355,7 @@ pub fn directional_derivatives(
     h: f64,
     k0x: Option<&[Vec<f64>]>,
 ) -> Result<Vec<(Vec<f64>, Option<Vec<f64>>)>> {
-    Ok(Perturbed::new(sys, q0, d, h)?.apply(sys.pattern(), xs, k0x))
-}
-
-fn cvec(re: &[f64], im: &[f64]) -> Vec<c64> {
-    re.iter().zip(im).map(|(a, b)| c64::new(*a, *b)).collect()
+    Ok(Perturbed::new(sys, q0, d, h, xs, &[])?.derivatives(k0x))
 }
 
 fn wdot(w: &[c64], x: &[c64]) -> c64 {
@@ -371,12 +393,16 @@ fn c1_at_step(
     let ha = abs_step(q0, &a, step);
     let hb = abs_step(q0, &b, step);
     let xs = [a.clone(), b.clone()];
-    // the four perturbed matrices serve both passes
-    let pa = Perturbed::new(sys, q0, &a, ha)?;
-    let pb = Perturbed::new(sys, q0, &b, hb)?;
+    // the four perturbed states serve both passes (forward products with a, b;
+    // adjoint products with Re w, Im w)
+    let wre: Vec<f64> = w.iter().map(|z| z.re).collect();
+    let wim: Vec<f64> = w.iter().map(|z| z.im).collect();
+    let adj = [&wre[..], &wim[..]];
+    let pa = Perturbed::new(sys, q0, &a, ha, &xs, &adj)?;
+    let pb = Perturbed::new(sys, q0, &b, hb, &xs, &adj)?;
     *assemblies += 4;
-    let da = pa.apply(pat, &xs, Some(&k0x));
-    let db = pb.apply(pat, &xs, Some(&k0x));
+    let da = pa.derivatives(Some(&k0x));
+    let db = pb.derivatives(Some(&k0x));
     let (baa, taaa) = (&da[0].0, da[0].1.as_ref().unwrap_or(&da[0].0));
     let (bab, taab) = (&da[1].0, da[1].1.as_ref().unwrap_or(&da[1].0));
     let (bba, tbba) = (&db[0].0, db[0].1.as_ref().unwrap_or(&db[0].0));
@@ -396,23 +422,18 @@ fn c1_at_step(
             detail: format!("h20 solve residual {h20_res:.2e}, h11 solve residual {h11_res:.2e}: 2 i omega or 0 is (nearly) an eigenvalue"),
         });
     }
-    // second pass: B(a, H), B(b, H) for H11 = (h11, 0) and H20 = (h20, 2 i omega h20)
-    let zero = vec![0.0; n];
-    let h11d = Dir { q: h11.clone(), qd: zero.clone() };
-    let h20r = Dir { q: h20.iter().map(|z| z.re).collect(), qd: h20.iter().map(|z| -2.0 * omega * z.im).collect() };
-    let h20i = Dir { q: h20.iter().map(|z| z.im).collect(), qd: h20.iter().map(|z| 2.0 * omega * z.re).collect() };
-    let xs2 = [h11d, h20r, h20i];
-    let ea = pa.apply(pat, &xs2, None);
-    let eb = pb.apply(pat, &xs2, None);
-    // B(V, H11) = B(a, H11) + i B(b, H11)
-    let bvh11 = cvec(&ea[0].0, &eb[0].0);
-    // B(a, H20) and B(b, H20) as complex vectors, then B(Vb, H20) = B(a, H20) - i B(b, H20)
-    let ba20 = cvec(&ea[1].0, &ea[2].0);
-    let bb20 = cvec(&eb[1].0, &eb[2].0);
-    let bvbh20: Vec<c64> = ba20.iter().zip(&bb20).map(|(x, y)| x - c64::new(0.0, 1.0) * y).collect();
+    // second pass, projected on w: w^H B(a, H), w^H B(b, H) for H11 = (h11, 0) and
+    // H20 = (h20, 2 i omega h20)
+    let zero = vec![c64::new(0.0, 0.0); n];
+    let h11c: Vec<c64> = h11.iter().map(|x| c64::new(*x, 0.0)).collect();
+    let h20d: Vec<c64> = h20.iter().map(|z| z * c64::new(0.0, 2.0 * omega)).collect();
+    // w^H B(V, H11) = w^H B(a, H11) + i w^H B(b, H11)
+    let wbvh11 = pa.projected(&h11c, &zero) + c64::new(0.0, 1.0) * pb.projected(&h11c, &zero);
+    // w^H B(Vb, H20) = w^H B(a, H20) - i w^H B(b, H20)
+    let wbvbh20 = pa.projected(&h20, &h20d) - c64::new(0.0, 1.0) * pb.projected(&h20, &h20d);
     let t1 = -wdot(w, &tvvv) * 0.5 / wcv;
-    let t2 = -wdot(w, &bvh11) / wcv;
-    let t3 = -wdot(w, &bvbh20) * 0.5 / wcv;
+    let t2 = -wbvh11 / wcv;
+    let t3 = -wbvbh20 * 0.5 / wcv;
     Ok(AtStep { c1: t1 + t2 + t3, terms: [t1, t2, t3], h20, h11, h20_res, h11_res })
 }
 
