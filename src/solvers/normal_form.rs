@@ -60,7 +60,7 @@
 //! size on the moving mesh, so the step matters: c1 is evaluated at
 //! h_k = step 10^(k/2), k = -1, 0, 1 (step = 10^-2 by default: the plateau
 //! between round-off and truncation of both plate models from level 0 to 2;
-//! a scan over k = -3..3 is in docs/criticality.md), neighbours are
+//! the wider scan 10^-3.5 ... 10^-1 that chose it is in docs/criticality.md), neighbours are
 //! combined by Richardson (c1_R = (10 c1(h) - c1(sqrt(10) h)) / 9, O(h^4)), and
 //! the reported c1 is the candidate, a c1_R or a raw c1(h_k), that changes least
 //! over a decade of steps (c1_R(h_k) against c1_R(h_{k+1}); c1(h_k) against
