@@ -383,6 +383,25 @@ struct ElemPlan {
     pos: Vec<u32>,
 }
 
+impl ElemPlan {
+    /// The element's raw values and rates from the free ones: q_raw = T q + b.
+    fn gather(&self, raw: &[usize], offsets: &Offsets, q: &[f64], qdot: &[f64], ql: &mut Vec<f64>, vl: &mut Vec<f64>) {
+        ql.clear();
+        vl.clear();
+        for (j, &a) in raw.iter().enumerate() {
+            let mut v = offsets.value[a];
+            let mut w = offsets.rate[a];
+            for &(ci, c) in &self.t_entries[self.t_ptr[j] as usize..self.t_ptr[j + 1] as usize] {
+                let col = self.cols[ci as usize] as usize;
+                v += c * q[col];
+                w += c * qdot[col];
+            }
+            ql.push(v);
+            vl.push(w);
+        }
+    }
+}
+
 /// One block of elements sharing a kernel.
 #[derive(Debug, Clone)]
 pub struct BlockConn {
@@ -551,20 +570,7 @@ impl Assembler {
             }
         }
         let want_mats = want.jacobian || want.mass;
-        // Work items: (block, element range) chunks.
-        let nthreads = rayon::current_num_threads().max(1);
-        let total: usize = self.blocks.iter().map(|b| b.n_elem()).sum();
-        let chunk = (total / (4 * nthreads)).max(64);
-        let mut items = Vec::new();
-        for (b, blk) in self.blocks.iter().enumerate() {
-            let ne = blk.n_elem();
-            let mut s = 0;
-            while s < ne {
-                let e = (s + chunk).min(ne);
-                items.push((b, s, e));
-                s = e;
-            }
-        }
+        let (nthreads, items) = self.work_items();
         let make = || Assembled {
             r: if want.residual { vec![0.0; n] } else { Vec::new() },
             k: if want.jacobian { vec![0.0; nnz] } else { Vec::new() },
@@ -590,19 +596,7 @@ impl Assembler {
                     for el in s..e {
                         let plan = &self.plans[b][el];
                         let raw = &blk.raw[el * nl..(el + 1) * nl];
-                        ql.clear();
-                        vl.clear();
-                        for (j, &a) in raw.iter().enumerate() {
-                            let mut v = offsets.value[a];
-                            let mut w = offsets.rate[a];
-                            for &(ci, c) in &plan.t_entries[plan.t_ptr[j] as usize..plan.t_ptr[j + 1] as usize] {
-                                let col = plan.cols[ci as usize] as usize;
-                                v += c * q[col];
-                                w += c * qdot[col];
-                            }
-                            ql.push(v);
-                            vl.push(w);
-                        }
+                        plan.gather(raw, offsets, q, qdot, &mut ql, &mut vl);
                         eo.reset(nl, want_mats);
                         kern.eval(el, &ql, &vl, &mut eo);
                         if want.residual {
@@ -641,6 +635,25 @@ impl Assembler {
 }
 
 impl Assembler {
+    /// The threads and the work items of a parallel pass over the elements:
+    /// (block, first element, end) chunks, about four per thread.
+    fn work_items(&self) -> (usize, Vec<(usize, usize, usize)>) {
+        let nthreads = rayon::current_num_threads().max(1);
+        let total: usize = self.blocks.iter().map(|b| b.n_elem()).sum();
+        let chunk = (total / (4 * nthreads)).max(64);
+        let mut items = Vec::new();
+        for (b, blk) in self.blocks.iter().enumerate() {
+            let ne = blk.n_elem();
+            let mut s = 0;
+            while s < ne {
+                let e = (s + chunk).min(ne);
+                items.push((b, s, e));
+                s = e;
+            }
+        }
+        (nthreads, items)
+    }
+
     /// K x_q + C x_qd for each forward direction and (K^T y, C^T y) for each
     /// adjoint vector at (q, qdot), element by element (K = sum_e S^T K_e T,
     /// so K x = sum_e S^T K_e (T x) and K^T y = sum_e T^T K_e^T (S y)): the
@@ -662,19 +675,7 @@ impl Assembler {
         if forward.iter().any(|(a, b)| a.len() != n || b.len() != n) || adjoint.iter().any(|y| y.len() != n) {
             return Err(VelumError::solver("assembly", "products: a vector does not match the system size"));
         }
-        let nthreads = rayon::current_num_threads().max(1);
-        let total: usize = self.blocks.iter().map(|b| b.n_elem()).sum();
-        let chunk = (total / (4 * nthreads)).max(64);
-        let mut items = Vec::new();
-        for (b, blk) in self.blocks.iter().enumerate() {
-            let ne = blk.n_elem();
-            let mut s = 0;
-            while s < ne {
-                let e = (s + chunk).min(ne);
-                items.push((b, s, e));
-                s = e;
-            }
-        }
+        let (nthreads, items) = self.work_items();
         let per = items.len().div_ceil(nthreads.min(items.len().max(1))).max(1);
         let (nf, na) = (forward.len(), adjoint.len());
         let parts: Vec<Products> = items
@@ -691,18 +692,7 @@ impl Assembler {
                         let raw = &blk.raw[el * nl..(el + 1) * nl];
                         let trial = |j: usize| &plan.t_entries[plan.t_ptr[j] as usize..plan.t_ptr[j + 1] as usize];
                         let test = |i: usize| &plan.s_entries[plan.s_ptr[i] as usize..plan.s_ptr[i + 1] as usize];
-                        ql.clear();
-                        vl.clear();
-                        for (j, &a) in raw.iter().enumerate() {
-                            let (mut v, mut w) = (offsets.value[a], offsets.rate[a]);
-                            for &(ci, c) in trial(j) {
-                                let col = plan.cols[ci as usize] as usize;
-                                v += c * q[col];
-                                w += c * qdot[col];
-                            }
-                            ql.push(v);
-                            vl.push(w);
-                        }
+                        plan.gather(raw, offsets, q, qdot, &mut ql, &mut vl);
                         eo.reset(nl, true);
                         kernels[b].eval(el, &ql, &vl, &mut eo);
                         for (f, (xq, xd)) in forward.iter().enumerate() {
