@@ -113,3 +113,53 @@ macro_rules! delegate_system {
     };
 }
 pub(crate) use delegate_system;
+
+/// `impl System for $ty` for a model built on one assembler: n_dofs, pattern,
+/// assemble, products and algebraic hand over to the assembler `asm` with the
+/// model's kernels and its offsets at time `t` (expressions in the model `m`);
+/// the block after them holds the model's own methods (field_names,
+/// dof_field, diagnostics).
+macro_rules! system_on_assembler {
+    ($ty:ty, |$m:ident, $t:ident| { asm: $asm:expr, kernels: $kernels:expr, offsets: $offsets:expr $(,)? }, { $($rest:tt)* }) => {
+        impl $crate::system::System for $ty {
+            fn n_dofs(&self) -> usize {
+                let $m = self;
+                $asm.n()
+            }
+            fn pattern(&self) -> &faer::sparse::SymbolicSparseColMat<usize> {
+                let $m = self;
+                $asm.pattern()
+            }
+            fn assemble(
+                &self,
+                $t: f64,
+                q: &[f64],
+                qdot: &[f64],
+                want: $crate::assembly::Want,
+                out: &mut $crate::assembly::Assembled,
+            ) -> $crate::error::Result<()> {
+                let $m = self;
+                let _ = $t;
+                $asm.assemble(&$kernels, &$offsets, q, qdot, want, out)
+            }
+            fn products(
+                &self,
+                $t: f64,
+                q: &[f64],
+                qdot: &[f64],
+                forward: &[(&[f64], &[f64])],
+                adjoint: &[&[f64]],
+            ) -> $crate::error::Result<$crate::assembly::Products> {
+                let $m = self;
+                let _ = $t;
+                $asm.products(&$kernels, &$offsets, q, qdot, forward, adjoint)
+            }
+            fn algebraic(&self) -> &[bool] {
+                let $m = self;
+                $asm.map.algebraic()
+            }
+            $($rest)*
+        }
+    };
+}
+pub(crate) use system_on_assembler;

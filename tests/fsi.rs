@@ -283,7 +283,12 @@ fn element_products_match_the_assembled_matrices() {
             assert!(rel(x, y) < 1e-12, "{file}: forward product differs by {:.2e}", rel(x, y));
         }
         for ((xk, xc), (yk, yc)) in got.adjoint.iter().zip(&want.adjoint) {
-            assert!(rel(xk, yk) < 1e-12 && rel(xc, yc) < 1e-12, "{file}: adjoint products differ by {:.2e}, {:.2e}", rel(xk, yk), rel(xc, yc));
+            assert!(
+                rel(xk, yk) < 1e-12 && rel(xc, yc) < 1e-12,
+                "{file}: adjoint products differ by {:.2e}, {:.2e}",
+                rel(xk, yk),
+                rel(xc, yc)
+            );
         }
     }
 }

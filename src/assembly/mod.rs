@@ -317,7 +317,13 @@ pub struct Products {
 
 impl Products {
     /// The products from assembled K and C on `pattern`.
-    pub fn of_matrices(pattern: &SymbolicSparseColMat<usize>, k: &[f64], c: &[f64], forward: &[(&[f64], &[f64])], adjoint: &[&[f64]]) -> Self {
+    pub fn of_matrices(
+        pattern: &SymbolicSparseColMat<usize>,
+        k: &[f64],
+        c: &[f64],
+        forward: &[(&[f64], &[f64])],
+        adjoint: &[&[f64]],
+    ) -> Self {
         let cp = pattern.col_ptr();
         let ri = pattern.row_idx();
         let n = pattern.nrows();
@@ -683,7 +689,8 @@ impl Assembler {
             .map(|its| {
                 let mut acc = Products::zeros(n, nf, na);
                 let mut eo = ElemOut::default();
-                let (mut ql, mut vl, mut xl, mut xdl, mut yl, mut t) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+                let (mut ql, mut vl, mut xl, mut xdl, mut yl, mut t) =
+                    (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
                 for &(b, s, e) in its {
                     let blk = &self.blocks[b];
                     let nl = blk.n_local;

@@ -10,7 +10,7 @@
 //! tip: P l^2/B; uniform: q l^3/B, with B = E_eff h^3/12 per unit depth.
 
 use super::{InVacuoModel, ModeKind, ModeLabel, ModelInfo, ModelParameters};
-use crate::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
+use crate::assembly::{Assembler, BlockConn, DofMapBuilder, Offsets};
 use crate::case::{Case, LoadKind};
 use crate::elements::hermite::hermite;
 use crate::elements::kernel::Kernel;
@@ -18,9 +18,7 @@ use crate::error::{Result, VelumError};
 use crate::mesh::grading::{graded, Fine};
 use crate::physics::beam::{BeamElem, BeamKernel, PointLoad};
 use crate::physics::loads::mode_load;
-use crate::system::System;
 use faer::c64;
-use faer::sparse::SymbolicSparseColMat;
 
 pub(crate) const DOFS_PER_NODE: usize = 8;
 
@@ -145,19 +143,7 @@ impl Beam1d {
     }
 }
 
-impl System for Beam1d {
-    fn n_dofs(&self) -> usize {
-        self.asm.n()
-    }
-    fn pattern(&self) -> &SymbolicSparseColMat<usize> {
-        self.asm.pattern()
-    }
-    fn assemble(&self, _t: f64, q: &[f64], qdot: &[f64], want: Want, out: &mut Assembled) -> Result<()> {
-        self.asm.assemble(&self.kernels(), &self.offsets, q, qdot, want, out)
-    }
-    fn algebraic(&self) -> &[bool] {
-        self.asm.map.algebraic()
-    }
+crate::system::system_on_assembler!(Beam1d, |m, _t| { asm: m.asm, kernels: m.kernels(), offsets: m.offsets }, {
     fn field_names(&self) -> Vec<&'static str> {
         vec!["beam position", "beam velocity"]
     }
@@ -168,7 +154,7 @@ impl System for Beam1d {
             1
         }
     }
-}
+});
 
 impl InVacuoModel for Beam1d {
     fn dof_labels(&self) -> Vec<super::DofLabel> {

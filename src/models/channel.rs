@@ -37,7 +37,7 @@
 //! two elements, so the splitter/plate split of the wall shear is O(h^2)).
 //! Drag = F_x, lift = F_y.
 
-use crate::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
+use crate::assembly::{Assembler, BlockConn, DofMapBuilder, Offsets};
 use crate::case::Case;
 use crate::elements::hermite::gauss_legendre;
 use crate::elements::kernel::{ElemOut, Kernel};
@@ -51,7 +51,6 @@ use crate::mesh::rect::RectMesh;
 use crate::models::{ModelInfo, ModelParameters};
 use crate::physics::fluid::{lp, lu, lx, FluidKernel, CORNERS, N_LOCAL};
 use crate::system::System;
-use faer::sparse::SymbolicSparseColMat;
 
 /// Mesh options of a channel case: `mesh.sequence` (default "corner"; "uniform"
 /// is the old geometric grading, and `mesh.grading` sets both of its ratios).
@@ -539,27 +538,14 @@ impl FluidModel {
     }
 }
 
-impl System for FluidModel {
-    fn n_dofs(&self) -> usize {
-        self.asm.n()
-    }
-    fn pattern(&self) -> &SymbolicSparseColMat<usize> {
-        self.asm.pattern()
-    }
-    fn assemble(&self, t: f64, q: &[f64], qdot: &[f64], want: Want, out: &mut Assembled) -> Result<()> {
-        let off = self.offsets_at(t);
-        self.asm.assemble(&[&self.kernel as &dyn Kernel], &off, q, qdot, want, out)
-    }
-    fn algebraic(&self) -> &[bool] {
-        self.asm.map.algebraic()
-    }
+crate::system::system_on_assembler!(FluidModel, |m, t| { asm: m.asm, kernels: [&m.kernel as &dyn Kernel], offsets: m.offsets_at(t) }, {
     fn field_names(&self) -> Vec<&'static str> {
         FLUID_FIELDS.to_vec()
     }
     fn dof_field(&self, j: usize) -> usize {
         self.layout.field(self.asm.map.raw_index(j)).unwrap_or(0)
     }
-}
+});
 
 /// How the plate moves.
 pub enum PlateMotion {

@@ -35,7 +35,7 @@
 //! Lambda^2 = Lambda^2_ref (Re/Re_ref)^2; path `fixed`: Q and Lambda^2 fixed.
 //! Q_1d = Q (1 - nu^2) for the beam (PROBLEM.md).
 
-use crate::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Products, Want};
+use crate::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
 use crate::case::{Case, ChannelSection, LoadKind, RePath, StructureModel};
 use crate::elements::hermite::{gauss_legendre, hermite};
 use crate::elements::kernel::{ElemOut, Kernel};
@@ -56,9 +56,7 @@ use crate::physics::fluid::FluidKernel;
 use crate::physics::loads::{cantilever_mode, cantilever_root, mode_load};
 use crate::physics::solid2d::{EdgeLoadKind, EdgeTractionKernel, SolidKernel};
 use crate::system::Parametric;
-use crate::system::System;
 use faer::c64;
-use faer::sparse::SymbolicSparseColMat;
 use serde::Serialize;
 
 /// Test-scale group of the fluid-to-structure traction (scale Q_1d or Q).
@@ -832,24 +830,7 @@ fn element_of(xi: &[f64], x: f64) -> usize {
     n - 1
 }
 
-impl System for Fsi {
-    fn n_dofs(&self) -> usize {
-        self.asm.n()
-    }
-    fn pattern(&self) -> &SymbolicSparseColMat<usize> {
-        self.asm.pattern()
-    }
-    fn assemble(&self, t: f64, q: &[f64], qdot: &[f64], want: Want, out: &mut Assembled) -> Result<()> {
-        let off = self.offsets_at(t);
-        self.asm.assemble(&self.kernels_owned(), &off, q, qdot, want, out)
-    }
-    fn products(&self, t: f64, q: &[f64], qdot: &[f64], forward: &[(&[f64], &[f64])], adjoint: &[&[f64]]) -> Result<Products> {
-        let off = self.offsets_at(t);
-        self.asm.products(&self.kernels_owned(), &off, q, qdot, forward, adjoint)
-    }
-    fn algebraic(&self) -> &[bool] {
-        self.asm.map.algebraic()
-    }
+crate::system::system_on_assembler!(Fsi, |m, t| { asm: m.asm, kernels: m.kernels_owned(), offsets: m.offsets_at(t) }, {
     fn field_names(&self) -> Vec<&'static str> {
         super::FSI_FIELDS.to_vec()
     }
@@ -877,7 +858,7 @@ impl System for Fsi {
             tip[1]
         ))
     }
-}
+});
 
 impl Parametric for Fsi {
     fn parameter(&self) -> f64 {

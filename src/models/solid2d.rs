@@ -47,7 +47,7 @@
 //! solved by shooting (RK4) and bisection on the frequency determinant.
 
 use super::{InVacuoModel, ModeKind, ModeLabel, ModelInfo, ModelParameters};
-use crate::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
+use crate::assembly::{Assembler, BlockConn, DofMapBuilder, Offsets};
 use crate::case::{Case, Constitutive, LoadKind, LoadSection};
 use crate::elements::kernel::Kernel;
 use crate::elements::shape::{q9_node_param, q9_shape};
@@ -56,9 +56,7 @@ use crate::io::vtk::{UnstructuredGrid, Q9_TO_VTK, VTK_BIQUADRATIC_QUAD};
 use crate::mesh::plate::{Face, PlateMesh};
 use crate::physics::loads::{cantilever_mode, cantilever_root};
 use crate::physics::solid2d::{EdgeLoadKind, EdgeSpec, EdgeTractionKernel, Material, SolidKernel, StressSample, DOFS_PER_NODE};
-use crate::system::System;
 use faer::c64;
-use faer::sparse::SymbolicSparseColMat;
 
 /// Physical parameters of the plate.
 #[derive(Debug, Clone, Copy)]
@@ -359,19 +357,7 @@ impl Solid2d {
     }
 }
 
-impl System for Solid2d {
-    fn n_dofs(&self) -> usize {
-        self.asm.n()
-    }
-    fn pattern(&self) -> &SymbolicSparseColMat<usize> {
-        self.asm.pattern()
-    }
-    fn assemble(&self, _t: f64, q: &[f64], qdot: &[f64], want: Want, out: &mut Assembled) -> Result<()> {
-        self.asm.assemble(&self.kernels(), &self.offsets, q, qdot, want, out)
-    }
-    fn algebraic(&self) -> &[bool] {
-        self.asm.map.algebraic()
-    }
+crate::system::system_on_assembler!(Solid2d, |m, _t| { asm: m.asm, kernels: m.kernels(), offsets: m.offsets }, {
     fn field_names(&self) -> Vec<&'static str> {
         vec!["solid position", "solid velocity"]
     }
@@ -382,7 +368,7 @@ impl System for Solid2d {
             1
         }
     }
-}
+});
 
 impl InVacuoModel for Solid2d {
     fn info(&self) -> ModelInfo {

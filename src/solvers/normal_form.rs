@@ -114,7 +114,7 @@ impl Default for NormalFormSettings {
             scan: true,
             decisive_tol: 1e-3,
             target_sensitivity: 1e-4,
-            max_step: 3.1622776601683794e-2,
+            max_step: 0.031_622_776_601_683_79,
             lu: LuKind::default(),
         }
     }
