@@ -14,16 +14,17 @@
 use super::args::CaseArgs;
 use super::progress::Reporter;
 use super::Job;
-use crate::case::ProblemKind;
+use crate::case::{ProblemKind, TurekHronModel};
 use crate::error::{Result, VelumError};
-use crate::figures::boundary::{boundary_figure, BoundaryFigure};
+use crate::figures::boundary::{boundary_figure, BoundaryFigure, Quantity};
 use crate::io::store::PointStore;
 use crate::io::{write_atomic, write_json_atomic, Summary};
 use crate::models::fsi::Fsi;
 use crate::studies::boundary::{
     boundary, boundary_hash, check_values, parse_range, parse_values, plan, resolve_params, Boundary, BoundaryPoint, BoundarySpec, Method,
-    ParamField, PointStatus, Segment, Shard,
+    ParamField, PlateScene, PointStatus, Segment, Shard,
 };
+use crate::studies::turek_hron::ThBoundary;
 use crate::studies::SolverInfo;
 use clap::Args;
 use serde::{Deserialize, Serialize};
@@ -151,6 +152,23 @@ fn write_csv(dir: &Path, b: &Boundary) -> Result<()> {
     );
     let path = dir.join("boundary.csv");
     let ioe = |e: csv::Error| VelumError::Io { path: path.clone(), source: std::io::Error::other(e) };
+    // the scene's description of the critical mode (Turek-Hron: u_c, f_c, ...), when it gives one
+    let mode_names: Vec<String> = {
+        let mut v: Vec<String> = Vec::new();
+        for m in b.points.iter().filter_map(|p| p.mode.as_ref()) {
+            for nv in &m.values {
+                if !v.contains(&nv.name) {
+                    v.push(nv.name.clone());
+                }
+            }
+        }
+        v
+    };
+    let with_mode = b.points.iter().any(|p| p.mode.is_some());
+    if with_mode {
+        head.extend(mode_names.iter().cloned());
+        head.extend(["mode_kind".to_string(), "mode_label".to_string()]);
+    }
     w.write_record(&head).map_err(ioe)?;
     for p in &b.points {
         let mut r: Vec<String> =
@@ -181,6 +199,11 @@ fn write_csv(dir: &Path, b: &Boundary) -> Result<()> {
             p.criticality.map(|c| c.as_str().to_string()).unwrap_or_default(),
             fmt(p.l1),
         ]);
+        if with_mode {
+            let m = p.mode.as_ref();
+            r.extend(mode_names.iter().map(|n| fmt(m.and_then(|m| m.value(n)))));
+            r.extend([m.map(|m| m.kind.clone()).unwrap_or_default(), m.map(|m| m.label.clone()).unwrap_or_default()]);
+        }
         w.write_record(&r).map_err(ioe)?;
     }
     let bytes = w.into_inner().map_err(|e| VelumError::Io { path: path.clone(), source: std::io::Error::other(e.to_string()) })?;
@@ -272,16 +295,27 @@ fn write_outputs(
     let name = meta.case.pointer("/problem/name").and_then(|v| v.as_str()).unwrap_or("case").to_string();
     let level = meta.case.pointer("/mesh/level").and_then(|v| v.as_u64()).map(|l| format!(", level {l}")).unwrap_or_default();
     let fields: Vec<&str> = b.params.iter().map(|p| p.field.as_str()).collect();
-    let fig = BoundaryFigure {
-        boundary: b,
-        title: format!("stability boundary of {name}{level}"),
-        xlabel: fields.join(" = "),
-        log_x: b.values.iter().all(|v| *v > 0.0) && {
+    let mut fig = BoundaryFigure::re_c(
+        b,
+        format!("stability boundary of {name}{level}"),
+        fields.join(" = "),
+        b.values.iter().all(|v| *v > 0.0) && {
             let (lo, hi) = b.values.iter().fold((f64::INFINITY, 0.0f64), |a, &v| (a.0.min(v), a.1.max(v)));
             hi / lo > 4.0
         },
         reference,
-    };
+    );
+    if meta.case.pointer("/problem/kind").and_then(|v| v.as_str()) == Some("turek_hron") {
+        // U_c and f_c of the critical mode; the solid density as the density ratio rho_s / rho_f
+        fig.onset = Some(Quantity { value: "u_c".into(), label: "U_c [m/s] (mean inflow at the onset)".into() });
+        fig.frequency = Some(Quantity { value: "f_c".into(), label: "f_c [Hz]".into() });
+        fig.filled_kind = Some("flag".into());
+        let rho_f = meta.case.pointer("/turek_hron/rho_f").and_then(|v| v.as_f64());
+        if let (["turek_hron.rho_s"], Some(rho_f)) = (fields.as_slice(), rho_f) {
+            fig.x_scale = 1.0 / rho_f;
+            fig.xlabel = format!("density ratio rho_s / rho_f (turek_hron.rho_s / {rho_f})");
+        }
+    }
     boundary_figure(&fig, dir, &stem(&b.params))?;
     let ok: Vec<&BoundaryPoint> = b.points.iter().filter(|p| p.status == PointStatus::Ok).collect();
     let rng = |f: fn(&BoundaryPoint) -> Option<f64>| {
@@ -315,11 +349,20 @@ fn write_outputs(
 fn point_line(p: &BoundaryPoint, fields: &str, n: usize) -> String {
     match p.status {
         PointStatus::Ok => format!(
-            "boundary {}/{n}: {fields} = {}: Re_c = {:.8}, omega_c = {:.6} ({}{}), {} eigen solves, {:.1} s [{}]",
+            "boundary {}/{n}: {fields} = {}: Re_c = {:.8}, omega_c = {:.6}{} ({}{}), {} eigen solves, {:.1} s [{}]",
             p.index + 1,
             p.value,
             p.re_c.unwrap_or(f64::NAN),
             p.omega_c.unwrap_or(f64::NAN),
+            p.mode
+                .as_ref()
+                .map(|m| format!(
+                    ", U_c = {:.6} m/s, f_c = {:.5} Hz, {} at the onset",
+                    m.value("u_c").unwrap_or(f64::NAN),
+                    m.value("f_c").unwrap_or(f64::NAN),
+                    m.kind
+                ))
+                .unwrap_or_default(),
             p.branch.clone().unwrap_or_default(),
             p.corner.as_ref().map(|c| format!(", corner {c}")).unwrap_or_default(),
             p.eigen_solves,
@@ -367,8 +410,24 @@ pub fn run(a: &BoundaryArgs) -> Result<i32> {
         max_memory: a.max_memory.clone(),
     };
     let mut job = Job::new(&ca, "boundary")?;
-    if job.case.problem.kind != ProblemKind::Fsi {
-        return Err(VelumError::unsupported("boundary", job.case.problem.kind.as_str()));
+    match job.case.problem.kind {
+        ProblemKind::Fsi => {}
+        ProblemKind::TurekHron => {
+            let model = job.case.turek_hron.as_ref().map(|t| t.model);
+            if model != Some(TurekHronModel::Fsi) {
+                return Err(VelumError::case(
+                    "turek_hron.model",
+                    format!("velum boundary needs the fsi model (the onset of flutter), not {model:?}").to_lowercase(),
+                ));
+            }
+            if job.case.track.as_ref().is_some_and(|t| t.accuracy.is_some()) {
+                return Err(VelumError::case(
+                    "track.accuracy",
+                    "is not used by velum boundary (every point is an onset on the case's mesh level); remove it",
+                ));
+            }
+        }
+        k => return Err(VelumError::unsupported("boundary", k.as_str())),
     }
     if job.case.track.is_none() {
         return Err(VelumError::case("track", "section [track] is required by velum boundary (the sweep of each segment's root)"));
@@ -382,7 +441,10 @@ pub fn run(a: &BoundaryArgs) -> Result<i32> {
     job.preflight("boundary", &[])?;
     let spec = BoundarySpec { params: params.clone(), values: values.clone(), chain: a.chain };
     let hash = boundary_hash(&job.case, &spec);
-    let model = Fsi::from_case(&job.case)?.info();
+    let model = match job.case.problem.kind {
+        ProblemKind::TurekHron => crate::studies::turek_hron::model_info(&job.case)?,
+        _ => Fsi::from_case(&job.case)?.info(),
+    };
     let meta = Meta {
         params: params.clone(),
         values: values.clone(),
@@ -407,7 +469,10 @@ pub fn run(a: &BoundaryArgs) -> Result<i32> {
         }
         Ok(())
     };
-    let b = boundary(&case_path, &a.set, &spec, shard, &done, &on_point, &progress)?;
+    let b = match job.case.problem.kind {
+        ProblemKind::TurekHron => boundary(&ThBoundary, &case_path, &a.set, &spec, shard, &done, &on_point, &progress)?,
+        _ => boundary(&PlateScene, &case_path, &a.set, &spec, shard, &done, &on_point, &progress)?,
+    };
     if b.points.is_empty() {
         progress.line(&format!(
             "boundary: shard {}/{} has no points ({} segment(s) of --chain {}): use a smaller --chain for more shards",

@@ -80,10 +80,11 @@ use crate::solvers::linear::SymbolicFactor;
 use crate::solvers::newton::NewtonSettings;
 use crate::solvers::normal_form::Criticality;
 use crate::solvers::onset::{onset_newton, OnsetSettings, OnsetStart};
-use crate::studies::fsi::{continuation_settings, criticality_at, fsi_shifts, label_pair, steady_base, track_fsi, FsiCriticality};
+use crate::solvers::track::TrackResult;
+use crate::studies::fsi::{continuation_settings, criticality_at, fsi_shifts, label_pair, steady_base, track_fsi};
 use crate::studies::settings::OfCase;
 use crate::studies::validation::CaseSource;
-use crate::system::System;
+use crate::system::{Parametric, System};
 use faer::c64;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -102,6 +103,186 @@ pub const MAX_SCREENED: usize = 2;
 
 /// Version tag of the point format and of the algorithm (part of the store hash).
 pub const ALGORITHM: &str = "velum-boundary-1";
+
+/// The Hopf normal form at a point's onset, as the boundary records it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointCriticality {
+    /// Soft or hard onset.
+    pub criticality: Criticality,
+    /// l1 = Re c1 / omega_c in the scene's normalisation of the eigenvector.
+    pub l1: f64,
+    /// c1 for the amplitude of the scene's observable (plate: tip deflection; Turek-Hron: uy(A) in m).
+    pub c1_tip: [f64; 2],
+}
+
+/// A named value of the critical mode (a CSV column of the boundary).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NamedValue {
+    pub name: String,
+    pub value: f64,
+}
+
+/// The critical mode at the onset as the scene describes it beyond the
+/// branch and shape (Turek-Hron: flag or fluid, the flag energy share, U_c, f_c).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModeInfo {
+    /// What kind of mode it is (Turek-Hron: "flag" or "fluid").
+    pub kind: String,
+    /// The scene's label of the pair at the onset.
+    pub label: String,
+    /// Named values, written as CSV columns in this order.
+    pub values: Vec<NamedValue>,
+}
+
+impl ModeInfo {
+    /// The value named `name`.
+    pub fn value(&self, name: &str) -> Option<f64> {
+        self.values.iter().find(|v| v.name == name).map(|v| v.value)
+    }
+}
+
+/// A root sweep of a scene: the branches followed over `[track]` (in the
+/// model's parameter), the located onset, its eigenvector and state.
+pub struct RootSweep<M> {
+    /// The model (its parameter wherever the sweep left it).
+    pub model: M,
+    /// The branches and the sweep's bracket.
+    pub track: TrackResult,
+    /// Index of the critical branch in `track.branches`.
+    pub branch: usize,
+    /// The onset in the model's parameter, omega there and sigma at the last eigen solve.
+    pub p_c: f64,
+    pub omega_c: f64,
+    pub sigma: f64,
+    pub converged: bool,
+    /// |last Newton update| / p_c (NaN without a Newton refinement).
+    pub last_update_rel: f64,
+    pub newton_iterates: usize,
+    /// The right eigenvector at the onset and the steady state it belongs to.
+    pub vector: Vec<faer::c64>,
+    pub state: Vec<f64>,
+    /// Every complex shift-invert factorisation of the sweep (initial scan included).
+    pub eigen_solves: usize,
+    pub warnings: Vec<String>,
+    pub criticality: Option<PointCriticality>,
+}
+
+/// What `velum boundary` needs of a scene. The boundary's onset coordinate is
+/// always the case's `[track]` coordinate, Re (the plate's Re along its path;
+/// Turek-Hron's Re = U D / nu_f); the scene maps it to its model's parameter.
+/// The continuation, branch checks, corners, stores and shards are the
+/// boundary's ([`boundary`]); a new scene implements this trait and nothing else.
+pub trait BoundaryScene: Sync {
+    /// The scene's model; the onset Newton moves its parameter.
+    type Model: Parametric;
+    /// The case's model.
+    fn model(&self, case: &Case) -> Result<Self::Model>;
+    /// The model's parameter at the onset coordinate `re`, and back.
+    fn param_of_re(&self, m: &Self::Model, re: f64) -> f64;
+    fn re_of_param(&self, m: &Self::Model, p: f64) -> f64;
+    /// The steady state at `re` (the model left there).
+    fn base_state(&self, m: &mut Self::Model, re: f64, ns: &NewtonSettings) -> Result<Vec<f64>>;
+    /// The onset Newton's settings near `re`.
+    fn onset_settings(&self, case: &Case, m: &Self::Model, re: f64) -> OnsetSettings;
+    /// The weights of the eigenvector overlaps.
+    fn weights(&self, m: &Self::Model) -> Vec<f64>;
+    /// Whether the pair can be a branch of the boundary, and its shape (the
+    /// plate: structural pairs, in-vacuo mode nearest in shape).
+    fn classify(&self, m: &Self::Model, q: &[f64], p: &EigenPair) -> (bool, Option<usize>);
+    /// The Hopf normal form at a converged onset (state `q`, eigenvalue i omega,
+    /// right and left eigenvectors, alpha = dlambda/dp).
+    #[allow(clippy::too_many_arguments)]
+    fn criticality(
+        &self,
+        m: &mut Self::Model,
+        case: &Case,
+        q: &[f64],
+        omega: f64,
+        v: &[faer::c64],
+        left: Option<&[faer::c64]>,
+        alpha: Option<faer::c64>,
+    ) -> Result<PointCriticality>;
+    /// The critical mode at the onset p_c (model parameter), omega_c (None: the scene adds nothing).
+    fn describe(&self, _m: &Self::Model, _q: &[f64], _p: &EigenPair, _p_c: f64, _omega_c: f64) -> Option<ModeInfo> {
+        None
+    }
+    /// The root sweep over the case's `[track]`; an error carries the eigen solves spent.
+    fn sweep(&self, case: &Case) -> std::result::Result<RootSweep<Self::Model>, (VelumError, usize)>;
+}
+
+/// The channel scene (kind `fsi`): the plate or beam in channel flow along the case's path.
+pub struct PlateScene;
+
+impl BoundaryScene for PlateScene {
+    type Model = Fsi;
+    fn model(&self, case: &Case) -> Result<Fsi> {
+        Fsi::from_case(case)
+    }
+    fn param_of_re(&self, _m: &Fsi, re: f64) -> f64 {
+        re
+    }
+    fn re_of_param(&self, _m: &Fsi, p: f64) -> f64 {
+        p
+    }
+    fn base_state(&self, m: &mut Fsi, re: f64, ns: &NewtonSettings) -> Result<Vec<f64>> {
+        Ok(steady_base(m, re, ns, &Silent)?.0)
+    }
+    fn onset_settings(&self, case: &Case, _m: &Fsi, re: f64) -> OnsetSettings {
+        let ns = NewtonSettings::of(case);
+        let mut es = EigenSettings::of(case);
+        es.nev = es.nev.clamp(3, 6);
+        let re_tol = case.track.as_ref().map(|t| t.re_tol).unwrap_or(1e-6);
+        OnsetSettings { eigen: es, newton: ns, cont: continuation_settings(re), p_tol: re_tol.sqrt(), max_iter: 12, min_overlap: 0.5 }
+    }
+    fn weights(&self, m: &Fsi) -> Vec<f64> {
+        m.structure_weights()
+    }
+    fn classify(&self, m: &Fsi, q: &[f64], p: &EigenPair) -> (bool, Option<usize>) {
+        let l = label_pair(m, q, p);
+        (l.is_structural(), l.shape_mode)
+    }
+    fn criticality(
+        &self,
+        m: &mut Fsi,
+        case: &Case,
+        q: &[f64],
+        omega: f64,
+        v: &[faer::c64],
+        left: Option<&[faer::c64]>,
+        alpha: Option<faer::c64>,
+    ) -> Result<PointCriticality> {
+        let c = criticality_at(m, case, q, omega, v, left, alpha)?;
+        Ok(PointCriticality { criticality: c.criticality, l1: c.l1, c1_tip: c.c1_tip })
+    }
+    fn sweep(&self, case: &Case) -> std::result::Result<RootSweep<Fsi>, (VelumError, usize)> {
+        let mut m = Fsi::from_case(case).map_err(|e| (e, 0))?;
+        let t = track_fsi(&mut m, case, &Silent).map_err(|e| (e, 0))?;
+        let solves = t.track.eigen_solves + fsi_shifts(&m, case).len();
+        let tr = case.track.as_ref().map(|t| (t.re_start, t.re_end)).unwrap_or((0.0, 0.0));
+        let on = t
+            .track
+            .onset
+            .clone()
+            .ok_or_else(|| (VelumError::NoOnset { what: format!("the sweep Re in [{}, {}]", tr.0, tr.1) }, solves))?;
+        let criticality = t.criticality.as_ref().map(|c| PointCriticality { criticality: c.criticality, l1: c.l1, c1_tip: c.c1_tip });
+        Ok(RootSweep {
+            model: m,
+            branch: on.branch,
+            p_c: on.p_c,
+            omega_c: on.omega_c,
+            sigma: on.sigma_at_p_c,
+            converged: on.converged,
+            last_update_rel: on.newton.as_ref().and_then(|h| h.last()).map(|h| h.step.abs() / on.p_c.abs()).unwrap_or(f64::NAN),
+            newton_iterates: on.newton.as_ref().map(|h| h.len()).unwrap_or(0),
+            vector: t.track.onset_vector.clone(),
+            state: t.track.onset_state.clone(),
+            eigen_solves: solves,
+            warnings: t.track.warnings.clone(),
+            criticality,
+            track: t.track,
+        })
+    }
+}
 
 /// Which values one process computes: its share `k` of `n` (1-based).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -431,6 +612,9 @@ pub struct BoundaryPoint {
     pub l1: Option<f64>,
     #[serde(default)]
     pub c1_tip: Option<[f64; 2]>,
+    /// The critical mode as the scene describes it (Turek-Hron: flag or fluid, U_c, f_c; None for the plate).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mode: Option<ModeInfo>,
 }
 
 impl BoundaryPoint {
@@ -543,6 +727,15 @@ fn predict(prev: &[&BoundaryPoint], u: &dyn Fn(f64) -> f64, v: f64) -> Option<Pr
     })
 }
 
+/// The interval [lo, hi] in the direction of (start, end): (hi, lo) when the case sweeps downwards.
+fn oriented(start: f64, end: f64, lo: f64, hi: f64) -> (f64, f64) {
+    if start > end {
+        (hi, lo)
+    } else {
+        (lo, hi)
+    }
+}
+
 /// The prediction with other branch `j` as the critical one, started at `re`.
 fn retarget(pr: &Prediction, j: usize, re: f64) -> Prediction {
     let (label, shape, lam, _) = pr.others[j].clone();
@@ -552,25 +745,24 @@ fn retarget(pr: &Prediction, j: usize, re: f64) -> Prediction {
     Prediction { clamped: false, re, omega: lam.im.abs(), branch: label, shape_mode: shape, others, used: pr.used.clone() }
 }
 
-/// The per-point settings of the onset Newton.
-fn onset_settings(case: &Case, re: f64) -> OnsetSettings {
-    let ns = NewtonSettings::of(case);
-    let mut es = EigenSettings::of(case);
-    es.nev = es.nev.clamp(3, 6);
-    let re_tol = case.track.as_ref().map(|t| t.re_tol).unwrap_or(1e-6);
-    OnsetSettings { eigen: es, newton: ns, cont: continuation_settings(re), p_tol: re_tol.sqrt(), max_iter: 12, min_overlap: 0.5 }
-}
-
-/// The structural pair (omega > 0) of shape `shape` nearest `target`, not within 1e-6 of `exclude`.
-fn pick_structural(m: &Fsi, q: &[f64], pairs: &[EigenPair], shape: Option<usize>, target: c64, exclude: Option<c64>) -> Option<usize> {
+/// The branch pair (omega > 0) of shape `shape` nearest `target`, not within 1e-6 of `exclude`.
+fn pick_structural<S: BoundaryScene>(
+    scene: &S,
+    m: &S::Model,
+    q: &[f64],
+    pairs: &[EigenPair],
+    shape: Option<usize>,
+    target: c64,
+    exclude: Option<c64>,
+) -> Option<usize> {
     let cands: Vec<(usize, Option<usize>, c64)> = pairs
         .iter()
         .enumerate()
         .filter(|(_, p)| p.converged && p.im > 0.0)
         .filter(|(_, p)| exclude.is_none_or(|e| (p.lambda() - e).norm() > 1e-6 * (1.0 + e.norm())))
-        .map(|(i, p)| (i, label_pair(m, q, p)))
-        .filter(|(_, l)| l.is_structural())
-        .map(|(i, l)| (i, l.shape_mode, l.lambda()))
+        .map(|(i, p)| (i, scene.classify(m, q, p), p.lambda()))
+        .filter(|(_, l, _)| l.0)
+        .map(|(i, l, lam)| (i, l.1, lam))
         .collect();
     let nearest =
         |c: &[(usize, Option<usize>, c64)]| c.iter().min_by(|a, b| (a.2 - target).norm().total_cmp(&(b.2 - target).norm())).map(|x| x.0);
@@ -591,19 +783,20 @@ struct Solved {
     newton_iterates: usize,
     unknowns: usize,
     warnings: Vec<String>,
-    criticality: Option<FsiCriticality>,
+    criticality: Option<PointCriticality>,
+    mode: Option<ModeInfo>,
 }
 
 /// A continued point: prediction, onset Newton, checks of the other branches.
-fn continued(case: &Case, pred: &Prediction) -> std::result::Result<Solved, (VelumError, usize)> {
+fn continued<S: BoundaryScene>(scene: &S, case: &Case, pred: &Prediction) -> std::result::Result<Solved, (VelumError, usize)> {
     let mut solves = 0usize;
     let r = (|| -> Result<Solved> {
-        let m = Fsi::from_case(case)?;
-        let mut mw = Fsi::from_case(case)?;
+        let m = scene.model(case)?;
+        let mut mw = scene.model(case)?;
         let ns = NewtonSettings::of(case);
-        let (mut q, _) = steady_base(&mut mw, pred.re, &ns, &Silent)?;
-        let os = onset_settings(case, pred.re);
-        let w = m.structure_weights();
+        let mut q = scene.base_state(&mut mw, pred.re, &ns)?;
+        let os = scene.onset_settings(case, &m, pred.re);
+        let w = scene.weights(&m);
         let mut crit = (pred.branch.clone(), pred.shape_mode, c64::new(0.0, pred.omega), None::<Vec<c64>>);
         let mut others = pred.others.clone();
         let mut corner: Option<String> = None;
@@ -612,7 +805,7 @@ fn continued(case: &Case, pred: &Prediction) -> std::result::Result<Solved, (Vel
         for round in 0..3 {
             let qs = q.clone();
             let (shape, target) = (crit.1, crit.2);
-            let select = |pairs: &[EigenPair]| pick_structural(&m, &qs, pairs, shape, target, None);
+            let select = |pairs: &[EigenPair]| pick_structural(scene, &m, &qs, pairs, shape, target, None);
             let start = OnsetStart { lambda: crit.2, vector: crit.3.take(), select: Some(&select), bracket: None };
             // each finished iterate is one eigen solve and reports once; a failing
             // iterate (an error after its eigen solve, as a lost branch) counts as one
@@ -635,7 +828,7 @@ fn continued(case: &Case, pred: &Prediction) -> std::result::Result<Solved, (Vel
                 shift: [0.0, 0.0],
                 vector: r.vector.clone(),
             };
-            let shape_c = label_pair(&m, &q, &crit_pair).shape_mode;
+            let shape_c = scene.classify(&m, &q, &crit_pair).1;
             // the other branches at the onset state (the last iterate, within the Newton update of Re_c)
             let sym = SymbolicFactor::with_kind(mw.pattern(), ns.lu)?;
             let mut a = Assembled::default();
@@ -660,22 +853,16 @@ fn continued(case: &Case, pred: &Prediction) -> std::result::Result<Solved, (Vel
                     continue;
                 }
                 let qs = q.clone();
-                let sel = |pairs: &[EigenPair]| pick_structural(&m, &qs, pairs, *shape_o, *lam_o, Some(lam_c));
+                let sel = |pairs: &[EigenPair]| pick_structural(scene, &m, &qs, pairs, *shape_o, *lam_o, Some(lam_c));
                 // Krylov-Schur near the prediction (the fluid modes crowd the damped branches)
                 let es = EigenSettings { nev: CHECK_NEV, ..os.eigen };
                 solves += 1;
                 match tracked_pair(&sym, &a.k, &a.c, *lam_o, None, &w, 0.5, &es, Some(&sel)) {
                     Ok(tp) => {
                         let pair = tp.pair;
-                        let lp = label_pair(&m, &q, &pair);
+                        let shape = scene.classify(&m, &q, &pair).1;
                         checks.push((
-                            BranchCheck {
-                                branch: label.clone(),
-                                shape_mode: lp.shape_mode,
-                                sigma: pair.re,
-                                omega: pair.im,
-                                source: CheckSource::Solved,
-                            },
+                            BranchCheck { branch: label.clone(), shape_mode: shape, sigma: pair.re, omega: pair.im, source: CheckSource::Solved },
                             pair,
                         ));
                     }
@@ -685,6 +872,7 @@ fn continued(case: &Case, pred: &Prediction) -> std::result::Result<Solved, (Vel
                     }
                 }
             }
+            let re_c = scene.re_of_param(&mw, r.p_c);
             let unstable = checks
                 .iter()
                 .enumerate()
@@ -697,7 +885,7 @@ fn continued(case: &Case, pred: &Prediction) -> std::result::Result<Solved, (Vel
                     corner = Some(format!("{} -> {}", crit.0, c.branch));
                     warnings.push(format!(
                         "{} has sigma = {:.3e} > 0 at Re = {:.6} (onset of {}): the critical branch changes",
-                        c.branch, c.sigma, r.p_c, crit.0
+                        c.branch, c.sigma, re_c, crit.0
                     ));
                     others = checks.iter().map(|(c, p)| (c.branch.clone(), c.shape_mode, p.lambda(), false)).collect();
                     others.push((crit.0.clone(), shape_c, lam_c, false));
@@ -709,7 +897,8 @@ fn continued(case: &Case, pred: &Prediction) -> std::result::Result<Solved, (Vel
             let mut oc: Vec<BranchCheck> = checks.into_iter().map(|x| x.0).collect();
             oc.sort_by(|a, b| a.branch.cmp(&b.branch));
             let alpha = r.history.last().map(|h| c64::new(h.dsigma_dp, h.domega_dp));
-            let criticality = match criticality_at(&mut mw, case, &q, lam_c.im, &r.vector, Some(&r.left), alpha) {
+            let mode = scene.describe(&m, &q, &crit_pair, r.p_c, r.omega_c);
+            let criticality = match scene.criticality(&mut mw, case, &q, lam_c.im, &r.vector, Some(&r.left), alpha) {
                 Ok(c) => Some(c),
                 Err(e) => {
                     warnings.push(format!("normal form at the onset failed: {e}"));
@@ -717,7 +906,7 @@ fn continued(case: &Case, pred: &Prediction) -> std::result::Result<Solved, (Vel
                 }
             };
             return Ok(Solved {
-                re_c: r.p_c,
+                re_c,
                 omega_c: r.omega_c,
                 branch: crit.0.clone(),
                 shape_mode: shape_c,
@@ -730,6 +919,7 @@ fn continued(case: &Case, pred: &Prediction) -> std::result::Result<Solved, (Vel
                 unknowns: mw.n_dofs(),
                 warnings,
                 criticality,
+                mode,
             });
         }
         Err(VelumError::solver("boundary", "the critical branch changed three times at one point"))
@@ -737,39 +927,34 @@ fn continued(case: &Case, pred: &Prediction) -> std::result::Result<Solved, (Vel
     r.map_err(|e| (e, solves))
 }
 
-/// A root (or fallback): the full sweep, the other branches interpolated from its loci at Re_c.
+/// A root (or fallback): the scene's full sweep, the other branches interpolated from its loci at the onset.
 /// A sweep without onset returns its eigen solves with the error.
-fn swept(case: &Case) -> std::result::Result<Solved, (VelumError, usize)> {
-    let mut m = Fsi::from_case(case).map_err(|e| (e, 0))?;
-    let t = track_fsi(&mut m, case, &Silent).map_err(|e| (e, 0))?;
-    let scan_solves = fsi_shifts(&m, case).len();
-    let tr = case.track.as_ref().map(|t| (t.re_start, t.re_end)).unwrap_or((0.0, 0.0));
-    let on = t.track.onset.as_ref().ok_or_else(|| {
-        (VelumError::NoOnset { what: format!("the sweep Re in [{}, {}]", tr.0, tr.1) }, t.track.eigen_solves + scan_solves)
-    })?;
+fn swept<S: BoundaryScene>(scene: &S, case: &Case) -> std::result::Result<Solved, (VelumError, usize)> {
+    let t = scene.sweep(case)?;
+    let m = &t.model;
     let pair = EigenPair {
-        re: on.sigma_at_p_c,
-        im: on.omega_c,
+        re: t.sigma,
+        im: t.omega_c,
         residual: 0.0,
         residual_rel: 0.0,
         converged: true,
         shift: [0.0, 0.0],
-        vector: t.track.onset_vector.clone(),
+        vector: t.vector.clone(),
     };
-    let shape_mode = label_pair(&m, &t.track.onset_state, &pair).shape_mode;
+    let shape_mode = scene.classify(m, &t.state, &pair).1;
     let mut others = Vec::new();
     for (bi, b) in t.track.branches.iter().enumerate() {
-        if bi == on.branch || b.points.len() < 2 {
+        if bi == t.branch || b.points.len() < 2 {
             continue;
         }
         let mut pts = b.points.clone();
         pts.sort_by(|x, y| x.p.total_cmp(&y.p));
-        let k = pts.windows(2).position(|w| w[0].p <= on.p_c && on.p_c <= w[1].p).unwrap_or(pts.len() - 2);
+        let k = pts.windows(2).position(|w| w[0].p <= t.p_c && t.p_c <= w[1].p).unwrap_or(pts.len() - 2);
         let (a, c) = (&pts[k], &pts[k + 1]);
-        let s = if c.p != a.p { (on.p_c - a.p) / (c.p - a.p) } else { 0.0 };
+        let s = if c.p != a.p { (t.p_c - a.p) / (c.p - a.p) } else { 0.0 };
         let sm = b.vectors.last().map(|v| {
             let p = EigenPair { re: 0.0, im: 0.0, residual: 0.0, residual_rel: 0.0, converged: true, shift: [0.0; 2], vector: v.clone() };
-            label_pair(&m, &t.track.onset_state, &p).shape_mode
+            scene.classify(m, &t.state, &p).1
         });
         others.push(BranchCheck {
             branch: b.label.clone(),
@@ -780,26 +965,27 @@ fn swept(case: &Case) -> std::result::Result<Solved, (VelumError, usize)> {
         });
     }
     others.sort_by(|a, b| a.branch.cmp(&b.branch));
-    let newton = on.newton.as_ref().map(|h| h.len()).unwrap_or(0);
     Ok(Solved {
-        re_c: on.p_c,
-        omega_c: on.omega_c,
-        branch: t.track.branches[on.branch].label.clone(),
+        re_c: scene.re_of_param(m, t.p_c),
+        omega_c: t.omega_c,
+        branch: t.track.branches[t.branch].label.clone(),
         shape_mode,
-        converged: on.converged,
-        last_update_rel: on.newton.as_ref().and_then(|h| h.last()).map(|h| h.step.abs() / on.p_c.abs()).unwrap_or(f64::NAN),
+        converged: t.converged,
+        last_update_rel: t.last_update_rel,
         corner: None,
         others,
-        eigen_solves: t.track.eigen_solves + scan_solves,
-        newton_iterates: newton,
+        eigen_solves: t.eigen_solves,
+        newton_iterates: t.newton_iterates,
         unknowns: m.n_dofs(),
-        warnings: t.track.warnings.clone(),
-        criticality: t.criticality.clone(),
+        warnings: t.warnings.clone(),
+        criticality: t.criticality,
+        mode: scene.describe(m, &t.state, &pair, t.p_c, t.omega_c),
     })
 }
 
 /// Compute one point from its case and the points before it on its arm.
-pub fn compute_point(
+pub fn compute_point<S: BoundaryScene>(
+    scene: &S,
     src: &dyn CaseSource,
     sets: &[String],
     spec: &BoundarySpec,
@@ -836,6 +1022,7 @@ pub fn compute_point(
         criticality: None,
         l1: None,
         c1_tip: None,
+        mode: None,
     };
     let mut sets_v = sets.to_vec();
     sets_v.extend(overrides(&spec.params, v));
@@ -855,7 +1042,7 @@ pub fn compute_point(
         let tried = if pr.clamped {
             Err((VelumError::solver("boundary", format!("the extrapolated Re_c left a factor 2 of the previous {:.6}", pr.re)), 0))
         } else {
-            continued(&case, pr)
+            continued(scene, &case, pr)
         };
         match tried {
             Ok(s) => {
@@ -872,7 +1059,7 @@ pub fn compute_point(
                 alts.sort_by(|&a, &b| pr.others[b].2.re.total_cmp(&pr.others[a].2.re));
                 for j in alts {
                     let alt = retarget(pr, j, last_re);
-                    match continued(&case, &alt) {
+                    match continued(scene, &case, &alt) {
                         Ok(s) => {
                             p.method = Method::Continuation;
                             p.warnings.push(format!("continued on {} instead", alt.branch));
@@ -893,7 +1080,7 @@ pub fn compute_point(
         None => match &pred {
             None => {
                 p.method = Method::Sweep;
-                swept(&case)
+                swept(scene, &case)
             }
             Some(pr) => {
                 // fallback sweeps: a factor 2 about the previous point's Re_c with
@@ -903,20 +1090,22 @@ pub fn compute_point(
                 let last_re = prev.iter().rev().find_map(|q| q.re_c).unwrap_or(pr.re);
                 let mut near = case.clone();
                 if let Some(t) = near.track.as_mut() {
-                    (t.re_start, t.re_end) = (0.5 * last_re, 2.0 * last_re);
+                    // the case's direction of sweep is kept (a sweep from the unstable side down)
+                    (t.re_start, t.re_end) = oriented(t.re_start, t.re_end, 0.5 * last_re, 2.0 * last_re);
                 }
-                match swept(&near) {
+                match swept(scene, &near) {
                     Err((VelumError::NoOnset { what }, near_solves)) => {
                         p.warnings.push(format!("no onset in {what}; wider sweep"));
                         let mut c = case.clone();
                         if let Some(t) = c.track.as_mut() {
-                            let (a, b) = (t.re_start.min(0.5 * pr.re), t.re_end.max(2.0 * pr.re));
-                            let grow = ((b / a).ln() / (t.re_end / t.re_start).ln().max(1e-9)).max(1.0);
+                            let (lo, hi) = (t.re_start.min(t.re_end), t.re_start.max(t.re_end));
+                            let (a, b) = (lo.min(0.5 * pr.re), hi.max(2.0 * pr.re));
+                            let grow = ((b / a).ln() / (hi / lo).ln().max(1e-9)).max(1.0);
                             t.steps = ((t.steps as f64 * grow).ceil() as usize).min(4 * t.steps.max(1));
-                            (t.re_start, t.re_end) = (a, b);
+                            (t.re_start, t.re_end) = oriented(t.re_start, t.re_end, a, b);
                         }
                         p.eigen_solves += near_solves;
-                        swept(&c)
+                        swept(scene, &c)
                     }
                     r => r,
                 }
@@ -948,7 +1137,7 @@ pub fn compute_point(
                         .collect(),
                     used: Vec::new(),
                 };
-                match continued(&case, &alt) {
+                match continued(scene, &case, &alt) {
                     Ok(mut s2) if s2.re_c < best.re_c => {
                         p.warnings.push(format!(
                             "{} is unstable at the sweep's onset of {}: its own onset {:.8} is earlier",
@@ -990,6 +1179,7 @@ pub fn compute_point(
             p.criticality = s.criticality.as_ref().map(|c| c.criticality);
             p.l1 = s.criticality.as_ref().map(|c| c.l1);
             p.c1_tip = s.criticality.as_ref().map(|c| c.c1_tip);
+            p.mode = s.mode;
         }
         Err((e, solves)) => {
             p.eigen_solves += solves;
@@ -1015,7 +1205,9 @@ pub fn compute_point(
 
 /// The boundary of this process's share. `done` holds points already stored
 /// (same hash); `on_point` receives each newly computed point as it completes.
-pub fn boundary(
+#[allow(clippy::too_many_arguments)]
+pub fn boundary<S: BoundaryScene>(
+    scene: &S,
     src: &dyn CaseSource,
     sets: &[String],
     spec: &BoundarySpec,
@@ -1048,7 +1240,7 @@ pub fn boundary(
         if let Some(signal) = progress.interrupted() {
             return Err(VelumError::Interrupted { signal, detail: format!("before point {i}") });
         }
-        let p = compute_point(src, sets, spec, i, seg, prev);
+        let p = compute_point(scene, src, sets, spec, i, seg, prev);
         on_point(&p)?;
         keep(&p);
         progress.inc(1);

@@ -85,6 +85,7 @@ use crate::solvers::onset::{onset_newton, OnsetNewton, OnsetSettings, OnsetStart
 use crate::solvers::time::{discrete_eigenvalue, ErrorControl, StepCounts, StepPlan, StepSeconds, StepSettings, Stepper};
 use crate::solvers::track::{track as track_branches, TrackResult, TrackSettings};
 use crate::studies::check::CheckSettings;
+use crate::studies::boundary::{BoundaryScene, ModeInfo, NamedValue, PointCriticality, RootSweep};
 use crate::studies::pipeline::{factor_and_scan, labelled_scan, Prefixed};
 use crate::studies::run_control::{Checkpoint, CheckpointClock, CheckpointHeader, RunControl};
 use crate::studies::settings::OfCase;
@@ -1026,6 +1027,11 @@ pub fn u_of_re(re: f64, p: &TurekHronParams) -> f64 {
 
 /// Sweep U (materials fixed) and locate the onset of flutter.
 pub fn track(case: &Case, progress: &dyn Progress) -> Result<(TurekHronFsi, TrackStudy)> {
+    track_with(case, progress, BranchSet::Track)
+}
+
+/// [`track`] following the branches of `set`.
+pub fn track_with(case: &Case, progress: &dyn Progress, set: BranchSet) -> Result<(TurekHronFsi, TrackStudy)> {
     let t0 = Instant::now();
     let setup = TurekHronSetup::from_case(case)?;
     let tr = case.track.clone().ok_or_else(|| {
@@ -1074,6 +1080,9 @@ pub fn track(case: &Case, progress: &dyn Progress) -> Result<(TurekHronFsi, Trac
             EigenPair { converged: true, ..p.pair.clone() },
             format!("flag, bending mode {k} ({:.3} Hz at the start)", p.frequency_hz),
         ));
+    }
+    if set == BranchSet::Boundary {
+        init = boundary_branches(&sc.eigenvalues, &tr.modes);
     }
     if init.is_empty() {
         return Err(VelumError::solver("track", format!("no unstable or flag eigenvalue found at Re = {}; add shifts", tr.re_start)));
@@ -2353,4 +2362,190 @@ pub fn gravity_push(m: &mut TurekHronFsi, q: &mut Vec<f64>, gravities: &[f64], n
         }
     }
     Ok(out)
+}
+
+// ---------------------------------------------------------------- stability boundary (issue 22)
+//
+// `velum boundary` on this scene ([`ThBoundary`], the boundary study's
+// [`BoundaryScene`]): the onset coordinate is the case's `[track]` Re = U D / nu_f,
+// the model's parameter U = Re nu_f / D; the root sweep is [`track_with`] with the
+// branches of [`BranchSet::Boundary`]; the onset Newton overlaps whole eigenvectors
+// (weights 1, as `track`); every oscillating pair may be a branch, its shape the
+// cantilever bending mode of a flag pair (none for a fluid pair); the normal form is
+// that of `track` (c1_tip: c1 for the amplitude of uy(A) in m, [`PointANormalForm`]);
+// the critical mode at the onset is described by [`label_pair`] (flag or fluid by the
+// flag's share s of the perturbation kinetic energy, s >= [`STRUCTURAL_SHARE`]) with
+// U_c [m/s], f_c = omega_c U_c / (2 pi D) [Hz], s and rho_s / rho_f.
+
+/// Which branches [`track_with`] follows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum BranchSet {
+    /// `velum track`'s: every unstable oscillating pair at the sweep's start, then the
+    /// least stable flag pair of each bending mode (labels with the start frequency).
+    #[default]
+    Track,
+    /// The boundary's ([`boundary_branches`]): the same pairs, one per label, plus the
+    /// least stable fluid pair, labelled by kind and bending mode only, so that the
+    /// labels of two sweeps at different parameters name the same branches.
+    Boundary,
+}
+
+/// The branches of a boundary's root sweep: the converged oscillating pairs
+/// (omega > 0) by decreasing sigma; an unstable pair is always taken, a stable
+/// flag pair when its label is new (and its bending mode in `modes`, if given),
+/// the first stable fluid pair when no fluid pair was taken. Labels: "flag,
+/// bending mode k" or "fluid", with " (2)", " (3)" for repeats.
+pub fn boundary_branches(pairs: &[ThPair], modes: &[usize]) -> Vec<(EigenPair, String)> {
+    let mut cands: Vec<&ThPair> = pairs.iter().filter(|p| p.converged && p.im > 1e-9).collect();
+    cands.sort_by(|a, b| b.re.total_cmp(&a.re));
+    let mut names: Vec<String> = Vec::new();
+    let mut out = Vec::new();
+    let mut fluid = false;
+    for p in cands {
+        let base = match (p.kind, p.bending_mode) {
+            (ModeKind::Flag, Some(k)) => format!("flag, bending mode {k}"),
+            (ModeKind::Flag, None) => "flag".to_string(),
+            (ModeKind::Fluid, _) => "fluid".to_string(),
+        };
+        let take = p.re > 0.0
+            || match p.kind {
+                ModeKind::Flag => !names.contains(&base) && (modes.is_empty() || p.bending_mode.is_some_and(|k| modes.contains(&k))),
+                ModeKind::Fluid => !fluid,
+            };
+        if !take {
+            continue;
+        }
+        fluid |= p.kind == ModeKind::Fluid;
+        let n = names.iter().filter(|x| **x == base).count();
+        let label = if n == 0 { base.clone() } else { format!("{base} ({})", n + 1) };
+        names.push(base);
+        out.push((EigenPair { converged: true, ..p.pair.clone() }, label));
+    }
+    out
+}
+
+/// The Turek-Hron FSI scene of `velum boundary` (section above).
+pub struct ThBoundary;
+
+impl BoundaryScene for ThBoundary {
+    type Model = TurekHronFsi;
+    fn model(&self, case: &Case) -> Result<TurekHronFsi> {
+        TurekHronFsi::from_case(case)
+    }
+    fn param_of_re(&self, m: &TurekHronFsi, re: f64) -> f64 {
+        u_of_re(re, &m.params)
+    }
+    fn re_of_param(&self, m: &TurekHronFsi, u: f64) -> f64 {
+        u * LENGTH_SCALE / m.params.nu_f
+    }
+    fn base_state(&self, m: &mut TurekHronFsi, re: f64, ns: &NewtonSettings) -> Result<Vec<f64>> {
+        m.set_u_mean(u_of_re(re, &m.params));
+        Ok(solve_fsi(m, ns)?.0)
+    }
+    fn onset_settings(&self, case: &Case, m: &TurekHronFsi, re: f64) -> OnsetSettings {
+        let mut es = EigenSettings::of(case);
+        es.nev = es.nev.clamp(3, 6);
+        let re_tol = case.track.as_ref().map(|t| t.re_tol).unwrap_or(1e-6);
+        OnsetSettings {
+            eigen: es,
+            newton: NewtonSettings::of(case),
+            cont: flow_continuation(0.05 * u_of_re(re, &m.params)),
+            p_tol: re_tol.sqrt(),
+            max_iter: 12,
+            min_overlap: 0.5,
+        }
+    }
+    fn weights(&self, m: &TurekHronFsi) -> Vec<f64> {
+        vec![1.0; m.n_dofs()]
+    }
+    fn classify(&self, m: &TurekHronFsi, q: &[f64], p: &EigenPair) -> (bool, Option<usize>) {
+        let l = label_pair(m, q, p);
+        (true, if l.kind == ModeKind::Flag { l.bending_mode } else { None })
+    }
+    fn criticality(
+        &self,
+        m: &mut TurekHronFsi,
+        _case: &Case,
+        q: &[f64],
+        omega: f64,
+        v: &[c64],
+        left: Option<&[c64]>,
+        alpha: Option<c64>,
+    ) -> Result<PointCriticality> {
+        let left = left.filter(|w| w.len() == v.len()).ok_or_else(|| VelumError::solver("normal form", "no left eigenvector at the onset"))?;
+        // the normal form is written for the eigenvalue +i omega
+        let cj = |x: &[c64]| x.iter().map(|z| z.conj()).collect::<Vec<_>>();
+        let (omega, v, left, alpha) =
+            if omega < 0.0 { (-omega, cj(v), cj(left), alpha.map(|a| a.conj())) } else { (omega, v.to_vec(), left.to_vec(), alpha) };
+        let sw = m.structure_weights();
+        let pt = crate::solvers::normal_form::HopfPoint { q, omega, right: &v, left: &left, alpha, weights: &sw };
+        let nst = crate::solvers::normal_form::NormalFormSettings { lu: NewtonSettings::default().lu, ..Default::default() };
+        let nf = crate::solvers::normal_form::hopf_normal_form(&*m, &pt, &nst)?;
+        let a = PointANormalForm::of(&nf, m.point_a_perturbation(&nf.v)[1]);
+        Ok(PointCriticality { criticality: nf.criticality, l1: nf.l1, c1_tip: a.map(|a| a.c1_a).unwrap_or([f64::NAN; 2]) })
+    }
+    fn describe(&self, m: &TurekHronFsi, q: &[f64], p: &EigenPair, u_c: f64, omega_c: f64) -> Option<ModeInfo> {
+        let l = label_pair(m, q, p);
+        let kind = match l.kind {
+            ModeKind::Flag => "flag",
+            ModeKind::Fluid => "fluid",
+        };
+        let mut values = vec![
+            NamedValue { name: "u_c".into(), value: u_c },
+            NamedValue { name: "f_c".into(), value: hertz(omega_c, LENGTH_SCALE / u_c) },
+            NamedValue { name: "flag_energy_share".into(), value: l.structure_share },
+            NamedValue { name: "density_ratio".into(), value: m.params.rho_s / m.params.rho_f },
+        ];
+        values.retain(|v| v.value.is_finite());
+        Some(ModeInfo { kind: kind.into(), label: l.label, values })
+    }
+    fn sweep(&self, case: &Case) -> std::result::Result<RootSweep<TurekHronFsi>, (VelumError, usize)> {
+        let mut c = case.clone();
+        if let Some(t) = c.track.as_mut() {
+            t.accuracy = None;
+        }
+        let (m, st) = track_with(&c, &crate::io::Silent, BranchSet::Boundary).map_err(|e| (e, 0))?;
+        let newton_solves = st.onset_newton.as_ref().map(|n| n.eigen_solves).unwrap_or(0);
+        // the initial scan: one factorisation per shift
+        let scan_solves = {
+            let mut shifts: Vec<[f64; 2]> = st.initial_scan.iter().map(|p| p.shift).collect();
+            shifts.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
+            shifts.dedup();
+            shifts.len()
+        };
+        let solves = st.track.eigen_solves + scan_solves + newton_solves;
+        let tr = case.track.as_ref().map(|t| (t.re_start, t.re_end)).unwrap_or((0.0, 0.0));
+        let (Some(on), Some(bi)) = (st.onset.clone(), st.track.onset.as_ref().map(|o| o.branch)) else {
+            return Err((VelumError::NoOnset { what: format!("the sweep Re from {} to {}", tr.0, tr.1) }, solves));
+        };
+        let mut warnings = st.warnings.clone();
+        let (vector, state, sigma, last_update_rel) = match &st.onset_newton {
+            Some(n) => (n.vector.clone(), n.state.clone(), n.sigma_last, n.last_update / n.p_c.abs()),
+            None => {
+                warnings.push("the onset Newton failed: the onset is the sweep's interpolated zero".into());
+                (st.track.onset_vector.clone(), st.track.onset_state.clone(), 0.0, f64::NAN)
+            }
+        };
+        let criticality = st.normal_form.as_ref().map(|nf| PointCriticality {
+            criticality: nf.criticality,
+            l1: nf.l1,
+            c1_tip: st.point_a.as_ref().map(|a| a.c1_a).unwrap_or([f64::NAN; 2]),
+        });
+        Ok(RootSweep {
+            model: m,
+            branch: bi,
+            p_c: on.u_c,
+            omega_c: on.omega_c,
+            sigma,
+            converged: on.converged,
+            last_update_rel,
+            newton_iterates: on.newton_iterations,
+            vector,
+            state,
+            eigen_solves: solves,
+            warnings,
+            criticality,
+            track: st.track,
+        })
+    }
 }
