@@ -207,6 +207,7 @@ fn cross_validation_and_boundary_figures_write_png_and_svg() {
             criticality: (k != 8).then_some(if k < 4 { Criticality::Supercritical } else { Criticality::Subcritical }),
             l1: (k != 8).then_some(if k < 4 { -0.1 } else { 0.2 }),
             c1_tip: None,
+            mode: None,
         })
         .collect();
     let b = Boundary {
@@ -218,13 +219,7 @@ fn cross_validation_and_boundary_figures_write_png_and_svg() {
         points,
         resumed: 0,
     };
-    let fig = velum::figures::boundary::BoundaryFigure {
-        boundary: &b,
-        title: "synthetic".into(),
-        xlabel: "fsi.density_ratio".into(),
-        log_x: true,
-        reference: Some(84.2),
-    };
+    let fig = velum::figures::boundary::BoundaryFigure::re_c(&b, "synthetic".into(), "fsi.density_ratio".into(), true, Some(84.2));
     velum::figures::boundary::boundary_figure(&fig, &d, "sb").unwrap();
     let svg = std::fs::read_to_string(d.join("sb.svg")).unwrap();
     assert!(svg.contains("critical branch changes") && svg.contains("failed / no onset"), "legend entries missing");

@@ -167,7 +167,7 @@ fn write_csv(dir: &Path, b: &Boundary) -> Result<()> {
     let with_mode = b.points.iter().any(|p| p.mode.is_some());
     if with_mode {
         head.extend(mode_names.iter().cloned());
-        head.extend(["mode_kind".to_string(), "mode_label".to_string()]);
+        head.extend(["mode_kind".to_string(), "mode_origin".to_string(), "mode_label".to_string()]);
     }
     w.write_record(&head).map_err(ioe)?;
     for p in &b.points {
@@ -202,7 +202,11 @@ fn write_csv(dir: &Path, b: &Boundary) -> Result<()> {
         if with_mode {
             let m = p.mode.as_ref();
             r.extend(mode_names.iter().map(|n| fmt(m.and_then(|m| m.value(n)))));
-            r.extend([m.map(|m| m.kind.clone()).unwrap_or_default(), m.map(|m| m.label.clone()).unwrap_or_default()]);
+            r.extend([
+                m.map(|m| m.kind.clone()).unwrap_or_default(),
+                m.and_then(|m| m.origin.clone()).unwrap_or_default(),
+                m.map(|m| m.label.clone()).unwrap_or_default(),
+            ]);
         }
         w.write_record(&r).map_err(ioe)?;
     }
@@ -357,10 +361,11 @@ fn point_line(p: &BoundaryPoint, fields: &str, n: usize) -> String {
             p.mode
                 .as_ref()
                 .map(|m| format!(
-                    ", U_c = {:.6} m/s, f_c = {:.5} Hz, {} at the onset",
+                    ", U_c = {:.6} m/s, f_c = {:.5} Hz, {} at the onset{}",
                     m.value("u_c").unwrap_or(f64::NAN),
                     m.value("f_c").unwrap_or(f64::NAN),
-                    m.kind
+                    m.kind,
+                    m.origin.as_ref().map(|o| format!(", {o} origin")).unwrap_or_default()
                 ))
                 .unwrap_or_default(),
             p.branch.clone().unwrap_or_default(),
@@ -415,10 +420,8 @@ pub fn run(a: &BoundaryArgs) -> Result<i32> {
         ProblemKind::TurekHron => {
             let model = job.case.turek_hron.as_ref().map(|t| t.model);
             if model != Some(TurekHronModel::Fsi) {
-                return Err(VelumError::case(
-                    "turek_hron.model",
-                    format!("velum boundary needs the fsi model (the onset of flutter), not {model:?}").to_lowercase(),
-                ));
+                let name = model.map(|m| format!("{m:?}").to_lowercase()).unwrap_or_default();
+                return Err(VelumError::case("turek_hron.model", format!("velum boundary needs the fsi model (the onset of flutter), not `{name}`")));
             }
             if job.case.track.as_ref().is_some_and(|t| t.accuracy.is_some()) {
                 return Err(VelumError::case(

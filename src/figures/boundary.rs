@@ -8,8 +8,8 @@
 //! its critical modes ([`crate::studies::boundary::ModeInfo`]) may have its own
 //! onset quantity drawn instead of Re_c (Turek-Hron: U_c) and a lower panel of
 //! the onset frequency (f_c), each point coloured by its critical branch, filled
-//! for a mode of that scene's first kind (Turek-Hron: flag) and open for another
-//! (fluid). The x axis may be the parameter times `x_scale` (Turek-Hron:
+//! for a mode of the scene's given origin or kind (Turek-Hron: traced back to an
+//! in-vacuo flag mode) and open for another (to a mode of the rigid obstacle's flow). The x axis may be the parameter times `x_scale` (Turek-Hron:
 //! rho_s / rho_f). Written as PNG (bitmap) and SVG from the same drawing code.
 
 use crate::error::{Result, VelumError};
@@ -34,7 +34,7 @@ pub struct BoundaryFigure<'a> {
     pub onset: Option<Quantity>,
     /// The lower panel: a named value of the points' `mode` (None: no panel).
     pub frequency: Option<Quantity>,
-    /// The `mode.kind` drawn filled in the lower panel (others open).
+    /// The `mode.origin` (or, untraced, `mode.kind`) drawn filled in the lower panel (others open).
     pub filled_kind: Option<String>,
 }
 
@@ -113,6 +113,13 @@ fn draw_frequency<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, f: &Boundar
     area.fill(&WHITE).map_err(|e| e.to_string())?;
     let mut b = ChartBuilder::on(area);
     b.margin(14).x_label_area_size(44).y_label_area_size(64);
+    // a point's group: its mode's origin ("flag origin") when traced, else its kind ("flag at the onset")
+    let group = |p: &BoundaryPoint| {
+        p.mode.as_ref().map(|m| match &m.origin {
+            Some(o) => format!("{o} origin"),
+            None => format!("{} at the onset", m.kind),
+        })
+    };
     let mut branches: Vec<String> = pts.iter().filter_map(|p| p.0.branch.clone()).collect();
     branches.sort();
     branches.dedup();
@@ -134,29 +141,26 @@ fn draw_frequency<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, f: &Boundar
             }
             for (i, br) in branches.iter().enumerate() {
                 let col = palette(1 + (i % 8));
-                for filled in [true, false] {
+                let mut kinds: Vec<Option<String>> = pts.iter().filter(|(p, _)| p.branch.as_ref() == Some(br)).map(|(p, _)| group(p)).collect();
+                kinds.sort();
+                kinds.dedup();
+                for kind in kinds {
                     let bp: Vec<(f64, f64)> = pts
                         .iter()
-                        .filter(|(p, _)| p.branch.as_ref() == Some(br))
-                        .filter(|(p, _)| {
-                            let k = p.mode.as_ref().map(|m| m.kind.as_str());
-                            (f.filled_kind.is_none() || k == f.filled_kind.as_deref()) == filled
-                        })
+                        .filter(|(p, _)| p.branch.as_ref() == Some(br) && group(p) == kind)
                         .map(|(p, v)| (sx * p.value, *v))
                         .collect();
-                    if bp.is_empty() {
-                        continue;
-                    }
-                    let style = if filled { col.filled() } else { col.stroke_width(2) };
-                    let kind = match (&f.filled_kind, filled) {
-                        (Some(k), true) => format!(", {k} at the onset"),
-                        (Some(k), false) => format!(", not {k} at the onset"),
-                        (None, _) => String::new(),
+                    let filled = match (&f.filled_kind, &kind) {
+                        (None, _) => true,
+                        (Some(fk), Some(k)) => k.starts_with(fk.as_str()),
+                        (Some(_), None) => false,
                     };
+                    let style = if filled { col.filled() } else { col.stroke_width(2) };
+                    let what = kind.map(|k| format!(": {k}")).unwrap_or_default();
                     chart
                         .draw_series(bp.iter().map(move |&p| Circle::new(p, 5, style)))
                         .map_err(|e| e.to_string())?
-                        .label(format!("{br}{kind}"))
+                        .label(format!("{br}{what}"))
                         .legend(move |(x, y)| Circle::new((x + 9, y), 5, style));
                 }
             }

@@ -132,6 +132,12 @@ pub struct ModeInfo {
     pub label: String,
     /// Named values, written as CSV columns in this order.
     pub values: Vec<NamedValue>,
+    /// Where the mode comes from when the coupling is switched off (Turek-Hron: "flag"
+    /// for an in-vacuo flag mode, "flow" for a mode of the rigid obstacle's flow), and how.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub origin: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub origin_description: Option<String>,
 }
 
 impl ModeInfo {
@@ -202,8 +208,9 @@ pub trait BoundaryScene: Sync {
         left: Option<&[faer::c64]>,
         alpha: Option<faer::c64>,
     ) -> Result<PointCriticality>;
-    /// The critical mode at the onset p_c (model parameter), omega_c (None: the scene adds nothing).
-    fn describe(&self, _m: &Self::Model, _q: &[f64], _p: &EigenPair, _p_c: f64, _omega_c: f64) -> Option<ModeInfo> {
+    /// The critical mode at the onset p_c (model parameter), omega_c, the pair
+    /// `p` at the state `q` (None: the scene adds nothing). The model is left as it was.
+    fn describe(&self, _m: &mut Self::Model, _case: &Case, _q: &[f64], _p: &EigenPair, _p_c: f64, _omega_c: f64) -> Option<ModeInfo> {
         None
     }
     /// The root sweep over the case's `[track]`; an error carries the eigen solves spent.
@@ -897,7 +904,7 @@ fn continued<S: BoundaryScene>(scene: &S, case: &Case, pred: &Prediction) -> std
             let mut oc: Vec<BranchCheck> = checks.into_iter().map(|x| x.0).collect();
             oc.sort_by(|a, b| a.branch.cmp(&b.branch));
             let alpha = r.history.last().map(|h| c64::new(h.dsigma_dp, h.domega_dp));
-            let mode = scene.describe(&m, &q, &crit_pair, r.p_c, r.omega_c);
+            let mode = scene.describe(&mut mw, case, &q, &crit_pair, r.p_c, r.omega_c);
             let criticality = match scene.criticality(&mut mw, case, &q, lam_c.im, &r.vector, Some(&r.left), alpha) {
                 Ok(c) => Some(c),
                 Err(e) => {
@@ -930,7 +937,12 @@ fn continued<S: BoundaryScene>(scene: &S, case: &Case, pred: &Prediction) -> std
 /// A root (or fallback): the scene's full sweep, the other branches interpolated from its loci at the onset.
 /// A sweep without onset returns its eigen solves with the error.
 fn swept<S: BoundaryScene>(scene: &S, case: &Case) -> std::result::Result<Solved, (VelumError, usize)> {
-    let t = scene.sweep(case)?;
+    let mut t = scene.sweep(case)?;
+    let mode = {
+        let (state, vector) = (t.state.clone(), t.vector.clone());
+        let pair = EigenPair { re: t.sigma, im: t.omega_c, residual: 0.0, residual_rel: 0.0, converged: true, shift: [0.0, 0.0], vector };
+        scene.describe(&mut t.model, case, &state, &pair, t.p_c, t.omega_c)
+    };
     let m = &t.model;
     let pair = EigenPair {
         re: t.sigma,
@@ -979,7 +991,7 @@ fn swept<S: BoundaryScene>(scene: &S, case: &Case) -> std::result::Result<Solved
         unknowns: m.n_dofs(),
         warnings: t.warnings.clone(),
         criticality: t.criticality,
-        mode: scene.describe(m, &t.state, &pair, t.p_c, t.omega_c),
+        mode,
     })
 }
 
@@ -1343,6 +1355,12 @@ mod tests {
         let ys: Vec<f64> = xs.iter().map(|x| 1.0 + 2.0 * x - 0.5 * x * x).collect();
         assert!((lagrange(&xs, &ys, 3.0) - (1.0 + 6.0 - 4.5)).abs() < 1e-12);
         assert_eq!(lagrange(&[1.0], &[4.0], 7.0), 4.0);
+    }
+
+    #[test]
+    fn fallback_sweeps_keep_the_direction_of_the_case() {
+        assert_eq!(oriented(6.0, 30.0, 10.0, 40.0), (10.0, 40.0));
+        assert_eq!(oriented(100.0, 40.0, 10.0, 40.0), (40.0, 10.0));
     }
 
     #[test]

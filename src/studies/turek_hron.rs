@@ -2484,7 +2484,7 @@ impl BoundaryScene for ThBoundary {
         let a = PointANormalForm::of(&nf, m.point_a_perturbation(&nf.v)[1]);
         Ok(PointCriticality { criticality: nf.criticality, l1: nf.l1, c1_tip: a.map(|a| a.c1_a).unwrap_or([f64::NAN; 2]) })
     }
-    fn describe(&self, m: &TurekHronFsi, q: &[f64], p: &EigenPair, u_c: f64, omega_c: f64) -> Option<ModeInfo> {
+    fn describe(&self, m: &mut TurekHronFsi, case: &Case, q: &[f64], p: &EigenPair, u_c: f64, omega_c: f64) -> Option<ModeInfo> {
         let l = label_pair(m, q, p);
         let kind = match l.kind {
             ModeKind::Flag => "flag",
@@ -2496,8 +2496,22 @@ impl BoundaryScene for ThBoundary {
             NamedValue { name: "flag_energy_share".into(), value: l.structure_share },
             NamedValue { name: "density_ratio".into(), value: m.params.rho_s / m.params.rho_f },
         ];
+        // where the pair comes from: the coupling homotopy s = 1 -> 0 (as `velum eigen`'s dominant pair)
+        let traced = (|| -> Result<ModeOrigin> {
+            let setup = TurekHronSetup::from_case(case)?;
+            let n_vac = case.turek_hron.as_ref().map(|t| t.structural_shifts).unwrap_or(3).max(3);
+            let invacuo = invacuo_flag_modes(&m.params, setup.level, &setup.mesh_opts, n_vac)?;
+            mode_origin(m, q, p, &invacuo, &EigenSettings::of(case), &NewtonSettings::of(case))
+        })();
+        let (origin, origin_description) = match traced {
+            Ok(o) => {
+                values.push(NamedValue { name: "f_origin".into(), value: o.decoupled_frequency_hz });
+                (Some(if o.s_end == 0.0 { o.origin.to_string() } else { "incomplete".to_string() }), Some(o.description))
+            }
+            Err(e) => (None, Some(format!("coupling homotopy failed: {e}"))),
+        };
         values.retain(|v| v.value.is_finite());
-        Some(ModeInfo { kind: kind.into(), label: l.label, values })
+        Some(ModeInfo { kind: kind.into(), label: l.label, values, origin, origin_description })
     }
     fn sweep(&self, case: &Case) -> std::result::Result<RootSweep<TurekHronFsi>, (VelumError, usize)> {
         let mut c = case.clone();
