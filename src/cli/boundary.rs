@@ -4,7 +4,10 @@
 //!
 //! Resolves the case and the swept fields, opens the point store in DIR
 //! ([`crate::io::store`]: finished points are kept, a changed case is refused),
-//! calls [`crate::studies::boundary::boundary`] with each finished point saved
+//! calls [`crate::studies::boundary::boundary`] on the case's scene (kind `fsi`:
+//! the channel's; kind `turek_hron`, model `fsi`: the Turek-Hron scene, whose
+//! figure shows U_c and f_c, against rho_s / rho_f when the field is
+//! `turek_hron.rho_s`) with each finished point saved
 //! as it completes, and writes `boundary.csv` (one row per value of this
 //! share, in value order), `summary.json` and `boundary_<param>.{png,svg}`.
 //! Exit codes: 0 every point has an onset; 1 some point failed (its error is

@@ -1,5 +1,6 @@
 //! Stability boundaries: the flutter onset Re_c(p) along the case's path
-//! (`fsi.path`) against any numeric case parameter p (`velum boundary`).
+//! (`fsi.path`; Turek-Hron: the mean inflow U, Re = U D / nu_f) against any
+//! numeric case parameter p (`velum boundary`).
 //!
 //! Symbols: p the swept value, given to every field of `params` at once (the
 //! plate thickness sits in `channel.thickness` and `solid.thickness`);
@@ -54,6 +55,19 @@
 //! prediction (among [`CHECK_NEV`] pairs) keeps the predicted value, marked
 //! `not_found`, with a warning. Each check records its source (solved,
 //! interpolated from a sweep, screened, not found).
+//!
+//! **Scenes.** Everything above is the boundary's own; what a scene supplies
+//! is the [`BoundaryScene`] trait: its model, the map between the onset
+//! coordinate Re (always the case's `[track]` coordinate) and the model's
+//! parameter p, the steady state at Re, the onset Newton's settings and overlap
+//! weights, which pairs may be branches and their shape, the normal form at an
+//! onset, an optional description of the critical mode ([`ModeInfo`]), and the
+//! root sweep ([`RootSweep`]: the branches of [`crate::solvers::track`] in p and
+//! the located onset). [`PlateScene`] is the channel's (kind `fsi`: p = Re,
+//! [`crate::studies::fsi::track_fsi`]); `studies::turek_hron::ThBoundary` is the
+//! Turek-Hron scene's (p = U = Re nu_f / D). A fallback sweep keeps the case's
+//! direction (a `[track]` from high to low Re sweeps downwards, from the
+//! unstable side).
 //!
 //! A point therefore depends only on its case and on the stored results of the
 //! points before it on its arm, never on which other points the process has
