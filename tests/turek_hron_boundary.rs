@@ -106,7 +106,18 @@ fn bad_input_exits_2_naming_it() {
     expect("th-b-acc", &["--param", "turek_hron.rho_s", "--set", "track.accuracy=1e-3"], "track.accuracy");
     let (code, out, _) = velum_cli(
         "th-b-cfd",
-        &["boundary", "cases/turek_hron_cfd1.toml", "--param", "turek_hron.u_mean", "--values", "0.1,0.2", "--set", "track.re_start=20", "--set", "track.re_end=30"],
+        &[
+            "boundary",
+            "cases/turek_hron_cfd1.toml",
+            "--param",
+            "turek_hron.u_mean",
+            "--values",
+            "0.1,0.2",
+            "--set",
+            "track.re_start=20",
+            "--set",
+            "track.re_end=30",
+        ],
     );
     assert_eq!(code, Some(2), "{out}");
     assert!(out.contains("turek_hron.model") && out.contains("`cfd`"), "{out}");

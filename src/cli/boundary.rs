@@ -27,7 +27,7 @@ use crate::studies::boundary::{
     boundary, boundary_hash, check_values, parse_range, parse_values, plan, resolve_params, Boundary, BoundaryPoint, BoundarySpec, Method,
     ParamField, PlateScene, PointStatus, Segment, Shard,
 };
-use crate::studies::turek_hron::ThBoundary;
+use crate::studies::turek_hron::ThBoundaryScene;
 use crate::studies::SolverInfo;
 use clap::Args;
 use serde::{Deserialize, Serialize};
@@ -424,7 +424,10 @@ pub fn run(a: &BoundaryArgs) -> Result<i32> {
             let model = job.case.turek_hron.as_ref().map(|t| t.model);
             if model != Some(TurekHronModel::Fsi) {
                 let name = model.map(|m| format!("{m:?}").to_lowercase()).unwrap_or_default();
-                return Err(VelumError::case("turek_hron.model", format!("velum boundary needs the fsi model (the onset of flutter), not `{name}`")));
+                return Err(VelumError::case(
+                    "turek_hron.model",
+                    format!("velum boundary needs the fsi model (the onset of flutter), not `{name}`"),
+                ));
             }
             if job.case.track.as_ref().is_some_and(|t| t.accuracy.is_some()) {
                 return Err(VelumError::case(
@@ -476,7 +479,7 @@ pub fn run(a: &BoundaryArgs) -> Result<i32> {
         Ok(())
     };
     let b = match job.case.problem.kind {
-        ProblemKind::TurekHron => boundary(&ThBoundary, &case_path, &a.set, &spec, shard, &done, &on_point, &progress)?,
+        ProblemKind::TurekHron => boundary(&ThBoundaryScene, &case_path, &a.set, &spec, shard, &done, &on_point, &progress)?,
         _ => boundary(&PlateScene, &case_path, &a.set, &spec, shard, &done, &on_point, &progress)?,
     };
     if b.points.is_empty() {

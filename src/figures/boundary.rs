@@ -141,7 +141,8 @@ fn draw_frequency<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, f: &Boundar
             }
             for (i, br) in branches.iter().enumerate() {
                 let col = palette(1 + (i % 8));
-                let mut kinds: Vec<Option<String>> = pts.iter().filter(|(p, _)| p.branch.as_ref() == Some(br)).map(|(p, _)| group(p)).collect();
+                let mut kinds: Vec<Option<String>> =
+                    pts.iter().filter(|(p, _)| p.branch.as_ref() == Some(br)).map(|(p, _)| group(p)).collect();
                 kinds.sort();
                 kinds.dedup();
                 for kind in kinds {
@@ -235,8 +236,7 @@ fn draw_onset<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, f: &BoundaryFig
                     .filter(|w| w[0].criticality == Some(kind) && w[1].criticality == Some(kind))
                     .map(|w| [(sx * w[0].value, yv(w[0])), (sx * w[1].value, yv(w[1]))])
                     .collect();
-                let lone: Vec<(f64, f64)> =
-                    pts.iter().filter(|p| p.criticality == Some(kind)).map(|p| (sx * p.value, yv(p))).collect();
+                let lone: Vec<(f64, f64)> = pts.iter().filter(|p| p.criticality == Some(kind)).map(|p| (sx * p.value, yv(p))).collect();
                 if lone.is_empty() {
                     continue;
                 }
@@ -257,16 +257,14 @@ fn draw_onset<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, f: &BoundaryFig
             branches.dedup();
             for (i, br) in branches.iter().enumerate() {
                 let col = palette(1 + (i % 8));
-                let bp: Vec<(f64, f64)> =
-                    pts.iter().filter(|p| p.branch.as_ref() == Some(br)).map(|p| (sx * p.value, yv(p))).collect();
+                let bp: Vec<(f64, f64)> = pts.iter().filter(|p| p.branch.as_ref() == Some(br)).map(|p| (sx * p.value, yv(p))).collect();
                 chart
                     .draw_series(bp.iter().map(|&p| Circle::new(p, 4, col.filled())))
                     .map_err(|e| e.to_string())?
                     .label(format!("critical: {br}"))
                     .legend(move |(x, y)| Circle::new((x + 9, y), 4, col.filled()));
             }
-            let corners: Vec<(f64, f64)> =
-                pts.iter().filter(|p| p.corner.is_some()).map(|p| (sx * p.value, yv(p))).collect();
+            let corners: Vec<(f64, f64)> = pts.iter().filter(|p| p.corner.is_some()).map(|p| (sx * p.value, yv(p))).collect();
             if !corners.is_empty() {
                 chart
                     .draw_series(corners.iter().map(|&p| Cross::new(p, 9, BLACK.stroke_width(2))))

@@ -64,7 +64,7 @@
 //! onset, an optional description of the critical mode ([`ModeInfo`]), and the
 //! root sweep ([`RootSweep`]: the branches of [`crate::solvers::track`] in p and
 //! the located onset). [`PlateScene`] is the channel's (kind `fsi`: p = Re,
-//! [`crate::studies::fsi::track_fsi`]); `studies::turek_hron::ThBoundary` is the
+//! [`crate::studies::fsi::track_fsi`]); `studies::turek_hron::ThBoundaryScene` is the
 //! Turek-Hron scene's (p = U = Re nu_f / D). A fallback sweep keeps the case's
 //! direction (a `[track]` from high to low Re sweeps downwards, from the
 //! unstable side).
@@ -280,11 +280,8 @@ impl BoundaryScene for PlateScene {
         let t = track_fsi(&mut m, case, &Silent).map_err(|e| (e, 0))?;
         let solves = t.track.eigen_solves + fsi_shifts(&m, case).len();
         let tr = case.track.as_ref().map(|t| (t.re_start, t.re_end)).unwrap_or((0.0, 0.0));
-        let on = t
-            .track
-            .onset
-            .clone()
-            .ok_or_else(|| (VelumError::NoOnset { what: format!("the sweep Re in [{}, {}]", tr.0, tr.1) }, solves))?;
+        let on =
+            t.track.onset.clone().ok_or_else(|| (VelumError::NoOnset { what: format!("the sweep Re in [{}, {}]", tr.0, tr.1) }, solves))?;
         let criticality = t.criticality.as_ref().map(|c| PointCriticality { criticality: c.criticality, l1: c.l1, c1_tip: c.c1_tip });
         Ok(RootSweep {
             model: m,
@@ -883,7 +880,13 @@ fn continued<S: BoundaryScene>(scene: &S, case: &Case, pred: &Prediction) -> std
                         let pair = tp.pair;
                         let shape = scene.classify(&m, &q, &pair).1;
                         checks.push((
-                            BranchCheck { branch: label.clone(), shape_mode: shape, sigma: pair.re, omega: pair.im, source: CheckSource::Solved },
+                            BranchCheck {
+                                branch: label.clone(),
+                                shape_mode: shape,
+                                sigma: pair.re,
+                                omega: pair.im,
+                                source: CheckSource::Solved,
+                            },
                             pair,
                         ));
                     }

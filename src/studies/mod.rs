@@ -22,7 +22,7 @@
 //! | mesh convergence of the onset | fsi | [`validation::onset_convergence`] |
 //! | transients against eigenvalues | fsi | [`validation::cross_validation`] |
 //! | transients against the Hopf normal form | fsi | [`criticality::criticality_check`] |
-//! | stability boundary | fsi, turek_hron | [`boundary::boundary`] (Re_c against any parameter, by continuation; the scenes: [`boundary::PlateScene`], [`turek_hron::ThBoundary`]) |
+//! | stability boundary | fsi, turek_hron | [`boundary::boundary`] (Re_c against any parameter, by continuation; the scenes: [`boundary::PlateScene`], [`turek_hron::ThBoundaryScene`]) |
 //! | steady, eigen, onset, transient, convergence | turek_hron | [`turek_hron::steady`], [`turek_hron::eigen`], [`turek_hron::track`], [`turek_hron::run`], [`turek_hron::convergence`] |
 //!
 //! The onset of the reference 2-d plate in a few lines (`examples/onset.rs`):

@@ -84,8 +84,8 @@ use crate::solvers::newton::NewtonSettings;
 use crate::solvers::onset::{onset_newton, OnsetNewton, OnsetSettings, OnsetStart};
 use crate::solvers::time::{discrete_eigenvalue, ErrorControl, StepCounts, StepPlan, StepSeconds, StepSettings, Stepper};
 use crate::solvers::track::{track as track_branches, TrackResult, TrackSettings};
-use crate::studies::check::CheckSettings;
 use crate::studies::boundary::{BoundaryScene, ModeInfo, NamedValue, PointCriticality, RootSweep};
+use crate::studies::check::CheckSettings;
 use crate::studies::pipeline::{factor_and_scan, labelled_scan, Prefixed};
 use crate::studies::run_control::{Checkpoint, CheckpointClock, CheckpointHeader, RunControl};
 use crate::studies::settings::OfCase;
@@ -2366,7 +2366,7 @@ pub fn gravity_push(m: &mut TurekHronFsi, q: &mut Vec<f64>, gravities: &[f64], n
 
 // ---------------------------------------------------------------- stability boundary (issue 22)
 //
-// `velum boundary` on this scene ([`ThBoundary`], the boundary study's
+// `velum boundary` on this scene ([`ThBoundaryScene`], the boundary study's
 // [`BoundaryScene`]): the onset coordinate is the case's `[track]` Re = U D / nu_f,
 // the model's parameter U = Re nu_f / D; the root sweep is [`track_with`] with the
 // branches of [`BranchSet::Boundary`]; the onset Newton overlaps whole eigenvectors
@@ -2425,9 +2425,9 @@ pub fn boundary_branches(pairs: &[ThPair], modes: &[usize]) -> Vec<(EigenPair, S
 }
 
 /// The Turek-Hron FSI scene of `velum boundary` (section above).
-pub struct ThBoundary;
+pub struct ThBoundaryScene;
 
-impl BoundaryScene for ThBoundary {
+impl BoundaryScene for ThBoundaryScene {
     type Model = TurekHronFsi;
     fn model(&self, case: &Case) -> Result<TurekHronFsi> {
         TurekHronFsi::from_case(case)
@@ -2472,7 +2472,8 @@ impl BoundaryScene for ThBoundary {
         left: Option<&[c64]>,
         alpha: Option<c64>,
     ) -> Result<PointCriticality> {
-        let left = left.filter(|w| w.len() == v.len()).ok_or_else(|| VelumError::solver("normal form", "no left eigenvector at the onset"))?;
+        let left =
+            left.filter(|w| w.len() == v.len()).ok_or_else(|| VelumError::solver("normal form", "no left eigenvector at the onset"))?;
         // the normal form is written for the eigenvalue +i omega
         let cj = |x: &[c64]| x.iter().map(|z| z.conj()).collect::<Vec<_>>();
         let (omega, v, left, alpha) =
