@@ -81,6 +81,9 @@ fn boundary_in_the_solid_density_at_level_1() {
         assert!(share > 0.0 && share < 1.0);
         assert!(row["mode_kind"] == "flag" || row["mode_kind"] == "fluid");
         assert!(row["mode_label"].starts_with(&row["mode_kind"]));
+        // FSI2's critical pair comes from the flag's second in-vacuo mode (docs/turek_hron.md), lowered by the fluid
+        assert_eq!(row["mode_origin"], "flag", "{row:?}");
+        assert!(num(row, "f_origin") > f, "in-vacuo {} Hz, coupled {f} Hz", row["f_origin"]);
         assert_eq!(row["converged"], "true");
         assert!(["supercritical", "subcritical", "not_decisive"].contains(&row["criticality"].as_str()), "{row:?}");
         // the branch keeps its name along the arm (labelled by kind and bending mode, no start frequency)
