@@ -2,7 +2,7 @@
 //! densities about FSI2's at mesh level 1 (a short sweep at the root, the two
 //! others continued), the files and their columns, the onset in U and in Re
 //! and the frequency consistent with each other, the onset falling as the flag
-//! gets heavier; bad input (a field the kind lacks, the CFD model, an
+//! gets heavier, the critical pair traced to the flag's in-vacuo mode; bad input (a field the kind lacks, the CFD model, an
 //! accuracy target) exits 2 naming it.
 //!
 //!   cargo test --release --test turek_hron_boundary
