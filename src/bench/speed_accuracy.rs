@@ -1,32 +1,45 @@
 //! `velum bench --speed-accuracy`: wall time against accuracy of the flutter
 //! onset and of the flutter eigenvalue, for every model and method.
 //!
-//! Quantities (Re = rho_f U H/mu along the flow-speed ray of the case):
+//! Quantities (Re = rho_f U H/mu along the flow-speed ray of the case; mesh
+//! level L of the case's default sequence, the corner sequence: nested
+//! levels 0-3, h halving, `mesh::channel`):
 //!
-//! * eigen onset Re_c(L): `velum track` with track.modes = [2] at mesh level
-//!   L (0 = a deliberately coarse channel); time = the whole search (base
-//!   state, multi-shift scan, sweep, Illinois refinement to 1e-6);
+//! * eigen onset Re_c(L): `velum track` with track.modes = [2] and no
+//!   track.accuracy at mesh level L; time = the whole search (base state,
+//!   multi-shift scan, sweep, Illinois refinement to 1e-6);
+//! * multilevel onset (the main command, `velum track cases/fsi_<model>.toml`):
+//!   the case as shipped with track.accuracy = tol for each tol of
+//!   [`MULTILEVEL_TARGETS`] (and once to level 4, [`MULTILEVEL_FINE`]): sweep on track.coarse_level, Newton on sigma = 0
+//!   on each finer level, until the tool's own Richardson estimate
+//!   |R_L - R_inf|/R_inf over its three finest levels is below tol or
+//!   track.max_level is reached; time = the whole run (all levels, normal
+//!   forms included); the estimate is stored beside the actual error;
 //! * flutter eigenvalue lambda(L) = sigma + i omega at Re = 25.2: base state by
 //!   continuation plus one shift-invert solve (nev 6, shift i omega_2 of the
 //!   in-vacuo mode 2, known before any flow computation);
 //! * transient onset (the paper's method): growth rates sigma(Re) fitted to
 //!   the tip trace of transients (start: base state plus a mode-2 deflection of
-//!   1e-4 H, no eigen solve) at two Re values bracketing the onset, and the
-//!   zero of their linear interpolation
+//!   1e-4 H, no eigen solve; the case's step Newton, i.e. simplified Newton
+//!   with the kept LU) at two Re values bracketing the onset, and the zero of
+//!   their linear interpolation
 //!     Re_c = Re_a - sigma_a (Re_b - Re_a) / (sigma_b - sigma_a);
-//!   scheme implicit midpoint or BDF2, dt = T_2/N with T_2 = 2 pi/omega_2
+//!   scheme implicit midpoint or BDF2, fixed dt = T_2/N with T_2 = 2 pi/omega_2
 //!   (in vacuo, at that Re), 6 periods, the fit skipping the first 2;
 //!   time = both runs (base states included); brackets [16, 22] (wide) and
 //!   [18, 20] (narrow);
 //! * transient eigenvalue at Re = 25.2: sigma + i omega of the fit.
 //!
-//! Reference per model: Richardson extrapolation of the eigen values over the
-//! three finest mesh levels L-2, L-1, L (h halving), order
+//! Reference per model: Richardson extrapolation over the three finest mesh
+//! levels L-2, L-1, L >= 1 (h halving; level 0 is pre-asymptotic), order
 //! p = log2(|R_{L-1} - R_{L-2}| / |R_L - R_{L-1}|) and
-//! R_inf = R_L + (R_L - R_{L-1})/(2^p - 1) (`validate::richardson`), applied
-//! to Re_c and to Re and Im of lambda separately; if the differences are not
-//! monotone the finest level is the reference (flagged). Error = |x - x_ref| /
-//! |x_ref| (complex modulus for lambda).
+//! R_inf = R_L + (R_L - R_{L-1})/(2^p - 1) (`analysis::extrapolation::richardson`),
+//! applied to Re_c and to Re and Im of lambda separately; if the differences
+//! are not monotone the finest level is the reference (flagged). Re_c(L) is
+//! the single-level eigen onset, or, on a level where that was not run, the
+//! level's onset inside a multilevel run ([`onset_by_level`]; the same zero
+//! of sigma on the same mesh). Error = |x - x_ref| / |x_ref| (complex modulus
+//! for lambda).
 //!
 //! Every computed point is appended to `speed_accuracy_points.jsonl` in the
 //! output directory and reused by later runs (a key per point), so the heavy
@@ -58,6 +71,8 @@ pub const PERIODS: f64 = 6.0;
 pub const SKIP_PERIODS: f64 = 2.0;
 /// Brackets of the transient onset (wide and narrow).
 pub const BRACKETS: [[f64; 2]; 2] = [[16.0, 22.0], [18.0, 20.0]];
+/// The accuracies the conclusion asks for: which route reaches 1 % and 0.1 % fastest.
+pub const ACCURACIES: [f64; 2] = [1e-2, 1e-3];
 
 /// The two FSI models of the study.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, Deserialize)]
@@ -108,6 +123,12 @@ pub enum BenchPart {
     /// Transient growth rate at Re = 25.2.
     #[cfg_attr(feature = "cli", value(name = "transient25"))]
     Transient25,
+    /// The accuracy-targeted onset over the level sequence for each target of
+    /// [`MULTILEVEL_TARGETS`] (`velum track` with `track.accuracy`).
+    Multilevel,
+    /// The multilevel run to level 4 ([`MULTILEVEL_FINE`]), for the reference.
+    #[cfg_attr(feature = "cli", value(name = "multilevel-fine"))]
+    MultilevelFine,
     /// Nothing: only the chart and tables from the stored points.
     None,
 }
@@ -119,6 +140,8 @@ pub enum PointKind {
     EigenOnset,
     EigenLambda,
     TransientSigma,
+    /// The accuracy-targeted onset over the level sequence (`track.accuracy`).
+    MultilevelOnset,
 }
 
 /// The two panels of the chart.
@@ -137,6 +160,8 @@ pub enum Panel {
 pub enum Method {
     Eigen,
     Transient,
+    /// The accuracy-targeted onset over mesh levels.
+    Multilevel,
 }
 
 impl std::fmt::Display for Panel {
@@ -153,6 +178,7 @@ impl std::fmt::Display for Method {
         f.write_str(match self {
             Method::Eigen => "eigen",
             Method::Transient => "transient",
+            Method::Multilevel => "multilevel",
         })
     }
 }
@@ -179,18 +205,37 @@ pub struct Point {
     pub note: String,
     pub seconds: f64,
     pub load_average: f64,
+    /// Multilevel onset: the target `track.accuracy`.
+    #[serde(default)]
+    pub target: Option<f64>,
+    /// Multilevel onset: the tool's own error estimate (Richardson over its three finest levels).
+    #[serde(default)]
+    pub estimate: Option<f64>,
+    /// Multilevel onset: the order it observed over its three finest levels.
+    #[serde(default)]
+    pub observed_order: Option<f64>,
+    /// Multilevel onset: the onset on every level it visited.
+    #[serde(default)]
+    pub levels: Vec<LevelValue>,
+}
+
+/// The onset on one level of a multilevel run.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct LevelValue {
+    pub level: u32,
+    pub unknowns: usize,
+    pub re_c: f64,
+    pub omega_c: f64,
+    pub converged: bool,
+    pub seconds: f64,
 }
 
 fn mesh_of(level: u32) -> MeshChoice {
-    if level == 0 {
-        MeshChoice::Tiny
-    } else {
-        MeshChoice::Level(level)
-    }
+    MeshChoice::Level(level)
 }
 
 fn load(model: BenchModel, level: u32, extra: &[String]) -> Result<Case> {
-    let mut sets = vec![format!("mesh.level={}", level.max(1))];
+    let mut sets = vec![format!("mesh.level={level}")];
     sets.extend_from_slice(extra);
     Case::preset_with(model.preset(), &sets)
 }
@@ -214,6 +259,10 @@ fn blank(key: String, model: BenchModel, kind: PointKind, level: u32) -> Point {
         note: String::new(),
         seconds: 0.0,
         load_average: load_average(),
+        target: None,
+        estimate: None,
+        observed_order: None,
+        levels: Vec::new(),
     }
 }
 
@@ -256,6 +305,74 @@ pub fn eigen_lambda(model: BenchModel, level: u32) -> Result<Point> {
     p.sigma = Some(f.re);
     p.omega = Some(f.im);
     p.note = f.label.to_string();
+    Ok(p)
+}
+
+/// The `track.accuracy` targets of the multilevel route (the case's levels
+/// 0-3). Measured: the beam stops at level 2 for 1e-3 (its estimate over
+/// levels 0-1-2, order 1.85, is 1.9e-4) and at level 3 for the others
+/// (4.2e-6 over 1-2-3); the plate stops at level 2 down to 2e-5 (9.5e-6 over
+/// 0-1-2 with the capped order 4; observed 5.3) and at level 3 for 5e-6
+/// (2.4e-6 over 1-2-3, order 3.05).
+pub const MULTILEVEL_TARGETS: [f64; 4] = [1e-3, 1e-4, 2e-5, 5e-6];
+
+/// The multilevel run that goes one level past the case's `track.max_level`
+/// (target, max level): level 4 makes the reference's three finest levels
+/// 2-3-4, so that the level-3 points' errors are not their own estimates.
+pub const MULTILEVEL_FINE: (f64, u32) = (1e-6, 4);
+
+/// Key of a stored multilevel point (`max_level`: None = the case's).
+pub fn multilevel_key(model: BenchModel, target: f64, max_level: Option<u32>) -> String {
+    match max_level {
+        None => format!("multilevel/{model}/tol{target:e}"),
+        Some(l) => format!("multilevel/{model}/tol{target:e}/max{l}"),
+    }
+}
+
+/// The accuracy-targeted onset of the model's case (the main command, `velum
+/// track cases/fsi_<model>.toml`) with `track.accuracy = target` (and
+/// `track.max_level` if given): the sweep on `track.coarse_level`, Newton on
+/// sigma = 0 on the finer levels, until the Richardson estimate is below the
+/// target or the max level is reached. Time = the whole run (every level's
+/// model, base state, eigen solves and normal form).
+pub fn multilevel_onset(model: BenchModel, target: f64, max_level: Option<u32>) -> Result<Point> {
+    let mut p = blank(multilevel_key(model, target, max_level), model, PointKind::MultilevelOnset, 0);
+    let mut sets = vec![format!("track.accuracy={target}")];
+    if let Some(l) = max_level {
+        sets.push(format!("track.max_level={l}"));
+    }
+    let c = Case::preset_with(model.preset(), &sets)?;
+    let t0 = Instant::now();
+    let (_, a) = crate::studies::fsi::accurate_onset(&c, target, &Silent)?;
+    p.seconds = t0.elapsed().as_secs_f64();
+    let fin = a.levels.last().ok_or_else(|| VelumError::solver("speed-accuracy", format!("{model}: multilevel onset without a level")))?;
+    p.level = fin.level;
+    p.unknowns = fin.unknowns;
+    p.re = a.re_c;
+    p.re_c = Some(a.re_c);
+    p.omega_c = Some(a.omega_c);
+    p.trustworthy = a.levels.iter().all(|l| l.converged);
+    p.target = Some(target);
+    p.estimate = a.error_estimate;
+    p.observed_order = a.observed_order;
+    p.levels = a
+        .levels
+        .iter()
+        .map(|l| LevelValue {
+            level: l.level,
+            unknowns: l.unknowns,
+            re_c: l.re_c,
+            omega_c: l.omega_c,
+            converged: l.converged,
+            seconds: l.seconds,
+        })
+        .collect();
+    p.note = format!(
+        "levels {}; {}{}",
+        a.levels.iter().map(|l| l.level.to_string()).collect::<Vec<_>>().join(" "),
+        if a.reached { "target reached" } else { "target NOT reached" },
+        if a.flags.is_empty() { String::new() } else { format!(" ({})", a.flags.join("; ").replace(',', ";")) }
+    );
     Ok(p)
 }
 
@@ -320,7 +437,7 @@ pub struct Plan {
 
 /// The transient runs of a level: (scheme, steps per period).
 pub fn transient_configs(level: u32) -> Vec<(TimeScheme, f64)> {
-    if level <= 1 {
+    if level <= 2 {
         vec![
             (TimeScheme::Midpoint, 12.0),
             (TimeScheme::Midpoint, 25.0),
@@ -356,6 +473,10 @@ pub struct Reference {
     pub lambda: Option<[f64; 2]>,
     pub lambda_order: Option<[f64; 2]>,
     pub lambda_levels: Vec<u32>,
+    /// Levels whose Re_c comes from a multilevel run (no single-level eigen onset there).
+    pub re_c_from_multilevel: Vec<u32>,
+    /// Largest |Re_c(multilevel) - Re_c(single level)| / Re_c on a level where both were computed.
+    pub single_vs_multilevel: Option<f64>,
     pub note: String,
 }
 
@@ -373,12 +494,41 @@ fn extrapolate(vals: &[(u32, f64)]) -> (Option<f64>, Option<f64>, Vec<u32>, bool
     (v.last().map(|x| x.1), None, v.last().map(|x| vec![x.0]).unwrap_or_default(), false)
 }
 
-pub fn references(points: &[Point], model: BenchModel) -> Reference {
-    let on: Vec<(u32, f64)> = points
+/// Re_c per mesh level: the single-level eigen onset where it was computed,
+/// else the level's onset inside a multilevel run (the same zero of sigma on
+/// the same mesh, refined to re_tol), and the largest relative difference
+/// between the two where both exist.
+pub fn onset_by_level(points: &[Point], model: BenchModel) -> (Vec<(u32, f64)>, Vec<u32>, Option<f64>) {
+    let mut on: Vec<(u32, f64)> = points
         .iter()
         .filter(|p| p.model == model && p.kind == PointKind::EigenOnset)
         .filter_map(|p| p.re_c.map(|r| (p.level, r)))
         .collect();
+    let mut from_multilevel = Vec::new();
+    let mut diff: Option<f64> = None;
+    for p in points.iter().filter(|p| p.model == model && p.kind == PointKind::MultilevelOnset) {
+        for l in p.levels.iter().filter(|l| l.converged) {
+            match on.iter().find(|x| x.0 == l.level) {
+                Some(&(lv, r)) => {
+                    if !from_multilevel.contains(&lv) {
+                        let d = (l.re_c - r).abs() / r.abs();
+                        diff = Some(diff.map_or(d, |x: f64| x.max(d)));
+                    }
+                }
+                None => {
+                    on.push((l.level, l.re_c));
+                    from_multilevel.push(l.level);
+                }
+            }
+        }
+    }
+    on.sort_by_key(|x| x.0);
+    from_multilevel.sort();
+    (on, from_multilevel, diff)
+}
+
+pub fn references(points: &[Point], model: BenchModel) -> Reference {
+    let (on, from_multilevel, single_vs_multilevel) = onset_by_level(points, model);
     let ls: Vec<(u32, f64)> = points
         .iter()
         .filter(|p| p.model == model && p.kind == PointKind::EigenLambda)
@@ -407,6 +557,8 @@ pub fn references(points: &[Point], model: BenchModel) -> Reference {
         lambda: s.zip(w).map(|(a, b)| [a, b]),
         lambda_order: sp.zip(wp).map(|(a, b)| [a, b]),
         lambda_levels: sl,
+        re_c_from_multilevel: from_multilevel,
+        single_vs_multilevel,
         note: note.join("; "),
     }
 }
@@ -429,6 +581,10 @@ pub struct ChartRow {
     pub relative_error: f64,
     pub seconds: f64,
     pub trustworthy: bool,
+    /// Multilevel onset: its `track.accuracy` target.
+    pub target: Option<f64>,
+    /// Multilevel onset: its own error estimate (to compare with `relative_error`).
+    pub estimate: Option<f64>,
 }
 
 /// Rows of both panels from the stored points.
@@ -455,6 +611,30 @@ pub fn chart_rows(points: &[Point], refs: &[Reference]) -> Vec<ChartRow> {
                     relative_error: (v - rc).abs() / rc.abs(),
                     seconds: p.seconds,
                     trustworthy: p.trustworthy,
+                    target: None,
+                    estimate: None,
+                });
+            }
+            for p in points.iter().filter(|p| p.model == model && p.kind == PointKind::MultilevelOnset) {
+                let Some(v) = p.re_c else { continue };
+                rows.push(ChartRow {
+                    panel: Panel::Onset,
+                    model,
+                    method: Method::Multilevel,
+                    level: p.level,
+                    unknowns: p.unknowns,
+                    scheme: String::new(),
+                    per_period: 0.0,
+                    bracket: String::new(),
+                    value: v,
+                    value_im: 0.0,
+                    reference: rc,
+                    reference_im: 0.0,
+                    relative_error: (v - rc).abs() / rc.abs(),
+                    seconds: p.seconds,
+                    trustworthy: p.trustworthy,
+                    target: p.target,
+                    estimate: p.estimate,
                 });
             }
             // transient onsets: pairs of runs at the bracket ends
@@ -496,6 +676,8 @@ pub fn chart_rows(points: &[Point], refs: &[Reference]) -> Vec<ChartRow> {
                         relative_error: (z - rc).abs() / rc.abs(),
                         seconds: a.seconds + b.seconds,
                         trustworthy: a.trustworthy && b.trustworthy,
+                        target: None,
+                        estimate: None,
                     });
                 }
             }
@@ -525,6 +707,8 @@ pub fn chart_rows(points: &[Point], refs: &[Reference]) -> Vec<ChartRow> {
                     relative_error: (l - lref).norm() / lref.norm(),
                     seconds: p.seconds,
                     trustworthy: p.trustworthy,
+                    target: None,
+                    estimate: None,
                 });
             }
         }
@@ -571,6 +755,15 @@ pub fn speed_accuracy(plan: &Plan, out: &Path, quiet: bool) -> Result<()> {
     };
     let has = |s: BenchPart| plan.parts.contains(&s);
     for &model in &plan.models {
+        if has(BenchPart::Multilevel) {
+            for tol in MULTILEVEL_TARGETS {
+                run(multilevel_key(model, tol, None), &|| multilevel_onset(model, tol, None), &mut points)?;
+            }
+        }
+        if has(BenchPart::MultilevelFine) {
+            let (tol, l) = MULTILEVEL_FINE;
+            run(multilevel_key(model, tol, Some(l)), &|| multilevel_onset(model, tol, Some(l)), &mut points)?;
+        }
         for &l in &plan.levels {
             if has(BenchPart::Eigen) {
                 run(format!("eigen_onset/{model}/L{l}"), &|| eigen_onset(model, l), &mut points)?;
@@ -631,6 +824,8 @@ pub fn write_outputs(points: &[Point], dir: &OutDir, quiet: bool) -> Result<()> 
             "relative_error",
             "seconds",
             "trustworthy",
+            "target",
+            "estimate",
         ],
         &rows
             .iter()
@@ -651,13 +846,13 @@ pub fn write_outputs(points: &[Point], dir: &OutDir, quiet: bool) -> Result<()> 
                     format!("{:.4e}", r.relative_error),
                     format!("{:.3}", r.seconds),
                     r.trustworthy.to_string(),
+                    r.target.map(|x| format!("{x:e}")).unwrap_or_default(),
+                    r.estimate.map(|x| format!("{x:.4e}")).unwrap_or_default(),
                 ]
             })
             .collect::<Vec<_>>(),
     )?;
-    let best_onset = fastest_below(&rows, Panel::Onset, 0.01);
-    let best_lambda = fastest_below(&rows, Panel::Lambda, 0.01);
-    let describe = |r: &Option<ChartRow>| {
+    let describe = |r: &Option<ChartRow>, tol: f64| {
         r.as_ref()
             .map(|r| {
                 format!(
@@ -666,38 +861,49 @@ pub fn write_outputs(points: &[Point], dir: &OutDir, quiet: bool) -> Result<()> 
                     r.method,
                     r.level,
                     r.unknowns,
-                    if r.method == Method::Transient {
-                        format!(
+                    match r.method {
+                        Method::Transient => format!(
                             ", {} dt = T/{}{}",
                             r.scheme,
                             r.per_period,
                             if r.bracket.is_empty() { String::new() } else { format!(", bracket {}", r.bracket) }
-                        )
-                    } else {
-                        String::new()
+                        ),
+                        Method::Multilevel => format!(
+                            ", target {:e}, own estimate {}",
+                            r.target.unwrap_or(f64::NAN),
+                            r.estimate.map(|e| format!("{e:.2e}")).unwrap_or_else(|| "none".into())
+                        ),
+                        Method::Eigen => String::new(),
                     },
                     r.relative_error,
                     r.seconds
                 )
             })
-            .unwrap_or_else(|| "none below 1 %".into())
+            .unwrap_or_else(|| format!("none below {tol:e}"))
     };
-    let mut conclusion = format!(
-        "fastest onset within 1 %: {}; fastest flutter eigenvalue at Re = 25.2 within 1 %: {}",
-        describe(&best_onset),
-        describe(&best_lambda)
-    );
-    // per model and method (each model against its own mesh limit)
-    for model in &models {
-        for method in [Method::Eigen, Method::Transient] {
-            let sub: Vec<ChartRow> = rows.iter().filter(|r| &r.model == model && r.method == method).cloned().collect();
-            conclusion.push_str(&format!(
-                "; {model} {method}: onset {}, eigenvalue {}",
-                describe(&fastest_below(&sub, Panel::Onset, 0.01)),
-                describe(&fastest_below(&sub, Panel::Lambda, 0.01))
-            ));
+    let mut conclusion = String::new();
+    for tol in ACCURACIES {
+        conclusion.push_str(&format!(
+            "within {tol:e}: fastest onset {}; fastest flutter eigenvalue at Re = 25.2 {}; ",
+            describe(&fastest_below(&rows, Panel::Onset, tol), tol),
+            describe(&fastest_below(&rows, Panel::Lambda, tol), tol)
+        ));
+        // per model and method (each model against its own mesh limit)
+        for model in &models {
+            for method in [Method::Eigen, Method::Multilevel, Method::Transient] {
+                let sub: Vec<ChartRow> = rows.iter().filter(|r| &r.model == model && r.method == method).cloned().collect();
+                if sub.is_empty() {
+                    continue;
+                }
+                conclusion.push_str(&format!(
+                    "{model} {method}: onset {}, eigenvalue {}; ",
+                    describe(&fastest_below(&sub, Panel::Onset, tol), tol),
+                    describe(&fastest_below(&sub, Panel::Lambda, tol), tol)
+                ));
+            }
         }
     }
+    let conclusion = conclusion.trim_end_matches("; ").to_string();
     dir.write_json(
         "speed_accuracy.json",
         &serde_json::json!({"velum_version": VERSION, "references": refs, "conclusion": conclusion, "rows": rows,
@@ -707,8 +913,17 @@ pub fn write_outputs(points: &[Point], dir: &OutDir, quiet: bool) -> Result<()> 
     if !quiet {
         for r in &refs {
             println!(
-                "reference {}: Re_c {:?} (order {:?}, levels {:?}), lambda {:?} (order {:?}, levels {:?}) {}",
-                r.model, r.re_c, r.re_c_order, r.re_c_levels, r.lambda, r.lambda_order, r.lambda_levels, r.note
+                "reference {}: Re_c {:?} (order {:?}, levels {:?}; from multilevel runs: {:?}; single vs multilevel {:?}), lambda {:?} (order {:?}, levels {:?}) {}",
+                r.model,
+                r.re_c,
+                r.re_c_order,
+                r.re_c_levels,
+                r.re_c_from_multilevel,
+                r.single_vs_multilevel,
+                r.lambda,
+                r.lambda_order,
+                r.lambda_levels,
+                r.note
             );
         }
         println!("{conclusion}");
@@ -721,6 +936,7 @@ fn series_colour(method: Method, scheme: &str) -> plotters::style::RGBColor {
     use plotters::style::RGBColor;
     match (method, scheme) {
         (Method::Eigen, _) => RGBColor(20, 20, 20),
+        (Method::Multilevel, _) => RGBColor(44, 160, 44),
         (_, "midpoint") => RGBColor(31, 119, 180),
         _ => RGBColor(214, 39, 40),
     }
@@ -742,7 +958,8 @@ fn chart_legend() -> Vec<crate::plots::LegendEntry> {
     let line = |c: RGBColor, width: u32, dashed: bool| Glyph::Line { color: c, width, dashed };
     vec![
         LegendEntry::new("colour: method", Glyph::None),
-        LegendEntry::new("eigen (shift-invert)", line(series_colour(Method::Eigen, ""), 2, false)),
+        LegendEntry::new("eigen, one level", line(series_colour(Method::Eigen, ""), 2, false)),
+        LegendEntry::new("multilevel, track.accuracy", line(series_colour(Method::Multilevel, ""), 2, false)),
         LegendEntry::new("transient, implicit midpoint", line(series_colour(Method::Transient, "midpoint"), 2, false)),
         LegendEntry::new("transient, BDF2", line(series_colour(Method::Transient, "bdf2"), 2, false)),
         LegendEntry::new("marker: model", Glyph::None),
@@ -752,8 +969,9 @@ fn chart_legend() -> Vec<crate::plots::LegendEntry> {
         LegendEntry::new("transient onset bracket", Glyph::None),
         LegendEntry::new("Re 18-20", line(grey, 1, false)),
         LegendEntry::new("Re 16-22", line(grey, 1, true)),
-        LegendEntry::new("1 % error", line(RGBColor(0, 0, 0), 1, true)),
-        LegendEntry::new("labels: mesh level L; a level's", Glyph::None),
+        LegendEntry::new("1 % and 0.1 % error", line(RGBColor(0, 0, 0), 1, true)),
+        LegendEntry::new("labels: mesh level L (multilevel:", Glyph::None),
+        LegendEntry::new("target : finest level); a level's", Glyph::None),
         LegendEntry::new("transients joined from dt = T/12", Glyph::None),
         LegendEntry::new("(left) to T/50 (right)", Glyph::None),
     ]
@@ -813,11 +1031,15 @@ fn chart(rows: &[ChartRow], path: &Path) -> Result<()> {
                 .draw()
                 .map_err(es)?;
             top = ch.plotting_area().get_pixel_range().1.start;
-            ch.draw_series(DashedLineSeries::new(vec![(x0, 0.01), (x1, 0.01)], 6, 4, BLACK.stroke_width(1))).map_err(es)?;
+            for tol in ACCURACIES {
+                if tol > y0 && tol < y1 {
+                    ch.draw_series(DashedLineSeries::new(vec![(x0, tol), (x1, tol)], 6, 4, BLACK.stroke_width(1))).map_err(es)?;
+                }
+            }
             // series: eigen per model (through levels), transient per model/scheme/level/bracket
             let mut keys: Vec<(BenchModel, Method, String, u32, String)> = rs
                 .iter()
-                .map(|r| (r.model, r.method, r.scheme.clone(), if r.method == Method::Eigen { 0 } else { r.level }, r.bracket.clone()))
+                .map(|r| (r.model, r.method, r.scheme.clone(), if r.method == Method::Transient { r.level } else { 0 }, r.bracket.clone()))
                 .collect();
             keys.sort();
             keys.dedup();
@@ -829,14 +1051,14 @@ fn chart(rows: &[ChartRow], path: &Path) -> Result<()> {
                         r.model == *model
                             && r.method == *method
                             && &r.scheme == scheme
-                            && (*method == Method::Eigen || r.level == *level)
+                            && (*method != Method::Transient || r.level == *level)
                             && &r.bracket == bracket
                     })
                     .collect();
                 pts.sort_by(|a, b| a.seconds.total_cmp(&b.seconds));
                 let col = series_colour(*method, scheme);
                 let xy: Vec<(f64, f64)> = pts.iter().map(|r| (r.seconds, r.relative_error)).collect();
-                if *method == Method::Eigen {
+                if *method != Method::Transient {
                     ch.draw_series(LineSeries::new(xy, col.stroke_width(2))).map_err(es)?;
                 } else if bracket == "16-22" {
                     ch.draw_series(DashedLineSeries::new(xy, 5, 4, col.stroke_width(1))).map_err(es)?;
@@ -847,7 +1069,11 @@ fn chart(rows: &[ChartRow], path: &Path) -> Result<()> {
                     let at = ch.backend_coord(&(r.seconds, r.relative_error));
                     draw_marker(area, at, model_marker(*model), 4, col, r.trustworthy)?;
                     let style = ("sans-serif", 11).into_font().color(&col);
-                    area.use_screen_coord().draw(&Text::new(format!("L{}", r.level), (at.0 + 6, at.1 - 15), style)).map_err(es)?;
+                    let label = match r.target {
+                        Some(t) if r.method == Method::Multilevel => format!("{t:.0e}:L{}", r.level),
+                        _ => format!("L{}", r.level),
+                    };
+                    area.use_screen_coord().draw(&Text::new(label, (at.0 + 6, at.1 - 15), style)).map_err(es)?;
                 }
             }
         }
@@ -895,6 +1121,8 @@ mod tests {
             relative_error: err,
             seconds: secs,
             trustworthy: trusted,
+            target: None,
+            estimate: None,
         };
         let rows = vec![row(1.0, 1e-3, false), row(5.0, 2e-3, true), row(3.0, 0.02, true)];
         let best = fastest_below(&rows, Panel::Onset, 0.01).unwrap();

@@ -142,7 +142,7 @@ pub enum Command {
         /// plate per mesh level (--levels; needs Debian's python3-slepc4py-complex)
         #[arg(long, conflicts_with = "speed_accuracy")]
         peer: bool,
-        /// Speed-accuracy and --peer: mesh levels of the eigen onset and eigenvalue (0 = coarse channel)
+        /// Speed-accuracy and --peer: mesh levels of the eigen onset and eigenvalue
         #[arg(long, value_delimiter = ',', default_value = "0,1,2,3")]
         levels: Vec<u32>,
         /// Speed-accuracy: mesh levels of the transient runs
@@ -152,7 +152,7 @@ pub enum Command {
         #[arg(long, value_enum, value_delimiter = ',', default_value = "beam1d,solid2d")]
         models: Vec<BenchModel>,
         /// Speed-accuracy: parts (none: only redraw the chart from the stored points)
-        #[arg(long, value_enum, value_delimiter = ',', default_value = "eigen,lambda,transient,transient25")]
+        #[arg(long, value_enum, value_delimiter = ',', default_value = "eigen,lambda,multilevel,multilevel-fine,transient,transient25")]
         parts: Vec<BenchPart>,
     },
 }
