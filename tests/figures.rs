@@ -288,5 +288,16 @@ fn speed_accuracy_chart_redraws_from_the_committed_points() {
     assert!(points.len() > 20);
     velum::bench::speed_accuracy::write_outputs(&points, &OutDir::create(&d).unwrap(), true).unwrap();
     assert_png_and_svg(&d.join("speed_accuracy.png"));
+    // the committed study: both models' onset references by Richardson over three levels, and
+    // the multilevel route on the chart with its own estimate beside the actual error
+    use velum::bench::speed_accuracy::{chart_rows, references, BenchModel, Method};
+    let refs: Vec<_> = [BenchModel::Beam1d, BenchModel::Solid2d].iter().map(|&m| references(&points, m)).collect();
+    for r in &refs {
+        assert!(r.re_c_order.is_some() && r.re_c_levels.len() == 3, "{r:?}");
+    }
+    let rows = chart_rows(&points, &refs);
+    for m in [BenchModel::Beam1d, BenchModel::Solid2d] {
+        assert!(rows.iter().any(|r| r.model == m && r.method == Method::Multilevel && r.estimate.is_some()));
+    }
     done(&d);
 }

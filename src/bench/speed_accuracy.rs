@@ -36,9 +36,9 @@
 //! R_inf = R_L + (R_L - R_{L-1})/(2^p - 1) (`analysis::extrapolation::richardson`),
 //! applied to Re_c and to Re and Im of lambda separately; if the differences
 //! are not monotone the finest level is the reference (flagged). Re_c(L) is
-//! the single-level eigen onset, or, on a level where that was not run, the
-//! level's onset inside a multilevel run ([`onset_by_level`]; the same zero
-//! of sigma on the same mesh). Error = |x - x_ref| / |x_ref| (complex modulus
+//! the level's onset inside a multilevel run (the same zero of sigma on the
+//! same mesh, refined to 1e-8 instead of the single-level track's 1e-6), else
+//! the single-level eigen onset ([`onset_by_level`]). Error = |x - x_ref| / |x_ref| (complex modulus
 //! for lambda).
 //!
 //! Every computed point is appended to `speed_accuracy_points.jsonl` in the
@@ -473,7 +473,7 @@ pub struct Reference {
     pub lambda: Option<[f64; 2]>,
     pub lambda_order: Option<[f64; 2]>,
     pub lambda_levels: Vec<u32>,
-    /// Levels whose Re_c comes from a multilevel run (no single-level eigen onset there).
+    /// Levels whose Re_c comes from a multilevel run (the others: single-level eigen onsets).
     pub re_c_from_multilevel: Vec<u32>,
     /// Largest |Re_c(multilevel) - Re_c(single level)| / Re_c on a level where both were computed.
     pub single_vs_multilevel: Option<f64>,
@@ -494,32 +494,31 @@ fn extrapolate(vals: &[(u32, f64)]) -> (Option<f64>, Option<f64>, Vec<u32>, bool
     (v.last().map(|x| x.1), None, v.last().map(|x| vec![x.0]).unwrap_or_default(), false)
 }
 
-/// Re_c per mesh level: the single-level eigen onset where it was computed,
-/// else the level's onset inside a multilevel run (the same zero of sigma on
-/// the same mesh, refined to re_tol), and the largest relative difference
-/// between the two where both exist.
+/// Re_c per mesh level: the level's onset inside a multilevel run (Newton on
+/// sigma = 0 to 1e-8 relative in Re) where one visited it, else the
+/// single-level eigen onset (its Illinois refinement stops at track.re_tol =
+/// 1e-6, which at level 3 is half the plate's mesh error); the levels taken
+/// from multilevel runs, and the largest relative difference between the two
+/// where both exist.
 pub fn onset_by_level(points: &[Point], model: BenchModel) -> (Vec<(u32, f64)>, Vec<u32>, Option<f64>) {
-    let mut on: Vec<(u32, f64)> = points
-        .iter()
-        .filter(|p| p.model == model && p.kind == PointKind::EigenOnset)
-        .filter_map(|p| p.re_c.map(|r| (p.level, r)))
-        .collect();
-    let mut from_multilevel = Vec::new();
-    let mut diff: Option<f64> = None;
+    let mut on: Vec<(u32, f64)> = Vec::new();
     for p in points.iter().filter(|p| p.model == model && p.kind == PointKind::MultilevelOnset) {
         for l in p.levels.iter().filter(|l| l.converged) {
-            match on.iter().find(|x| x.0 == l.level) {
-                Some(&(lv, r)) => {
-                    if !from_multilevel.contains(&lv) {
-                        let d = (l.re_c - r).abs() / r.abs();
-                        diff = Some(diff.map_or(d, |x: f64| x.max(d)));
-                    }
-                }
-                None => {
-                    on.push((l.level, l.re_c));
-                    from_multilevel.push(l.level);
-                }
+            if !on.iter().any(|x| x.0 == l.level) {
+                on.push((l.level, l.re_c));
             }
+        }
+    }
+    let mut from_multilevel: Vec<u32> = on.iter().map(|x| x.0).collect();
+    let mut diff: Option<f64> = None;
+    for p in points.iter().filter(|p| p.model == model && p.kind == PointKind::EigenOnset) {
+        let Some(r) = p.re_c else { continue };
+        match on.iter().find(|x| x.0 == p.level) {
+            Some(&(_, m)) => {
+                let d = (r - m).abs() / m.abs();
+                diff = Some(diff.map_or(d, |x: f64| x.max(d)));
+            }
+            None => on.push((p.level, r)),
         }
     }
     on.sort_by_key(|x| x.0);
@@ -1101,6 +1100,48 @@ mod tests {
         // a gap in the levels is not extrapolated either
         let (_, _, _, ok) = extrapolate(&[(1, f(1)), (2, f(2)), (4, f(4))]);
         assert!(!ok);
+    }
+
+    #[test]
+    fn multilevel_levels_fill_the_reference_and_give_their_own_rows() {
+        // Re_c(L) = 19 + 0.4 h^3, h = 2^-L: single-level eigen onsets at levels 1, 2 and a
+        // multilevel run over levels 0-3 (its level 2 off by 1e-9 relative)
+        let f = |l: u32| 19.0 + 0.4 * 2f64.powi(-3 * l as i32);
+        let mut e1 = blank("eigen_onset/solid2d/L1".into(), BenchModel::Solid2d, PointKind::EigenOnset, 1);
+        e1.re_c = Some(f(1));
+        let mut e2 = blank("eigen_onset/solid2d/L2".into(), BenchModel::Solid2d, PointKind::EigenOnset, 2);
+        e2.re_c = Some(f(2));
+        let mut ml = blank("multilevel/solid2d/tol5e-6".into(), BenchModel::Solid2d, PointKind::MultilevelOnset, 3);
+        ml.levels = (0..=3)
+            .map(|l| LevelValue {
+                level: l,
+                unknowns: 100 << (2 * l),
+                re_c: if l == 2 { f(2) * (1.0 + 1e-9) } else { f(l) },
+                omega_c: 3.0,
+                converged: true,
+                seconds: 1.0,
+            })
+            .collect();
+        ml.re_c = Some(f(3));
+        ml.target = Some(5e-6);
+        ml.estimate = Some(1e-5);
+        ml.seconds = 4.0;
+        let pts = vec![e1, e2, ml];
+        let (on, from_ml, diff) = onset_by_level(&pts, BenchModel::Solid2d);
+        assert_eq!(on.iter().map(|x| x.0).collect::<Vec<_>>(), vec![0, 1, 2, 3]);
+        assert_eq!(from_ml, vec![0, 1, 2, 3]);
+        assert!((diff.unwrap() - 1e-9).abs() < 1e-12, "{diff:?}");
+        let r = references(&pts, BenchModel::Solid2d);
+        assert_eq!(r.re_c_levels, vec![1, 2, 3]);
+        assert!((r.re_c.unwrap() - 19.0).abs() < 1e-9 && (r.re_c_order.unwrap() - 3.0).abs() < 1e-6, "{r:?}");
+        let rows = chart_rows(&pts, &[r]);
+        let m: Vec<&ChartRow> = rows.iter().filter(|x| x.method == Method::Multilevel).collect();
+        assert_eq!(m.len(), 1);
+        assert_eq!((m[0].level, m[0].target, m[0].estimate), (3, Some(5e-6), Some(1e-5)));
+        assert!((m[0].relative_error - 0.4 / 512.0 / 19.0).abs() < 1e-9);
+        // without the multilevel run the reference falls back to the finest level, flagged
+        let r2 = references(&pts[..2], BenchModel::Solid2d);
+        assert!(r2.re_c_order.is_none() && r2.re_c == Some(f(2)) && !r2.note.is_empty());
     }
 
     #[test]
