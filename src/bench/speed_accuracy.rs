@@ -1064,15 +1064,18 @@ fn chart(rows: &[ChartRow], path: &Path) -> Result<()> {
                 } else {
                     ch.draw_series(LineSeries::new(xy, col.stroke_width(1))).map_err(es)?;
                 }
-                for r in &pts {
+                for (k, r) in pts.iter().enumerate() {
                     let at = ch.backend_coord(&(r.seconds, r.relative_error));
+                    // multilevel runs of different targets often stop on the same level at the
+                    // same error: their labels are stacked (in order of wall time)
+                    let lift = if *method == Method::Multilevel { 12 * k as i32 } else { 0 };
                     draw_marker(area, at, model_marker(*model), 4, col, r.trustworthy)?;
                     let style = ("sans-serif", 11).into_font().color(&col);
                     let label = match r.target {
                         Some(t) if r.method == Method::Multilevel => format!("{t:.0e}:L{}", r.level),
                         _ => format!("L{}", r.level),
                     };
-                    area.use_screen_coord().draw(&Text::new(label, (at.0 + 6, at.1 - 15), style)).map_err(es)?;
+                    area.use_screen_coord().draw(&Text::new(label, (at.0 + 6, at.1 - 15 - lift), style)).map_err(es)?;
                 }
             }
         }
