@@ -40,12 +40,15 @@ pub trait System: Sync {
     fn inadmissible(&self, _q: &[f64]) -> Option<String> {
         None
     }
-    /// Whether field f's local error counts in error-controlled steps (a
-    /// field fixed by constraint rows evaluated at the scheme's collocation
-    /// state, such as a node update, carries the midpoint rule's alternating
-    /// component in its end values and tells nothing of the step's accuracy).
-    fn error_controlled(&self, _field: usize) -> bool {
-        true
+    /// The unit of field f in error-controlled steps, or None when its local
+    /// error does not count. Fields of one unit share one scale (the largest
+    /// |q_i| over their differential unknowns), so that a field that is small
+    /// now (a structure near rest) is not held to a tolerance relative to its
+    /// own tiny values when it is the same physical quantity as another (the
+    /// fluid velocity, which it equals on the interface). Default: each field
+    /// its own unit.
+    fn error_unit(&self, field: usize) -> Option<usize> {
+        Some(field)
     }
 }
 
@@ -60,7 +63,7 @@ pub trait Parametric: System {
 
 /// `impl System for $ty` by handing n_dofs, pattern, assemble, algebraic,
 /// field_names and dof_field to its field `$field` (itself a [`System`]);
-/// the diagnostics (`diagnose`, `inadmissible`, `error_controlled`) keep the
+/// the diagnostics (`diagnose`, `inadmissible`, `error_unit`) keep the
 /// trait's defaults.
 macro_rules! delegate_system {
     ($ty:ty, $field:ident) => {

@@ -226,7 +226,7 @@ pub fn run(job: &Job, resume: bool) -> Result<i32> {
             }
             match &res.fit {
                 Some(f) => println!(
-                    "growth rate {:.6e} +- {:.1e}, omega {:.6} ({:.4} of in-vacuo mode 2 = {:.6}), quality {:.6}, {}; fluid work per cycle {:.3e} (energy change {:.3e}); tip motion {}; {:.3} s/step ({} unknowns)",
+                    "growth rate {:.6e} +- {:.1e}, omega {:.6} ({:.4} of in-vacuo mode 2 = {:.6}), quality {:.6}, {}; fluid work per cycle {:.3e} (energy change {:.3e}); tip motion {}; {}{:.3} s/step ({} unknowns)",
                     f.growth_rate,
                     f.growth_rate_stderr,
                     f.omega,
@@ -237,12 +237,15 @@ pub fn run(job: &Job, resume: bool) -> Result<i32> {
                     res.fluid_work_per_cycle.unwrap_or(f64::NAN),
                     res.structure_energy_change_per_cycle.unwrap_or(f64::NAN),
                     res.periodicity.verdict,
+                    res.error_control.as_ref().map(|c| format!("{}; ", c.line(""))).unwrap_or_default(),
                     res.seconds_per_step,
                     res.unknowns
                 ),
                 None => println!(
-                    "no fit of the tip trace ({} steps, tip motion {}, {:.3} s/step)",
-                    res.steps_done, res.periodicity.verdict, res.seconds_per_step
+                    "no fit of the tip trace ({}, tip motion {}, {:.3} s/step)",
+                    res.error_control.as_ref().map(|c| c.line("")).unwrap_or_else(|| format!("{} steps", res.steps_done)),
+                    res.periodicity.verdict,
+                    res.seconds_per_step
                 ),
             }
             Ok(0)
@@ -336,12 +339,14 @@ fn turek_hron(job: &Job, m: TurekHronFsi, st: th::RunStudy) -> Result<i32> {
         })
         .unwrap_or_default();
     println!(
-        "{} level {}, start {}, {} steps of {} s to t = {:.3} s{}: {}{}{}; {:.3} s/step",
+        "{} level {}, start {}, {} to t = {:.3} s{}: {}{}{}; {:.3} s/step",
         th_name(&job.case),
         st.level,
         st.start.name(),
-        st.steps_done,
-        st.dt_s,
+        match &st.error_control {
+            Some(c) => c.line(" s"),
+            None => format!("{} steps of {} s", st.steps_done, st.dt_s),
+        },
         st.t_end_s,
         if st.stopped_early.is_some() { " (STOPPED EARLY)" } else { "" },
         if per.is_empty() { "no periodic statistics".to_string() } else { per },

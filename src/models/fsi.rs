@@ -852,8 +852,8 @@ impl System for Fsi {
     fn dof_field(&self, j: usize) -> usize {
         self.raw_field(self.asm.map.raw_index(j))
     }
-    fn error_controlled(&self, field: usize) -> bool {
-        super::fsi_error_controlled(field)
+    fn error_unit(&self, field: usize) -> Option<usize> {
+        super::fsi_error_unit(field)
     }
     fn inadmissible(&self, q: &[f64]) -> Option<String> {
         super::inverted_element(&self.mesh.fluid, &self.sample_fields(0.0, q).pos)

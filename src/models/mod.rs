@@ -18,10 +18,18 @@ use serde::Serialize;
 /// structure), in the order of their raw dofs: both scenes' FSI models.
 pub(crate) const FSI_FIELDS: [&str; 5] = ["fluid velocity", "fluid pressure", "mesh", "structure position", "structure velocity"];
 
-/// Whether field `field` of an FSI system counts in error-controlled steps:
-/// not the mesh (2), whose rows are the node update's constraints.
-pub(crate) fn fsi_error_controlled(field: usize) -> bool {
-    field != 2
+/// The unit of field `field` of an FSI system in error-controlled steps
+/// ([`System::error_unit`]): the fluid's and the structure's velocities share
+/// one (no slip makes them one quantity on the interface, and the structure's
+/// alone is tiny near a steady state), the structure's positions are their
+/// own, the mesh (2) does not count (its unknowns follow the structure's
+/// through the node update); the pressure is algebraic and never counts.
+pub(crate) fn fsi_error_unit(field: usize) -> Option<usize> {
+    match field {
+        0 | 4 => Some(0),
+        2 => None,
+        f => Some(f),
+    }
 }
 
 /// Why fluid node positions `pos` are not admissible: an inverted element.

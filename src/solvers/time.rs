@@ -28,6 +28,7 @@ use crate::assembly::{Assembled, Want};
 use crate::error::{Result, VelumError};
 use crate::system::System;
 use faer::c64;
+use faer::linalg::solvers::Solve;
 use serde::{Deserialize, Serialize};
 
 /// Time-stepping scheme.
@@ -119,6 +120,9 @@ pub struct StepperState {
     pub last_h: f64,
     /// Accepted states before the current one (error control's predictor).
     pub past: Vec<(f64, Vec<f64>)>,
+    /// What the error-controlled steps did so far.
+    #[serde(default)]
+    pub control: ControlStats,
 }
 
 /// What the steps of a run cost: assemblies, factorisations and solves, and
@@ -215,9 +219,91 @@ impl StepPlan {
 #[derive(Debug, Clone, Copy, Serialize, Default)]
 pub struct AdaptiveStep {
     pub h: f64,
-    /// The estimated local error over the tolerance (0 for the first two steps).
+    /// The estimated local error over the tolerance (0 for the first three steps).
     pub error: f64,
     pub rejected: usize,
+    /// The field and the unknown where the estimate is largest (None without one).
+    pub field: Option<usize>,
+    pub unknown: Option<usize>,
+}
+
+/// What the error-controlled steps of a run did (`time.tol`): accepted and
+/// rejected steps, the range of the accepted step sizes, and in which field
+/// the estimate was largest, step by step.
+#[derive(Debug, Clone, Serialize, Deserialize, Default, PartialEq)]
+pub struct ControlStats {
+    pub accepted: usize,
+    pub rejected: usize,
+    pub h_min: f64,
+    pub h_max: f64,
+    /// Largest estimate (over time.tol) of an accepted step.
+    pub error_max: f64,
+    /// Accepted steps whose estimate was largest in field f (index as `System::field_names`).
+    pub largest_in: Vec<usize>,
+}
+
+impl ControlStats {
+    fn add(&mut self, s: &AdaptiveStep) {
+        if self.accepted == 0 || s.h < self.h_min {
+            self.h_min = s.h;
+        }
+        self.h_max = self.h_max.max(s.h);
+        self.accepted += 1;
+        self.rejected += s.rejected;
+        self.error_max = self.error_max.max(s.error);
+        if let Some(f) = s.field {
+            if self.largest_in.len() <= f {
+                self.largest_in.resize(f + 1, 0);
+            }
+            self.largest_in[f] += 1;
+        }
+    }
+}
+
+/// [`ControlStats`] as a run reports them: step sizes in the case's time
+/// unit (seconds for Turek-Hron), fields by name.
+#[derive(Debug, Clone, Serialize)]
+pub struct ControlReport {
+    pub tol: f64,
+    pub accepted_steps: usize,
+    pub rejected_steps: usize,
+    pub h_min: f64,
+    pub h_max: f64,
+    pub h_mean: f64,
+    pub error_max_over_tol: f64,
+    /// Accepted steps whose estimate was largest in each field.
+    pub largest_in: Vec<(String, usize)>,
+}
+
+impl ControlReport {
+    /// The report of `stats` over a span `span` (stepper time) with the time unit `ts`.
+    pub fn new(sys: &dyn System, stats: &ControlStats, tol: f64, span: f64, ts: f64) -> Self {
+        let names = sys.field_names();
+        ControlReport {
+            tol,
+            accepted_steps: stats.accepted,
+            rejected_steps: stats.rejected,
+            h_min: stats.h_min * ts,
+            h_max: stats.h_max * ts,
+            h_mean: span * ts / stats.accepted.max(1) as f64,
+            error_max_over_tol: stats.error_max,
+            largest_in: stats
+                .largest_in
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| **c > 0)
+                .map(|(f, c)| (names.get(f).copied().unwrap_or("?").to_string(), *c))
+                .collect(),
+        }
+    }
+
+    /// "N error-controlled steps (time.tol = .., R rejected, h a .. b)".
+    pub fn line(&self, unit: &str) -> String {
+        format!(
+            "{} error-controlled steps (time.tol = {:e}, {} rejected, h {:.3e} .. {:.3e}{unit})",
+            self.accepted_steps, self.tol, self.rejected_steps, self.h_min, self.h_max
+        )
+    }
 }
 
 /// How the Newton matrix of a step is formed: the scheme's weights on K and
@@ -280,6 +366,8 @@ pub struct Stepper {
     pub dt0: f64,
     pub last_h: f64,
     past: Vec<(f64, Vec<f64>)>,
+    /// What the error-controlled steps did so far.
+    pub control: ControlStats,
     /// The field of each unknown (Newton's per-block convergence test).
     blocks: std::sync::Arc<[usize]>,
 }
@@ -327,6 +415,7 @@ impl Stepper {
             dt0: dt,
             last_h: dt,
             past: Vec::new(),
+            control: ControlStats::default(),
             blocks: (0..sys.n_dofs()).map(|j| sys.dof_field(j)).collect::<Vec<_>>().into(),
         })
     }
@@ -345,6 +434,7 @@ impl Stepper {
             dt0: self.dt0,
             last_h: self.last_h,
             past: self.past.clone(),
+            control: self.control.clone(),
         }
     }
 
@@ -367,6 +457,7 @@ impl Stepper {
         self.dt = st.dt;
         self.last_h = st.last_h;
         self.past = st.past;
+        self.control = st.control;
         if st.q_prev.as_ref().is_some_and(|p| p.len() != sys.n_dofs()) {
             return Err(VelumError::case("checkpoint", "its state does not have this mesh's number of unknowns"));
         }
@@ -576,7 +667,7 @@ impl Stepper {
         if h < ec.h_min {
             return Err(VelumError::not_converged(
                 "error-controlled step",
-                format!("at t = {:.6} the step fell below time.h_min = {:.3e} {why}", self.t, ec.h_min),
+                format!("at t = {:.6} the step fell below time.dt_min ({:.3e} in the model's time unit) {why}", self.t, ec.h_min),
             ));
         }
         Ok(())
@@ -592,31 +683,26 @@ impl Stepper {
         let qn = q.to_vec();
         let n = qn.len();
         let alg = sys.algebraic().to_vec();
+        let nf = sys.field_names().len().max(1);
+        let units: Vec<Option<usize>> = (0..nf).map(|f| sys.error_unit(f)).collect();
+        let unit_of: Vec<Option<usize>> = (0..n).map(|i| if alg[i] { None } else { units[self.blocks[i].min(nf - 1)] }).collect();
+        let unit = |i: usize| unit_of[i];
+        let n_units = units.iter().flatten().map(|u| u + 1).max().unwrap_or(0);
         let mut rejected = 0;
         loop {
             let h = self.dt.min(h_cap);
-            // predictor: Lagrange extrapolation through the last (up to) three states
-            let (p, n_nodes, h1, h2) = {
-                let mut nodes: Vec<(f64, &[f64])> = self.past.iter().map(|(t, v)| (*t, v.as_slice())).collect();
-                nodes.push((self.t, &qn));
-                let k0 = nodes.len().saturating_sub(3);
-                let nodes = &nodes[k0..];
-                let tn1 = self.t + h;
-                let mut p = vec![0.0; n];
-                for (a, (ta, va)) in nodes.iter().enumerate() {
-                    let mut w = 1.0;
-                    for (b, (tb, _)) in nodes.iter().enumerate() {
-                        if a != b {
-                            w *= (tn1 - tb) / (ta - tb);
-                        }
-                    }
-                    for i in 0..n {
-                        p[i] += w * va[i];
-                    }
+            // predictor through the last (up to) four accepted states
+            let mut nodes: Vec<(f64, &[f64])> = self.past.iter().map(|(t, v)| (*t, v.as_slice())).collect();
+            nodes.push((self.t, &qn));
+            let times: Vec<f64> = nodes.iter().map(|(t, _)| *t).collect();
+            let (w, ep) = predictor(&times, self.t + h, h);
+            let nodes = &nodes[nodes.len() - w.len()..];
+            let mut p = vec![0.0; n];
+            for (wa, (_, va)) in w.iter().zip(nodes) {
+                for (pi, vi) in p.iter_mut().zip(va.iter()) {
+                    *pi += wa * vi;
                 }
-                let (h1, h2) = if nodes.len() >= 3 { (nodes[2].0 - nodes[1].0, nodes[1].0 - nodes[0].0) } else { (0.0, 0.0) };
-                (p, nodes.len(), h1, h2)
-            };
+            }
             let mut qt = p.clone();
             match self.attempt(sys, self.t, h, &qn, None, &mut qt) {
                 Err(e) => {
@@ -625,43 +711,51 @@ impl Stepper {
                     continue;
                 }
                 Ok(rep) => {
-                    let err = if n_nodes >= 3 {
-                        let c = h * h * h / 12.0;
-                        let ep = h * (h + h1) * (h + h1 + h2) / 6.0;
-                        let fac = c / (c + ep);
-                        let nf = sys.field_names().len().max(1);
-                        let mut scale = vec![0.0f64; nf];
-                        let counts: Vec<bool> = (0..nf).map(|f| sys.error_controlled(f)).collect();
-                        for i in 0..n {
-                            if !alg[i] {
-                                let f = self.blocks[i].min(nf - 1);
-                                scale[f] = scale[f].max(qt[i].abs());
+                    let (err, worst) = match ep {
+                        Some(ep) => {
+                            let c = h * h * h / 12.0;
+                            let fac = c / (c + ep);
+                            // one scale per unit: max |q_i| over the differential unknowns of its fields
+                            let mut scale = vec![0.0f64; n_units];
+                            for (i, qi) in qt.iter().enumerate() {
+                                if let Some(u) = unit(i) {
+                                    scale[u] = scale[u].max(qi.abs());
+                                }
                             }
-                        }
-                        let mut e = 0.0f64;
-                        for i in 0..n {
-                            let f = self.blocks[i].min(nf - 1);
-                            if !alg[i] && counts[f] && scale[f] > 0.0 {
-                                e = e.max((fac * (qt[i] - p[i])).abs() / (ec.tol * scale[f]));
+                            let mut e = 0.0f64;
+                            let mut worst = None;
+                            for i in 0..n {
+                                if let Some(u) = unit(i).filter(|&u| scale[u] > 0.0) {
+                                    let ei = (fac * (qt[i] - p[i])).abs() / (ec.tol * scale[u]);
+                                    if !(ei <= e) {
+                                        e = ei;
+                                        worst = Some(i);
+                                    }
+                                }
                             }
+                            (e, worst)
                         }
-                        e
-                    } else {
-                        0.0
+                        None => (0.0, None),
                     };
+                    let field = worst.map(|i| self.blocks[i].min(nf - 1));
                     if !(err <= 1.0) {
                         rejected += 1;
                         let f = if err.is_finite() { (0.9 * err.powf(-1.0 / 3.0)).max(0.2) } else { 0.2 };
-                        self.reject(h * f, ec, &format!("(error {err:.2e} of time.tol)"))?;
+                        let names = sys.field_names();
+                        let at = match (worst, field) {
+                            (Some(i), Some(f)) => format!(", largest at unknown {i}, {}", names.get(f).copied().unwrap_or("?")),
+                            _ => String::new(),
+                        };
+                        self.reject(h * f, ec, &format!("(error {err:.2e} of time.tol{at})"))?;
                         continue;
                     }
                     q.copy_from_slice(&qt);
                     self.past.push((self.t, qn.clone()));
-                    if self.past.len() > 2 {
+                    if self.past.len() > PREDICTOR_NODES - 1 {
                         self.past.remove(0);
                     }
                     self.accept(qn, h, &rep);
-                    let ratio = if n_nodes < 3 {
+                    let ratio = if ep.is_none() {
                         1.0
                     } else if err > 0.0 {
                         0.9 * err.powf(-1.0 / 3.0)
@@ -671,7 +765,9 @@ impl Stepper {
                     if h >= self.dt && ratio >= 1.5 {
                         self.dt = (h * ratio.min(2.0)).min(ec.h_max);
                     }
-                    return Ok(AdaptiveStep { h, error: err, rejected });
+                    let s = AdaptiveStep { h, error: err, rejected, field, unknown: worst };
+                    self.control.add(&s);
+                    return Ok(s);
                 }
             }
         }
@@ -685,6 +781,53 @@ impl Stepper {
             Some(p) => q.iter().zip(p).map(|(a, b)| (a - b) / self.last_h).collect(),
         }
     }
+}
+
+/// States an error-controlled step's predictor passes through.
+const PREDICTOR_NODES: usize = 4;
+
+/// The predictor of an error-controlled step to t* = t_n + h through the
+/// accepted states at `times` (the last one t_n): its weights w_j on the last
+/// min(4, len) states, and, with four, the error constant E of the estimate.
+///
+/// With four states the predictor p = sum_j w_j q_j is exact for quadratics
+/// in t and for the midpoint rule's alternating mode (-1)^j (j counting
+/// accepted steps): w solves sum_j w_j phi(t_j, j) = phi(t*, 4) for
+/// phi = 1, s, s^2, (-1)^j with s = (t - t_n)/h, and E = c(t*) - sum_j w_j
+/// c(t_j) with c = (t - t_n)^3/6 is its error on the third derivative y'''
+/// (E = 2 h^3 at a constant step, where p = 2 q_n - 2 q_{n-2} + q_{n-3};
+/// E > 0 for any spacing). With fewer states (the first steps) the Lagrange
+/// extrapolation through them is only the Newton start (E None: no estimate).
+fn predictor(times: &[f64], t_star: f64, h: f64) -> (Vec<f64>, Option<f64>) {
+    let k0 = times.len().saturating_sub(PREDICTOR_NODES);
+    let ts = &times[k0..];
+    let tn = ts[ts.len() - 1];
+    if ts.len() < PREDICTOR_NODES {
+        let w = (0..ts.len())
+            .map(|a| (0..ts.len()).filter(|&b| b != a).map(|b| (t_star - ts[b]) / (ts[a] - ts[b])).product::<f64>())
+            .collect();
+        return (w, None);
+    }
+    let s: Vec<f64> = ts.iter().map(|t| (t - tn) / h).collect();
+    let ss = (t_star - tn) / h;
+    let alt = |j: usize| if j % 2 == 0 { 1.0 } else { -1.0 };
+    let a = faer::Mat::<f64>::from_fn(PREDICTOR_NODES, PREDICTOR_NODES, |m, j| match m {
+        0 => 1.0,
+        1 => s[j],
+        2 => s[j] * s[j],
+        _ => alt(j),
+    });
+    let mut w = faer::Mat::<f64>::from_fn(PREDICTOR_NODES, 1, |m, _| match m {
+        0 => 1.0,
+        1 => ss,
+        2 => ss * ss,
+        _ => alt(PREDICTOR_NODES),
+    });
+    a.partial_piv_lu().solve_in_place(w.as_mut());
+    let w: Vec<f64> = (0..PREDICTOR_NODES).map(|j| w[(j, 0)]).collect();
+    let c = |x: f64| x * x * x / 6.0;
+    let e = h * h * h * (c(ss) - w.iter().zip(&s).map(|(wj, sj)| wj * c(*sj)).sum::<f64>());
+    (w, Some(e))
 }
 
 struct ThetaStep<'a> {

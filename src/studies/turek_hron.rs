@@ -82,7 +82,7 @@ use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::max_norm;
 use crate::solvers::newton::NewtonSettings;
 use crate::solvers::onset::{onset_newton, OnsetNewton, OnsetSettings, OnsetStart};
-use crate::solvers::time::{discrete_eigenvalue, ErrorControl, StepCounts, StepPlan, StepSeconds, StepSettings, Stepper};
+use crate::solvers::time::{discrete_eigenvalue, ControlReport, ErrorControl, StepCounts, StepPlan, StepSeconds, StepSettings, Stepper};
 use crate::solvers::track::{track as track_branches, TrackResult, TrackSettings};
 use crate::studies::check::CheckSettings;
 use crate::studies::pipeline::{factor_and_scan, labelled_scan, Prefixed};
@@ -1325,6 +1325,8 @@ pub struct RunStudy {
     pub newton_iterations_mean: f64,
     /// Assemblies, factorisations and solves of the run.
     pub counts: StepCounts,
+    /// The error-controlled steps (`time.tol`; step sizes in s), if any.
+    pub error_control: Option<ControlReport>,
     /// Wall time of the steps by part: residual assemblies, Jacobian
     /// assemblies, factorisations, solves (this process; s).
     pub step_seconds: StepSeconds,
@@ -1600,6 +1602,7 @@ pub fn run_with_snapshots(
         },
         newton_iterations_mean: stepper.total_newton_iterations as f64 / steps_done.max(1) as f64,
         counts: stepper.counts,
+        error_control: control_err.map(|e| ControlReport::new(&m, &stepper.control, e.tol, stepper.t, ts)),
         step_seconds: stepper.seconds,
         last_split: stepper.last_split_reason.clone(),
         seconds_per_step: run_seconds / steps_run.max(1) as f64,

@@ -23,7 +23,7 @@ use crate::physics::loads::{cantilever_mode, cantilever_mode_slope};
 use crate::solvers::eigen::EigenSettings;
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::NewtonSettings;
-use crate::solvers::time::{discrete_eigenvalue, StepCounts, StepPlan, StepSeconds, StepSettings, Stepper};
+use crate::solvers::time::{discrete_eigenvalue, ControlReport, StepCounts, StepPlan, StepSeconds, StepSettings, Stepper};
 use crate::studies::run_control::{Checkpoint, CheckpointClock, CheckpointHeader, RunControl};
 use crate::studies::settings::OfCase;
 use crate::system::System;
@@ -150,6 +150,8 @@ pub struct FsiRun {
     pub newton_iterations_mean: f64,
     /// Assemblies, factorisations and solves of the run.
     pub counts: StepCounts,
+    /// The error-controlled steps (`time.tol`), if any.
+    pub error_control: Option<ControlReport>,
     /// Wall time of the steps by part: residual assemblies, Jacobian
     /// assemblies, factorisations, solves (this process; s).
     pub step_seconds: StepSeconds,
@@ -473,6 +475,7 @@ pub fn run_fsi_controlled(m: &mut Fsi, case: &Case, progress: &dyn Progress, pla
         energy_balance_residual: residual,
         newton_iterations_mean: stepper.total_newton_iterations as f64 / steps_done.max(1) as f64,
         counts: stepper.counts,
+        error_control: plan_steps.control.map(|e| ControlReport::new(&*m, &stepper.control, e.tol, stepper.t, 1.0)),
         step_seconds: stepper.seconds,
         last_split: stepper.last_split_reason.clone(),
         seconds_per_step: total / (steps_done - resumed_from_step.unwrap_or(0)).max(1) as f64,
