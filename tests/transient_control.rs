@@ -1,7 +1,8 @@
 //! Transients at the cost of a few solves per step (issue 19): simplified
 //! Newton against full Newton, a failed step retried as substeps on a problem
 //! with a known solution, kill-and-resume of the real binary bit for bit, and
-//! the refusal of a checkpoint of another case.
+//! the refusal of a checkpoint of another case; error-controlled steps on an
+//! ODE and an index-2 system with known solutions and on Turek-Hron FSI2.
 
 use faer::sparse::SymbolicSparseColMat;
 use std::path::{Path, PathBuf};
@@ -350,4 +351,104 @@ fn accelerated_extrapolated_steps_match_full_newton() {
     assert!(diff < 1e-5 * amp, "tip traces differ by {diff:.3e} (amplitude {amp:.3e})");
     assert!(acc.counts.solve.factorisations * 10 <= full.counts.solve.factorisations, "{:?} against {:?}", acc.counts, full.counts);
     assert!(acc.step_seconds.total() > 0.0 && acc.step_seconds.factor <= acc.step_seconds.total());
+}
+
+/// u1' + p = cos t + 1/2, u2' + p = 1/2 - sin t, u1 + u2 = sin t + cos t (p
+/// algebraic: an index-2 constraint, like incompressibility). From the
+/// inconsistent start u1 = 0, u2 = 1 + eps the midpoint rule's end values
+/// carry (-1)^n eps/2 in u1 and u2 for ever (the constraint holds at the
+/// midpoints), whatever the step; u1 - u2 = sin t - cos t - eps is smooth.
+struct Constrained {
+    pattern: SymbolicSparseColMat<usize>,
+    alg: Vec<bool>,
+}
+
+impl Constrained {
+    fn new() -> Self {
+        let col_ptr = vec![0, 3, 6, 9];
+        let row_idx = vec![0, 1, 2, 0, 1, 2, 0, 1, 2];
+        Constrained { pattern: SymbolicSparseColMat::new_checked(3, 3, col_ptr, None, row_idx), alg: vec![false, false, true] }
+    }
+}
+
+impl System for Constrained {
+    fn n_dofs(&self) -> usize {
+        3
+    }
+    fn pattern(&self) -> &SymbolicSparseColMat<usize> {
+        &self.pattern
+    }
+    fn assemble(&self, t: f64, q: &[f64], qdot: &[f64], want: Want, out: &mut Assembled) -> velum::Result<()> {
+        let (s, c) = t.sin_cos();
+        out.r = if want.residual {
+            vec![qdot[0] + q[2] - c - 0.5, qdot[1] + q[2] - 0.5 + s, q[0] + q[1] - s - c]
+        } else {
+            Vec::new()
+        };
+        // column-major dense 3 x 3
+        out.k = if want.jacobian { vec![0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0] } else { Vec::new() };
+        out.c = if want.mass { vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0] } else { Vec::new() };
+        Ok(())
+    }
+    fn algebraic(&self) -> &[bool] {
+        &self.alg
+    }
+}
+
+#[test]
+fn the_midpoint_rules_alternating_mode_does_not_stall_error_control() {
+    // end values alternate by +-eps/2 = 5e-4 at every step size: a predictor
+    // that does not know the mode sees an error that no step size removes
+    let sys = Constrained::new();
+    let eps = 1e-3;
+    let tol = 1e-6;
+    let ec = ErrorControl { tol, h_min: 1e-9, h_max: 1.0 };
+    let mut st = Stepper::with_settings(&sys, TimeScheme::Midpoint, 0.5, 1e-3, 0.0, NewtonSettings::default(), StepSettings::default())
+        .unwrap();
+    let mut q = vec![0.0, 1.0 + eps, 0.0];
+    let mut hs = Vec::new();
+    let t_end = 5.0;
+    while st.t < t_end * (1.0 - 1e-12) {
+        let s = st.step_adaptive(&sys, &mut q, &ec, t_end - st.t).unwrap_or_else(|e| panic!("t = {}: {e}", st.t));
+        hs.push(s.h);
+    }
+    // the alternating mode is still there (the scheme does not damp it; the
+    // end values' constraint defect is +-eps plus O(h^2) from g'') ...
+    let (s, c) = t_end.sin_cos();
+    let defect = q[0] + q[1] - s - c;
+    assert!((defect.abs() - eps).abs() < 0.2 * eps, "alternating defect {defect:.3e}");
+    // ... but the steps grew far above the first, and the smooth part's error
+    // is within the sum of the steps' local tolerances (the scale of u is 1)
+    assert!(hs.iter().cloned().fold(0.0, f64::max) > 16.0 * hs[0], "h {} .. {:?}", hs[0], hs.iter().cloned().fold(0.0, f64::max));
+    assert!(hs.len() < 1_000, "{} steps", hs.len());
+    let diff = (q[0] - q[1]) - (s - c - eps);
+    assert!(diff.abs() < hs.len() as f64 * tol, "u1 - u2 off by {diff:.3e} after {} steps", hs.len());
+    assert_eq!(st.control.accepted, hs.len());
+}
+
+#[test]
+fn error_controlled_turek_hron_fsi2_grows_its_steps_and_stays_near_a_fine_fixed_step_run() {
+    // 0.5 s of FSI2 at level 1 from the eigenvector: time.tol = 1e-4 against fixed steps of dt/4
+    let base = ["mesh.level=1", "turek_hron.start=base_eigenvector", "time.steps=100"];
+    let run = |extra: &[&str]| {
+        let mut s = base.to_vec();
+        s.extend_from_slice(extra);
+        let c = case("turek_hron_fsi2.toml", &s);
+        let (_, r) = velum::studies::turek_hron::run(&c, &Silent).unwrap();
+        assert!(r.stopped_early.is_none(), "{extra:?}: {:?}", r.stopped_early);
+        r
+    };
+    let tol = 1e-4;
+    let ctrl = run(&["time.tol=1e-4"]);
+    let fine = run(&["time.dt=0.00125", "time.steps=400"]);
+    let ec = ctrl.error_control.as_ref().expect("an error-control report");
+    let (a, b) = (ctrl.trace.last().unwrap(), fine.trace.last().unwrap());
+    assert!((a.t - 0.5).abs() < 1e-12 && (b.t - 0.5).abs() < 1e-9, "end times {} {}", a.t, b.t);
+    assert_eq!(ec.accepted_steps, ctrl.counts.steps);
+    assert!(ec.h_max > 2.0 * 0.005 && ec.h_min >= 0.005 * (1.0 - 1e-12), "steps {:.3e} .. {:.3e} s", ec.h_min, ec.h_max);
+    assert!(ec.accepted_steps < 100, "{} steps", ec.accepted_steps);
+    // the structure's positions are measured against their largest value, the flag's tip at x = 0.6 m
+    let err = (a.uy - b.uy).abs() / 0.6;
+    eprintln!("{} steps ({} rejected), h {:.3e} .. {:.3e} s: uy(A) {:.6e} against {:.6e} m, {err:.2e} of 0.6 m", ec.accepted_steps, ec.rejected_steps, ec.h_min, ec.h_max, a.uy, b.uy);
+    assert!(err < 5.0 * tol, "uy(A) {:.6e} against {:.6e} m: {err:.2e} of 0.6 m", a.uy, b.uy);
 }

@@ -964,3 +964,30 @@ pub fn discrete_eigenvalue(lambda: c64, dt: f64, scheme: TimeScheme, theta: f64)
     };
     amp.ln() / dt
 }
+
+#[cfg(test)]
+mod tests {
+    use super::predictor;
+
+    #[test]
+    fn the_predictor_is_exact_for_quadratics_and_the_alternating_mode_with_a_positive_error_constant() {
+        // constant step: p = 2 q_n - 2 q_{n-2} + q_{n-3}, E = 2 h^3
+        let (w, e) = predictor(&[0.0, 1.0, 2.0, 3.0], 4.0, 1.0);
+        for (a, b) in w.iter().zip([1.0, -2.0, 0.0, 2.0]) {
+            assert!((a - b).abs() < 1e-12, "{w:?}");
+        }
+        assert!((e.unwrap() - 2.0).abs() < 1e-12);
+        // uneven steps
+        let ts = [0.0, 0.3, 0.35, 1.1];
+        let h = 0.7;
+        let (w, e) = predictor(&ts, 1.1 + h, h);
+        let f = |t: f64, j: usize| 0.3 - 1.7 * t + 0.9 * t * t + if j % 2 == 0 { 0.25 } else { -0.25 };
+        let p: f64 = w.iter().enumerate().map(|(j, wj)| wj * f(ts[j], j)).sum();
+        assert!((p - f(1.1 + h, 4)).abs() < 1e-12, "{p} against {}", f(1.1 + h, 4));
+        let c: f64 = w.iter().zip(&ts).map(|(wj, t)| wj * (t - 1.1f64).powi(3) / 6.0).sum();
+        assert!((e.unwrap() - (h * h * h / 6.0 - c)).abs() < 1e-12 && e.unwrap() > 0.0);
+        // fewer states: the Lagrange extrapolation, no estimate
+        let (w, e) = predictor(&[0.0, 1.0], 2.0, 1.0);
+        assert!(e.is_none() && (w[0] + 1.0).abs() < 1e-12 && (w[1] - 2.0).abs() < 1e-12);
+    }
+}
