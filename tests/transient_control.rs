@@ -380,11 +380,7 @@ impl System for Constrained {
     }
     fn assemble(&self, t: f64, q: &[f64], qdot: &[f64], want: Want, out: &mut Assembled) -> velum::Result<()> {
         let (s, c) = t.sin_cos();
-        out.r = if want.residual {
-            vec![qdot[0] + q[2] - c - 0.5, qdot[1] + q[2] - 0.5 + s, q[0] + q[1] - s - c]
-        } else {
-            Vec::new()
-        };
+        out.r = if want.residual { vec![qdot[0] + q[2] - c - 0.5, qdot[1] + q[2] - 0.5 + s, q[0] + q[1] - s - c] } else { Vec::new() };
         // column-major dense 3 x 3
         out.k = if want.jacobian { vec![0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0] } else { Vec::new() };
         out.c = if want.mass { vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0] } else { Vec::new() };
@@ -403,8 +399,8 @@ fn the_midpoint_rules_alternating_mode_does_not_stall_error_control() {
     let eps = 1e-3;
     let tol = 1e-6;
     let ec = ErrorControl { tol, h_min: 1e-9, h_max: 1.0 };
-    let mut st = Stepper::with_settings(&sys, TimeScheme::Midpoint, 0.5, 1e-3, 0.0, NewtonSettings::default(), StepSettings::default())
-        .unwrap();
+    let mut st =
+        Stepper::with_settings(&sys, TimeScheme::Midpoint, 0.5, 1e-3, 0.0, NewtonSettings::default(), StepSettings::default()).unwrap();
     let mut q = vec![0.0, 1.0 + eps, 0.0];
     let mut hs = Vec::new();
     let t_end = 5.0;
@@ -449,6 +445,9 @@ fn error_controlled_turek_hron_fsi2_grows_its_steps_and_stays_near_a_fine_fixed_
     assert!(ec.accepted_steps < 100, "{} steps", ec.accepted_steps);
     // the structure's positions are measured against their largest value, the flag's tip at x = 0.6 m
     let err = (a.uy - b.uy).abs() / 0.6;
-    eprintln!("{} steps ({} rejected), h {:.3e} .. {:.3e} s: uy(A) {:.6e} against {:.6e} m, {err:.2e} of 0.6 m", ec.accepted_steps, ec.rejected_steps, ec.h_min, ec.h_max, a.uy, b.uy);
+    eprintln!(
+        "{} steps ({} rejected), h {:.3e} .. {:.3e} s: uy(A) {:.6e} against {:.6e} m, {err:.2e} of 0.6 m",
+        ec.accepted_steps, ec.rejected_steps, ec.h_min, ec.h_max, a.uy, b.uy
+    );
     assert!(err < 5.0 * tol, "uy(A) {:.6e} against {:.6e} m: {err:.2e} of 0.6 m", a.uy, b.uy);
 }

@@ -21,6 +21,14 @@
 //! change ([`super::newton::solve_kept`]). A step that still fails is retried
 //! as 2^k substeps over the same interval (k <= `time.max_splits`).
 //! [`StepCounts`] records assemblies, factorisations and solves per run.
+//!
+//! Error-controlled steps (`time.tol`, midpoint / theta; [`ErrorControl`]):
+//! the local error of q_{n+1} is estimated by Milne's device,
+//! LTE ~ C h^3/(C h^3 + E) (q_{n+1} - p), C = 1/12, with the predictor p
+//! through the last four accepted states exact for quadratics and for the
+//! midpoint rule's alternating mode (-1)^n delta (E its error constant on
+//! the third derivative, 2 h^3 at a constant step), in the max norm relative
+//! to one scale per unit of the fields ([`System::error_unit`]).
 
 use super::linear::SymbolicFactor;
 use super::newton::{self, KeptMatrix, NewtonReport, NewtonSettings, Nonlinear, SolveCounts};
@@ -172,23 +180,36 @@ impl StepSeconds {
 
 /// Error control of the step size (`time.tol`, midpoint / theta).
 ///
-/// Milne's device: the predictor p is the quadratic extrapolation of the last
-/// three accepted states (t_{n-2}, t_{n-1}, t_n) to t_{n+1} = t_n + h, whose
-/// error is E_p y''' with E_p = h (h + h_1)(h + h_1 + h_2)/6 (h_1, h_2 the
-/// previous steps); the midpoint/trapezoid rule's local error is C h^3 y'''
-/// with C = 1/12 (the z^3 term of (1 + z/2)/(1 - z/2) - e^z). So
+/// Milne's device with a predictor that knows the midpoint rule's
+/// alternating mode. The end values q_{n+1} of the midpoint rule carry a
+/// component (-1)^n delta that no step size removes: a constraint evaluated
+/// at the midpoint (incompressibility, the node update) gives
+/// c(q_{n+1}) = -c(q_n) + O(h^2), so an inconsistent start (the eigenvector
+/// start is consistent only to first order) leaves its defect alternating in
+/// the end values of the velocities for ever, and stiff undamped modes
+/// (amplification -> -1) do the same. delta cancels in the midpoint state
+/// (q_n + q_{n+1})/2 where the residual is evaluated, so it does not affect
+/// the solution; a quadratic predictor through end values turns it into an
+/// h-independent difference 8 delta (Turek-Hron FSI2 drove h to dt_min).
+/// So the predictor p is exact for quadratics in t and for (-1)^j: it
+/// passes through the last four accepted states (`predictor`; at a constant
+/// step p = 2 q_n - 2 q_{n-2} + q_{n-3}), its error on a smooth solution is
+/// E y''' with E = 2 h^3 at a constant step (E > 0 for any spacing); the
+/// midpoint/trapezoid rule's local error is C h^3 y''' with C = 1/12 (the
+/// z^3 term of (1 + z/2)/(1 - z/2) - e^z). So
 ///
-///   LTE ~ C h^3 / (C h^3 + E_p) (q_{n+1} - p)   (= (q_{n+1} - p)/13 at a constant step),
+///   LTE ~ C h^3 / (C h^3 + E) (q_{n+1} - p)   (= (q_{n+1} - p)/25 at a constant step),
 ///
-/// measured per field f in the max norm relative to the field's scale
-/// s_f = max_i |q_i| over its differential unknowns: err = max_i |LTE_i| /
-/// (tol s_f(i)). A step with err > 1 (or whose Newton iteration fails) is
-/// rejected and retried with h 0.9 err^(-1/3) (at least 0.2 h; 0.25 h after a
-/// Newton failure). After an accepted step h grows to h min(2, 0.9 err^(-1/3))
-/// only when that factor is at least 1.5, and otherwise stays: a kept Newton
-/// matrix is valid for one h only, so h changes in few, large jumps. The first
-/// two steps (too few states for the predictor) are taken at the initial h
-/// without an estimate. The predictor is also the Newton iteration's start.
+/// measured in the max norm relative to one scale per unit
+/// ([`System::error_unit`]): s_u = max_i |q_i| over the differential unknowns
+/// of the unit's fields, err = max_i |LTE_i| / (tol s_u(i)). A step with
+/// err > 1 (or whose Newton iteration fails) is rejected and retried with
+/// h 0.9 err^(-1/3) (at least 0.2 h; 0.25 h after a Newton failure). After an
+/// accepted step h grows to h min(2, 0.9 err^(-1/3)) only when that factor is
+/// at least 1.5, and otherwise stays: a kept Newton matrix is valid for one h
+/// only, so h changes in few, large jumps. The first three steps (too few
+/// states for the predictor) are taken at the initial h without an estimate.
+/// The predictor is also the Newton iteration's start.
 #[derive(Debug, Clone, Copy)]
 pub struct ErrorControl {
     pub tol: f64,
@@ -803,9 +824,8 @@ fn predictor(times: &[f64], t_star: f64, h: f64) -> (Vec<f64>, Option<f64>) {
     let ts = &times[k0..];
     let tn = ts[ts.len() - 1];
     if ts.len() < PREDICTOR_NODES {
-        let w = (0..ts.len())
-            .map(|a| (0..ts.len()).filter(|&b| b != a).map(|b| (t_star - ts[b]) / (ts[a] - ts[b])).product::<f64>())
-            .collect();
+        let w =
+            (0..ts.len()).map(|a| (0..ts.len()).filter(|&b| b != a).map(|b| (t_star - ts[b]) / (ts[a] - ts[b])).product::<f64>()).collect();
         return (w, None);
     }
     let s: Vec<f64> = ts.iter().map(|t| (t - tn) / h).collect();
