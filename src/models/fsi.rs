@@ -844,19 +844,12 @@ crate::system::system_on_assembler!(Fsi, |m, t| { asm: m.asm, kernels: m.kernels
         super::inverted_element(&self.mesh.fluid, &self.sample_fields(0.0, q).pos)
     }
     fn diagnose(&self, q: &[f64]) -> Option<String> {
-        let st = self.mesh.fluid.min_jacobian(&self.sample_fields(0.0, q).pos);
+        let quality = super::mesh_quality(&self.mesh.fluid, &self.sample_fields(0.0, q).pos);
         // how near the plate's centreline comes to the walls y = 0, y = height
         let h = self.mesh.geom.height;
         let gap = self.centreline(q).iter().map(|p| p[2].min(h - p[2])).fold(f64::INFINITY, f64::min);
         let tip = self.tip(q);
-        Some(format!(
-            "fluid mesh: smallest det J / det J_0 = {:.3e} (element {}{}); plate centreline {:.3} H from the nearest wall at its closest (tip at y = {:.3} H)",
-            st.min_ratio,
-            st.element,
-            if st.min_det > 0.0 { "" } else { ", INVERTED" },
-            gap,
-            tip[1]
-        ))
+        Some(format!("{quality}; plate centreline {gap:.3} H from the nearest wall at its closest (tip at y = {:.3} H)", tip[1]))
     }
 });
 

@@ -42,6 +42,17 @@ pub(crate) fn inverted_element(fluid: &FluidMesh, pos: &[[f64; 2]]) -> Option<St
     }
 }
 
+/// The fluid mesh's worst element at positions `pos`: its det J / det J_0 and whether it is inverted.
+pub(crate) fn mesh_quality(fluid: &FluidMesh, pos: &[[f64; 2]]) -> String {
+    let st = fluid.min_jacobian(pos);
+    format!(
+        "fluid mesh: smallest det J / det J_0 = {:.3e} (element {}{})",
+        st.min_ratio,
+        st.element,
+        if st.min_det > 0.0 { "" } else { ", INVERTED" }
+    )
+}
+
 /// What an unknown is: the field, the node (of the field's own mesh or
 /// station list) and the component, for exported matrices.
 #[derive(Debug, Clone, Serialize)]

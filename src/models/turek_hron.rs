@@ -57,7 +57,6 @@ use crate::physics::loads::cantilever_mode;
 use crate::physics::solid2d::SolidKernel;
 use crate::system::Parametric;
 use crate::system::System;
-use faer::sparse::SymbolicSparseColMat;
 use serde::Serialize;
 use std::borrow::Cow;
 
@@ -341,6 +340,15 @@ fn apply_bcs(db: &mut DofMapBuilder, mesh: &TurekHronMesh, lay: &FluidLayout, ou
     crate::models::channel::fix_inflow_and_noslip(db, lay, &mesh.fluid.nodes, &[(mesh.boundary(ThBoundary::Inlet), [0.0, h, 1.0])], &noslip)
 }
 
+/// The inflow ramp's length t_r / (D/U) in nondimensional time (0: ramp off or none).
+fn ramp_length(on: bool, params: &TurekHronParams, groups: &TurekHronGroups) -> f64 {
+    if on && params.ramp_time > 0.0 {
+        params.ramp_time / groups.time_scale
+    } else {
+        0.0
+    }
+}
+
 /// Offsets with the inflow ramped at nondimensional time t (ramp `tr`, same units).
 fn ramped<'a>(base: &'a Offsets, inflow: &[(usize, f64)], t: f64, tr: f64) -> Cow<'a, Offsets> {
     let (r, dr) = cosine_ramp(t, tr);
@@ -590,11 +598,7 @@ impl TurekHronCfd {
     }
     /// Ramp time in the nondimensional time D/U (0: no ramp).
     fn ramp_nondim(&self) -> f64 {
-        if self.ramp && self.params.ramp_time > 0.0 {
-            self.params.ramp_time / self.groups.time_scale
-        } else {
-            0.0
-        }
+        ramp_length(self.ramp, &self.params, &self.groups)
     }
     /// Offsets (inflow ramp) at nondimensional time t.
     pub fn offsets_at(&self, t: f64) -> Cow<'_, Offsets> {
@@ -644,27 +648,14 @@ impl TurekHronCfd {
     }
 }
 
-impl System for TurekHronCfd {
-    fn n_dofs(&self) -> usize {
-        self.model.asm.n()
-    }
-    fn pattern(&self) -> &SymbolicSparseColMat<usize> {
-        self.model.asm.pattern()
-    }
-    fn assemble(&self, t: f64, q: &[f64], qdot: &[f64], want: Want, out: &mut Assembled) -> Result<()> {
-        let off = self.offsets_at(t);
-        self.model.asm.assemble(&[&self.model.kernel as &dyn Kernel], &off, q, qdot, want, out)
-    }
-    fn algebraic(&self) -> &[bool] {
-        self.model.asm.map.algebraic()
-    }
+crate::system::system_on_assembler!(TurekHronCfd, |m, t| { asm: m.model.asm, kernels: [&m.model.kernel as &dyn Kernel], offsets: m.offsets_at(t) }, {
     fn field_names(&self) -> Vec<&'static str> {
         self.model.field_names()
     }
     fn dof_field(&self, j: usize) -> usize {
         self.model.dof_field(j)
     }
-}
+});
 
 parametric_in_u!(TurekHronCfd);
 
@@ -774,11 +765,7 @@ impl TurekHronFsi {
     }
     /// Ramp time in the nondimensional time D/U (0: no ramp).
     fn ramp_nondim(&self) -> f64 {
-        if self.ramp && self.params.ramp_time > 0.0 {
-            self.params.ramp_time / self.groups.time_scale
-        } else {
-            0.0
-        }
+        ramp_length(self.ramp, &self.params, &self.groups)
     }
     /// Offsets (inflow ramp) at nondimensional time t.
     pub fn offsets_at(&self, t: f64) -> Cow<'_, Offsets> {
@@ -974,31 +961,7 @@ impl TurekHronFsi {
     }
 }
 
-impl System for TurekHronFsi {
-    fn n_dofs(&self) -> usize {
-        self.asm.n()
-    }
-    fn pattern(&self) -> &SymbolicSparseColMat<usize> {
-        self.asm.pattern()
-    }
-    fn assemble(&self, t: f64, q: &[f64], qdot: &[f64], want: Want, out: &mut Assembled) -> Result<()> {
-        let off = self.offsets_at(t);
-        self.asm.assemble(&[&self.fluid as &dyn Kernel, &self.solid as &dyn Kernel], &off, q, qdot, want, out)
-    }
-    fn products(
-        &self,
-        t: f64,
-        q: &[f64],
-        qdot: &[f64],
-        forward: &[(&[f64], &[f64])],
-        adjoint: &[&[f64]],
-    ) -> Result<crate::assembly::Products> {
-        let off = self.offsets_at(t);
-        self.asm.products(&[&self.fluid as &dyn Kernel, &self.solid as &dyn Kernel], &off, q, qdot, forward, adjoint)
-    }
-    fn algebraic(&self) -> &[bool] {
-        self.asm.map.algebraic()
-    }
+crate::system::system_on_assembler!(TurekHronFsi, |m, t| { asm: m.asm, kernels: [&m.fluid as &dyn Kernel, &m.solid as &dyn Kernel], offsets: m.offsets_at(t) }, {
     fn field_names(&self) -> Vec<&'static str> {
         super::FSI_FIELDS.to_vec()
     }
@@ -1012,15 +975,9 @@ impl System for TurekHronFsi {
         super::inverted_element(&self.mesh.fluid, &self.fluid_positions(q))
     }
     fn diagnose(&self, q: &[f64]) -> Option<String> {
-        let st = self.mesh.fluid.min_jacobian(&self.fluid_positions(q));
-        Some(format!(
-            "fluid mesh: smallest det J / det J_0 = {:.3e} (element {}{})",
-            st.min_ratio,
-            st.element,
-            if st.min_det > 0.0 { "" } else { ", INVERTED" }
-        ))
+        Some(super::mesh_quality(&self.mesh.fluid, &self.fluid_positions(q)))
     }
-}
+});
 
 parametric_in_u!(TurekHronFsi);
 

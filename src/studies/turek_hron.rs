@@ -1239,10 +1239,15 @@ pub struct TraceRow {
     pub lift: f64,
 }
 
-/// Periodic statistics of one quantity over the last full periods, as the
-/// benchmark defines them: mean = (max + min)/2, amplitude = (max - min)/2,
-/// frequency = 1 / (time between the first and third of the last three
-/// crossings of the window mean).
+/// Periodic statistics of one quantity over the last period of the cycle, as
+/// the benchmark defines them: mean = (max + min)/2, amplitude = (max - min)/2.
+/// The period is the fundamental one, that of uy(A) (the time between the
+/// first and third of its last three crossings of its window mean), for every
+/// quantity: ux(A) and the drag oscillate at twice the frequency with two
+/// unequal lobes per cycle, and one of their own half-periods would hold only
+/// one lobe. frequency = (up-crossings of the quantity's own mid value in the
+/// period) / period, i.e. 2 f for ux(A) and the drag when they are locked to
+/// the cycle.
 #[derive(Debug, Clone, Serialize)]
 pub struct Periodic {
     pub quantity: &'static str,
@@ -1260,8 +1265,24 @@ pub struct Periodic {
     pub relative_error_frequency: Option<f64>,
 }
 
-/// The benchmark statistics of `y(t)` over its last period (crossings of the
-/// mean of the last `window` seconds); None with fewer than three crossings.
+/// The benchmark statistics of `y(t)` over the period `[ta, tb]`: (mean,
+/// amplitude, frequency) with mean = (max + min)/2, amplitude = (max - min)/2
+/// of the samples in the period and frequency = (up-crossings of the mean in
+/// the period) / (tb - ta); None without a sample or a crossing in it.
+pub fn stats_over_period(t: &[f64], y: &[f64], [ta, tb]: [f64; 2]) -> Option<(f64, f64, f64)> {
+    let idx: Vec<usize> = (0..t.len()).filter(|&i| t[i] >= ta && t[i] <= tb).collect();
+    let (mx, mn) = idx.iter().fold((f64::NEG_INFINITY, f64::INFINITY), |m, &i| (m.0.max(y[i]), m.1.min(y[i])));
+    if !(mx >= mn) {
+        return None;
+    }
+    let mid = 0.5 * (mx + mn);
+    let ups = idx.windows(2).filter(|w| y[w[0]] < mid && y[w[1]] >= mid).count();
+    (ups > 0 && tb > ta).then(|| (mid, 0.5 * (mx - mn), ups as f64 / (tb - ta)))
+}
+
+/// The last period of `y(t)` (crossings of the mean of the last `window`
+/// seconds) and the benchmark statistics over it: (mean, amplitude, 1/period,
+/// period); None with fewer than three crossings.
 pub fn periodic_stats(t: &[f64], y: &[f64], window: f64) -> Option<(f64, f64, f64, [f64; 2])> {
     let tend = *t.last()?;
     let i0 = t.iter().position(|&x| x >= tend - window)?;
@@ -1553,6 +1574,8 @@ pub fn run_with_snapshots(
     let periodicity = periodicity(&tt, &uy, PeriodicityTest::default());
     let compare = periodicity.periodic;
     let mut periodic = Vec::new();
+    // the fundamental period: the last one of uy(A)
+    let base_period = periodic_stats(&tt, &uy, window).map(|(_, _, _, w)| w);
     for (name, unit, col) in [
         ("ux(A)", "m", (|r: &TraceRow| r.ux) as fn(&TraceRow) -> f64),
         ("uy(A)", "m", |r: &TraceRow| r.uy),
@@ -1560,7 +1583,11 @@ pub fn run_with_snapshots(
         ("lift", "N/m", |r: &TraceRow| r.lift),
     ] {
         let y: Vec<f64> = trace.iter().map(col).collect();
-        if let Some((mean, amp, freq, w)) = periodic_stats(&tt, &y, window) {
+        let stats = match base_period {
+            Some(w) => stats_over_period(&tt, &y, w).map(|(m, a, f)| (m, a, f, w)),
+            None => periodic_stats(&tt, &y, window),
+        };
+        if let Some((mean, amp, freq, w)) = stats {
             let (pm, pa, pf) = match (published.as_ref(), name) {
                 (Some(p), "ux(A)") => (p.ux_mean, p.ux_amplitude, p.ux_frequency),
                 (Some(p), "uy(A)") => (Some(p.uy_mean), Some(p.uy_amplitude), Some(p.uy_frequency)),
@@ -2565,5 +2592,28 @@ impl BoundaryScene for ThBoundaryScene {
             criticality,
             track: st.track,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// ux(A)-like: twice the frequency with two unequal lobes per cycle,
+    /// y = cos(2 w t) + 0.1 cos(w t): maxima 1.1 and 0.9, minima -1.0025.
+    #[test]
+    fn statistics_of_a_second_harmonic_use_the_fundamental_period() {
+        let (f, n) = (5.0, 4000);
+        let w = 2.0 * std::f64::consts::PI * f;
+        let t: Vec<f64> = (0..n).map(|i| i as f64 * 1e-3 / 2.0).collect();
+        let uy: Vec<f64> = t.iter().map(|&t| (w * t).sin()).collect();
+        let ux: Vec<f64> = t.iter().map(|&t| (2.0 * w * t).cos() + 0.1 * (w * t).cos()).collect();
+        let (_, a_uy, f_uy, period) = periodic_stats(&t, &uy, 0.6).unwrap();
+        assert!((a_uy - 1.0).abs() < 1e-4 && (f_uy / f - 1.0).abs() < 1e-3, "{a_uy} {f_uy}");
+        let (_, amp, freq) = stats_over_period(&t, &ux, period).unwrap();
+        // the minimum of cos(2x) + 0.1 cos(x) is -1 - 0.1^2/8 at cos(x) = -0.025
+        let (mx, mn) = (1.1, -1.0 - 0.01 / 8.0);
+        assert!((amp - 0.5 * (mx - mn)).abs() < 1e-4, "amplitude {amp}");
+        assert!((freq / (2.0 * f) - 1.0).abs() < 1e-3, "frequency {freq}");
     }
 }
