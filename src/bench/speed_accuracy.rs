@@ -1019,7 +1019,7 @@ fn chart(rows: &[ChartRow], path: &Path) -> Result<()> {
                 )
                 .map_err(es)?;
             ch.configure_mesh()
-                .x_desc("wall time (s), shared 2-core machine")
+                .x_desc("wall time (s)")
                 .y_desc("relative error")
                 .label_style(("sans-serif", 14))
                 .axis_desc_style(("sans-serif", 15))
@@ -1067,8 +1067,9 @@ fn chart(rows: &[ChartRow], path: &Path) -> Result<()> {
                 for (k, r) in pts.iter().enumerate() {
                     let at = ch.backend_coord(&(r.seconds, r.relative_error));
                     // multilevel runs of different targets often stop on the same level at the
-                    // same error: their labels are stacked (in order of wall time)
-                    let lift = if *method == Method::Multilevel { 12 * k as i32 } else { 0 };
+                    // same error: the labels of one level are stacked (in order of wall time)
+                    let same = pts[..k].iter().filter(|q| q.level == r.level).count() as i32;
+                    let lift = if *method == Method::Multilevel { 12 * same } else { 0 };
                     draw_marker(area, at, model_marker(*model), 4, col, r.trustworthy)?;
                     let style = ("sans-serif", 11).into_font().color(&col);
                     let label = match r.target {
