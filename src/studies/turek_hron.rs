@@ -1268,16 +1268,23 @@ pub struct Periodic {
 /// The benchmark statistics of `y(t)` over the period `[ta, tb]`: (mean,
 /// amplitude, frequency) with mean = (max + min)/2, amplitude = (max - min)/2
 /// of the samples in the period and frequency = (up-crossings of the mean in
-/// the period) / (tb - ta); None without a sample or a crossing in it.
+/// [ta, tb)) / (tb - ta), the crossing times interpolated between samples (so
+/// that a crossing next to either end of the period is counted once); None
+/// without a sample or a crossing in it.
 pub fn stats_over_period(t: &[f64], y: &[f64], [ta, tb]: [f64; 2]) -> Option<(f64, f64, f64)> {
-    let idx: Vec<usize> = (0..t.len()).filter(|&i| t[i] >= ta && t[i] <= tb).collect();
-    let (mx, mn) = idx.iter().fold((f64::NEG_INFINITY, f64::INFINITY), |m, &i| (m.0.max(y[i]), m.1.min(y[i])));
-    if !(mx >= mn) {
+    let (mx, mn) = (0..t.len())
+        .filter(|&i| t[i] >= ta && t[i] <= tb)
+        .fold((f64::NEG_INFINITY, f64::INFINITY), |m, i| (m.0.max(y[i]), m.1.min(y[i])));
+    if !(mx >= mn) || tb <= ta {
         return None;
     }
     let mid = 0.5 * (mx + mn);
-    let ups = idx.windows(2).filter(|w| y[w[0]] < mid && y[w[1]] >= mid).count();
-    (ups > 0 && tb > ta).then(|| (mid, 0.5 * (mx - mn), ups as f64 / (tb - ta)))
+    let ups = (1..t.len())
+        .filter(|&i| y[i - 1] < mid && y[i] >= mid)
+        .map(|i| t[i - 1] + (t[i] - t[i - 1]) * (mid - y[i - 1]) / (y[i] - y[i - 1]))
+        .filter(|&tc| tc >= ta && tc < tb)
+        .count();
+    (ups > 0).then(|| (mid, 0.5 * (mx - mn), ups as f64 / (tb - ta)))
 }
 
 /// The last period of `y(t)` (crossings of the mean of the last `window`
@@ -2610,6 +2617,13 @@ mod tests {
         let ux: Vec<f64> = t.iter().map(|&t| (2.0 * w * t).cos() + 0.1 * (w * t).cos()).collect();
         let (_, a_uy, f_uy, period) = periodic_stats(&t, &uy, 0.6).unwrap();
         assert!((a_uy - 1.0).abs() < 1e-4 && (f_uy / f - 1.0).abs() < 1e-3, "{a_uy} {f_uy}");
+        // the fundamental itself over its own period, whatever the phase of the period's ends
+        // against the samples (a crossing next to an end is counted once)
+        for shift in [0.0, 1e-4, 2.5e-4, 4.9e-4] {
+            let p = [period[0] + shift, period[1] + shift];
+            let (_, a, fr) = stats_over_period(&t, &uy, p).unwrap();
+            assert!((a - 1.0).abs() < 1e-4 && (fr / f - 1.0).abs() < 1e-3, "shift {shift}: {a} {fr}");
+        }
         let (_, amp, freq) = stats_over_period(&t, &ux, period).unwrap();
         // the minimum of cos(2x) + 0.1 cos(x) is -1 - 0.1^2/8 at cos(x) = -0.025
         let (mx, mn) = (1.1, -1.0 - 0.01 / 8.0);
