@@ -425,7 +425,7 @@ fn the_midpoint_rules_alternating_mode_does_not_stall_error_control() {
 #[test]
 fn error_controlled_turek_hron_fsi2_grows_its_steps_and_stays_near_a_fine_fixed_step_run() {
     // 0.5 s of FSI2 at level 1 from the eigenvector: time.tol = 1e-4 against fixed steps of dt/4
-    let base = ["mesh.level=1", "turek_hron.start=base_eigenvector", "time.steps=100"];
+    let base = ["mesh.level=1", "time.scheme=midpoint", "turek_hron.start=base_eigenvector", "time.steps=100"];
     let run = |extra: &[&str]| {
         let mut s = base.to_vec();
         s.extend_from_slice(extra);

@@ -704,20 +704,20 @@ fn cli_bad_input_names_the_field() {
 #[test]
 #[ignore]
 fn level_2_eigen_and_track_of_fsi2_and_fsi3() {
-    let old = ["--set", "mesh.sequence=uniform"];
+    let old = ["--set", "mesh.sequence=uniform", "--set", "mesh.level=2"];
     for (case, sigma, f_hz) in [("cases/turek_hron_fsi2.toml", 0.1011, 1.9105), ("cases/turek_hron_fsi3.toml", 0.1968, 5.4440)] {
-        let (code, out, s) = velum_cli("eigen2", &["eigen", case, old[0], old[1]]);
+        let (code, out, s) = velum_cli("eigen2", &["eigen", case, old[0], old[1], old[2], old[3]]);
         println!("{out}");
         assert_eq!(code, Some(0));
         let d = &s.unwrap()["results"]["dominant"];
         assert!((num(&d["re"]) - sigma).abs() < 2e-3 && (num(&d["frequency_hz"]) - f_hz).abs() < 5e-3, "{d}");
     }
     // FSI2 materials: onset at Re 58.31 (1.523 Hz); FSI3 materials: see docs
-    let (code, out, s) = velum_cli("track2", &["track", "cases/turek_hron_fsi2.toml", old[0], old[1]]);
+    let (code, out, s) = velum_cli("track2", &["track", "cases/turek_hron_fsi2.toml", old[0], old[1], old[2], old[3]]);
     println!("{out}");
     assert_eq!(code, Some(0));
     assert!((num(&s.unwrap()["results"]["onset"]["re_c"]) - 58.307).abs() < 0.01);
-    let (code, out, _) = velum_cli("track3", &["track", "cases/turek_hron_fsi3.toml", old[0], old[1]]);
+    let (code, out, _) = velum_cli("track3", &["track", "cases/turek_hron_fsi3.toml", old[0], old[1], old[2], old[3]]);
     println!("{out}");
     assert_eq!(code, Some(0));
 }
@@ -768,6 +768,8 @@ fn fsi2_limit_cycle() {
             "--set",
             "mesh.sequence=uniform",
             "--set",
+            "time.scheme=midpoint",
+            "--set",
             "turek_hron.start=base_eigenvector",
             "--set",
             "time.dt=0.005",
@@ -799,6 +801,8 @@ fn fsi2_transient_from_a_small_eigenvector_start_grows_at_the_discrete_eigenvalu
             "mesh.level=1",
             "--set",
             "mesh.sequence=uniform",
+            "--set",
+            "time.scheme=midpoint",
             "--set",
             "turek_hron.start=base_eigenvector",
             "--set",

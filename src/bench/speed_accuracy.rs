@@ -1137,7 +1137,9 @@ mod tests {
         assert!((diff.unwrap() - 1e-9).abs() < 1e-12, "{diff:?}");
         let r = references(&pts, BenchModel::Solid2d);
         assert_eq!(r.re_c_levels, vec![1, 2, 3]);
-        assert!((r.re_c.unwrap() - 19.0).abs() < 1e-9 && (r.re_c_order.unwrap() - 3.0).abs() < 1e-6, "{r:?}");
+        // the 1e-9 (1.9e-8 absolute) offset of level 2 moves the limit by about a third of it
+        // (1/7 directly, more through the observed order) and the order by about 6e-6
+        assert!((r.re_c.unwrap() - 19.0).abs() < 1.9e-8 && (r.re_c_order.unwrap() - 3.0).abs() < 1e-4, "{r:?}");
         let rows = chart_rows(&pts, &[r]);
         let m: Vec<&ChartRow> = rows.iter().filter(|x| x.method == Method::Multilevel).collect();
         assert_eq!(m.len(), 1);

@@ -1272,9 +1272,8 @@ pub struct Periodic {
 /// that a crossing next to either end of the period is counted once); None
 /// without a sample or a crossing in it.
 pub fn stats_over_period(t: &[f64], y: &[f64], [ta, tb]: [f64; 2]) -> Option<(f64, f64, f64)> {
-    let (mx, mn) = (0..t.len())
-        .filter(|&i| t[i] >= ta && t[i] <= tb)
-        .fold((f64::NEG_INFINITY, f64::INFINITY), |m, i| (m.0.max(y[i]), m.1.min(y[i])));
+    let (mx, mn) =
+        (0..t.len()).filter(|&i| t[i] >= ta && t[i] <= tb).fold((f64::NEG_INFINITY, f64::INFINITY), |m, i| (m.0.max(y[i]), m.1.min(y[i])));
     if !(mx >= mn) || tb <= ta {
         return None;
     }
