@@ -830,7 +830,7 @@ fn predictor(times: &[f64], t_star: f64, h: f64) -> (Vec<f64>, Option<f64>) {
     }
     let s: Vec<f64> = ts.iter().map(|t| (t - tn) / h).collect();
     let ss = (t_star - tn) / h;
-    let alt = |j: usize| if j % 2 == 0 { 1.0 } else { -1.0 };
+    let alt = |j: usize| if j.is_multiple_of(2) { 1.0 } else { -1.0 };
     let a = faer::Mat::<f64>::from_fn(PREDICTOR_NODES, PREDICTOR_NODES, |m, j| match m {
         0 => 1.0,
         1 => s[j],
@@ -1001,7 +1001,7 @@ mod tests {
         let ts = [0.0, 0.3, 0.35, 1.1];
         let h = 0.7;
         let (w, e) = predictor(&ts, 1.1 + h, h);
-        let f = |t: f64, j: usize| 0.3 - 1.7 * t + 0.9 * t * t + if j % 2 == 0 { 0.25 } else { -0.25 };
+        let f = |t: f64, j: usize| 0.3 - 1.7 * t + 0.9 * t * t + if j.is_multiple_of(2) { 0.25 } else { -0.25 };
         let p: f64 = w.iter().enumerate().map(|(j, wj)| wj * f(ts[j], j)).sum();
         assert!((p - f(1.1 + h, 4)).abs() < 1e-12, "{p} against {}", f(1.1 + h, 4));
         let c: f64 = w.iter().zip(&ts).map(|(wj, t)| wj * (t - 1.1f64).powi(3) / 6.0).sum();
