@@ -592,49 +592,30 @@ pub fn chart_rows(points: &[Point], refs: &[Reference]) -> Vec<ChartRow> {
     for r in refs {
         let model = r.model;
         if let Some(rc) = r.re_c {
-            for p in points.iter().filter(|p| p.model == model && p.kind == PointKind::EigenOnset) {
-                let Some(v) = p.re_c else { continue };
-                rows.push(ChartRow {
-                    panel: Panel::Onset,
-                    model,
-                    method: Method::Eigen,
-                    level: p.level,
-                    unknowns: p.unknowns,
-                    scheme: String::new(),
-                    per_period: 0.0,
-                    bracket: String::new(),
-                    value: v,
-                    value_im: 0.0,
-                    reference: rc,
-                    reference_im: 0.0,
-                    relative_error: (v - rc).abs() / rc.abs(),
-                    seconds: p.seconds,
-                    trustworthy: p.trustworthy,
-                    target: None,
-                    estimate: None,
-                });
-            }
-            for p in points.iter().filter(|p| p.model == model && p.kind == PointKind::MultilevelOnset) {
-                let Some(v) = p.re_c else { continue };
-                rows.push(ChartRow {
-                    panel: Panel::Onset,
-                    model,
-                    method: Method::Multilevel,
-                    level: p.level,
-                    unknowns: p.unknowns,
-                    scheme: String::new(),
-                    per_period: 0.0,
-                    bracket: String::new(),
-                    value: v,
-                    value_im: 0.0,
-                    reference: rc,
-                    reference_im: 0.0,
-                    relative_error: (v - rc).abs() / rc.abs(),
-                    seconds: p.seconds,
-                    trustworthy: p.trustworthy,
-                    target: p.target,
-                    estimate: p.estimate,
-                });
+            // the one-level eigen onsets, then the multilevel runs (whose target and estimate the eigen points lack)
+            for (kind, method) in [(PointKind::EigenOnset, Method::Eigen), (PointKind::MultilevelOnset, Method::Multilevel)] {
+                for p in points.iter().filter(|p| p.model == model && p.kind == kind) {
+                    let Some(v) = p.re_c else { continue };
+                    rows.push(ChartRow {
+                        panel: Panel::Onset,
+                        model,
+                        method,
+                        level: p.level,
+                        unknowns: p.unknowns,
+                        scheme: String::new(),
+                        per_period: 0.0,
+                        bracket: String::new(),
+                        value: v,
+                        value_im: 0.0,
+                        reference: rc,
+                        reference_im: 0.0,
+                        relative_error: (v - rc).abs() / rc.abs(),
+                        seconds: p.seconds,
+                        trustworthy: p.trustworthy,
+                        target: p.target,
+                        estimate: p.estimate,
+                    });
+                }
             }
             // transient onsets: pairs of runs at the bracket ends
             let mut configs: Vec<(u32, String, f64)> = points
