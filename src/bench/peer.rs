@@ -47,7 +47,7 @@ pub const SCRIPT: &str = include_str!("slepc_peer.py");
 
 /// How to install the peer (Debian's packages).
 pub const INSTALL: &str =
-    "apt-get install python3-slepc4py-complex python3-petsc4py-complex (Debian's PETSc/SLEPc 3.18 complex builds; the system python3)";
+    "apt-get install python3-slepc4py-complex python3-petsc4py-complex python3-slepc4py python3-petsc4py (Debian's PETSc/SLEPc 3.18 complex builds; the system python3)";
 
 /// One eigenvalue the peer found, with its own residual ||J x - lambda M x|| / ||x||.
 #[derive(Debug, Clone, Serialize, Deserialize)]

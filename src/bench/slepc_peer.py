@@ -11,7 +11,7 @@ Then MUMPS alone on A = J - s M: factorisation time, entries in the factors
 (INFOG(29)), ordering chosen (INFOG(7)) and the mean time of one solve.
 
 Prints one JSON object on stdout. Needs Debian's complex builds (PETSc and
-SLEPc 3.18): apt-get install python3-slepc4py-complex python3-petsc4py-complex,
+SLEPc 3.18): apt-get install python3-slepc4py-complex python3-petsc4py-complex python3-slepc4py python3-petsc4py,
 and PETSC_DIR / SLEPC_DIR set to them (this script sets them when unset).
 
 usage: slepc_peer.py DIR --shift RE,IM [--nev 6] [--tol 1e-10] [--solves 20]
