@@ -165,14 +165,7 @@ fn draw_frequency<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, f: &Boundar
                         .legend(move |(x, y)| Circle::new((x + 9, y), 5, style));
                 }
             }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 13))
-                .position(SeriesLabelPosition::UpperRight)
-                .draw()
-                .map_err(|e| e.to_string())?;
+            upper_right_legend(&mut chart)?;
         }};
     }
     if log_x {
@@ -184,6 +177,20 @@ fn draw_frequency<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, f: &Boundar
         body!(b.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| e.to_string())?);
     }
     Ok(())
+}
+
+/// The legend of a boundary panel: upper right, on a translucent white box.
+fn upper_right_legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+) -> std::result::Result<(), String> {
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 13))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(|e| e.to_string())
 }
 
 fn draw_onset<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, f: &BoundaryFigure) -> std::result::Result<(), String> {
@@ -287,14 +294,7 @@ fn draw_onset<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, f: &BoundaryFig
                     .label("failed / no onset")
                     .legend(|(x, y)| TriangleMarker::new((x + 9, y), 5, palette(2).filled()));
             }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 13))
-                .position(SeriesLabelPosition::UpperRight)
-                .draw()
-                .map_err(|e| e.to_string())?;
+            upper_right_legend(&mut chart)?;
         }};
     }
     if log_x {
