@@ -8,6 +8,7 @@
 //! velocity U, or a load factor): r(q, 0; p) = 0 is continued in p.
 
 use crate::assembly::{Assembled, Products, Want};
+use crate::elements::jet::Jet;
 use crate::error::Result;
 use faer::sparse::SymbolicSparseColMat;
 
@@ -27,6 +28,12 @@ pub trait System: Sync {
         let mut a = Assembled::default();
         self.assemble(t, q, qdot, Want::MATRICES, &mut a)?;
         Ok(Products::of_matrices(self.pattern(), &a.k, &a.c, forward, adjoint))
+    }
+    /// r in Taylor-jet arithmetic at a jet state ([`crate::elements::jet`]):
+    /// exact second and third directional derivatives. None (the default) when
+    /// the system's kernels have no jet residual.
+    fn residual_jets(&self, _t: f64, _q: &[Jet], _qdot: &[Jet]) -> Result<Option<Vec<Jet>>> {
+        Ok(None)
     }
     /// Unknowns whose rate never enters r (pressures): true.
     fn algebraic(&self) -> &[bool];
@@ -70,7 +77,7 @@ pub trait Parametric: System {
     }
 }
 
-/// `impl System for $ty` by handing n_dofs, pattern, assemble, products, algebraic,
+/// `impl System for $ty` by handing n_dofs, pattern, assemble, products, residual_jets, algebraic,
 /// field_names and dof_field to its field `$field` (itself a [`System`]);
 /// the diagnostics (`diagnose`, `inadmissible`, `error_unit`) keep the
 /// trait's defaults.
@@ -102,6 +109,14 @@ macro_rules! delegate_system {
                 adjoint: &[&[f64]],
             ) -> $crate::error::Result<$crate::assembly::Products> {
                 $crate::system::System::products(&self.$field, t, q, qdot, forward, adjoint)
+            }
+            fn residual_jets(
+                &self,
+                t: f64,
+                q: &[$crate::elements::jet::Jet],
+                qdot: &[$crate::elements::jet::Jet],
+            ) -> $crate::error::Result<Option<Vec<$crate::elements::jet::Jet>>> {
+                $crate::system::System::residual_jets(&self.$field, t, q, qdot)
             }
             fn algebraic(&self) -> &[bool] {
                 $crate::system::System::algebraic(&self.$field)
@@ -156,6 +171,16 @@ macro_rules! system_on_assembler {
                 let $m = self;
                 let _ = $t;
                 $asm.products(&$kernels, &$offsets, q, qdot, forward, adjoint)
+            }
+            fn residual_jets(
+                &self,
+                $t: f64,
+                q: &[$crate::elements::jet::Jet],
+                qdot: &[$crate::elements::jet::Jet],
+            ) -> $crate::error::Result<Option<Vec<$crate::elements::jet::Jet>>> {
+                let $m = self;
+                let _ = $t;
+                $asm.residual_jets(&$kernels, &$offsets, q, qdot)
             }
             fn algebraic(&self) -> &[bool] {
                 let $m = self;

@@ -30,11 +30,14 @@ use common::{ParamKernel, Toy};
 use faer::c64;
 use std::ops::{Add, Mul, Sub};
 use velum::assembly::{Assembled, Want};
+use velum::elements::jet::{Jet, Scalar};
 use velum::elements::kernel::{ElemOut, Kernel};
 use velum::solvers::continuation::ContinuationSettings;
 use velum::solvers::eigen::{tracked_pair, EigenSettings};
 use velum::solvers::newton::NewtonSettings;
-use velum::solvers::normal_form::{directional_derivatives, hopf_normal_form, Criticality, Dir, HopfPoint, NormalFormSettings};
+use velum::solvers::normal_form::{
+    directional_derivatives, hopf_normal_form, Criticality, Derivatives, Dir, HopfPoint, NormalFormSettings,
+};
 use velum::solvers::onset::{onset_newton, OnsetSettings, OnsetStart};
 use velum::system::System;
 
@@ -97,6 +100,11 @@ impl Num for Hd {
         Hd::c(x)
     }
 }
+impl Num for Jet {
+    fn k(x: f64) -> Self {
+        Jet::cst(x)
+    }
+}
 
 const OMEGA0: f64 = 1.3;
 const ALPHA: (f64, f64) = (0.8, 0.25);
@@ -110,6 +118,8 @@ const BETA: f64 = 1.5;
 #[derive(Clone, Copy)]
 struct Hopf {
     p: f64,
+    /// Whether the kernel offers its residual in Taylor jets (the exact normal form).
+    jets: bool,
     g20: c64,
     g11: c64,
     g02: c64,
@@ -186,6 +196,13 @@ impl Kernel for Hopf {
             }
         }
     }
+    fn has_jets(&self) -> bool {
+        self.jets
+    }
+    fn eval_jet(&self, _e: usize, q: &[Jet], qd: &[Jet], r: &mut [Jet]) -> bool {
+        r.copy_from_slice(&self.residual([q[0], q[1], q[2]], [qd[0], qd[1], qd[2]]));
+        true
+    }
 }
 
 /// The Hopf kernel on its three dofs, through the shared toy system.
@@ -205,7 +222,7 @@ fn hopf(re_c1: f64, p: f64) -> Hopf {
     let (g20, g11, g02) = (c64::new(0.9, -0.6), c64::new(-0.4, 0.7), c64::new(0.5, 0.3));
     // Re c1 = -Im(g20 g11) / (2 omega) + Re g21 / 2
     let re_g21 = 2.0 * (re_c1 + (g20 * g11).im / (2.0 * OMEGA0));
-    let h = Hopf { p, g20, g11, g02, g21: c64::new(re_g21, 0.4) };
+    let h = Hopf { p, jets: true, g20, g11, g02, g21: c64::new(re_g21, 0.4) };
     assert!((h.c1().re - re_c1).abs() < 1e-14);
     h
 }
@@ -273,15 +290,29 @@ fn c1_matches_the_closed_form_super_and_subcritical() {
         assert!((f.p_c - P_C).abs() < 1e-10 && (f.omega - OMEGA0).abs() < 1e-10, "onset {} {}", f.p_c, f.omega);
         assert!((f.alpha - c64::new(ALPHA.0, ALPHA.1)).norm() < 1e-7, "alpha {}", f.alpha);
         let pt = HopfPoint { q: &f.q, omega: f.omega, right: &f.v, left: &f.w, alpha: Some(f.alpha), weights: &[] };
+        // exact (Taylor jets) and by finite differences of K and C
+        let fd = hopf_normal_form(&f.sys, &pt, &NormalFormSettings { derivatives: Derivatives::FiniteDifferences, ..Default::default() })
+            .unwrap();
         let nf = hopf_normal_form(&f.sys, &pt, &NormalFormSettings::default()).unwrap();
+        assert_eq!((nf.derivatives, fd.derivatives), ("exact (Taylor jets)", "finite differences"));
         let s = scale_of(&nf.v);
-        let c1 = nf.c1() / (s * s);
         let exact = f.sys.k.c1();
-        println!("Re c1 target {re_c1}: velum {c1} (normalised {:?}), closed form {exact}; scan {:?}", nf.c1, nf.scan);
-        assert!((c1 - exact).norm() < 1e-6 * exact.norm(), "c1 {c1} against {exact}");
-        assert!(nf.step_sensitivity < 1e-4, "step sensitivity {:.2e}", nf.step_sensitivity);
+        for (nf, tol) in [(&nf, 1e-10), (&fd, 1e-6)] {
+            let c1 = nf.c1() / (s * s);
+            println!(
+                "Re c1 target {re_c1}, {}: velum {c1} (normalised {:?}), closed form {exact}; scan {:?}",
+                nf.derivatives, nf.c1, nf.scan
+            );
+            assert!((c1 - exact).norm() < tol * exact.norm(), "{}: c1 {c1} against {exact}", nf.derivatives);
+            assert!(nf.h20_residual < 1e-12 && nf.h11_residual < 1e-12);
+        }
+        assert!(fd.step_sensitivity < 1e-4, "step sensitivity {:.2e}", fd.step_sensitivity);
+        assert!(nf.step_sensitivity == 0.0 && nf.scan.is_empty() && nf.derivative_note() == "exact derivatives");
+        // the three terms agree between the two routes
+        for (a, b) in nf.terms.iter().zip(&fd.terms) {
+            assert!((c64::new(a[0], a[1]) - c64::new(b[0], b[1])).norm() < 1e-6 * (1.0 + c64::new(a[0], a[1]).norm()));
+        }
         assert!(nf.right_residual_rel < 1e-10 && nf.left_residual_rel < 1e-10);
-        assert!(nf.h20_residual < 1e-12 && nf.h11_residual < 1e-12);
         let want = if re_c1 < 0.0 { Criticality::Supercritical } else { Criticality::Subcritical };
         assert_eq!(nf.criticality, want);
         assert!((nf.l1 - nf.c1[0] / OMEGA0).abs() < 1e-9 * nf.l1.abs());

@@ -24,6 +24,7 @@
 //! The assembler knows nothing of physics: it receives kernels
 //! (`crate::elements::kernel::Kernel`) and the raw dofs of each element.
 
+use crate::elements::jet::{Jet, Scalar};
 use crate::elements::kernel::{ElemOut, Kernel};
 use crate::error::{Result, VelumError};
 use faer::sparse::SymbolicSparseColMat;
@@ -771,6 +772,73 @@ impl Assembler {
             first.add(&p);
         }
         Ok(first)
+    }
+}
+
+impl Assembler {
+    /// The residual in Taylor-jet arithmetic ([`crate::elements::jet`]) at the
+    /// jet state (q, qdot): R = sum_e S^T r_e(T q + b, T qdot + db/dt). None when
+    /// a kernel has no jet residual; an error when an element is degenerate at
+    /// the jets' values.
+    pub fn residual_jets(&self, kernels: &[&dyn Kernel], offsets: &Offsets, q: &[Jet], qdot: &[Jet]) -> Result<Option<Vec<Jet>>> {
+        let n = self.n();
+        if kernels.len() != self.blocks.len() || q.len() != n || qdot.len() != n {
+            return Err(VelumError::solver("assembly", "jet residual: kernels or state do not match the assembler"));
+        }
+        if !kernels.iter().all(|k| k.has_jets()) {
+            return Ok(None);
+        }
+        let (nthreads, items) = self.work_items();
+        let per = items.len().div_ceil(nthreads.min(items.len().max(1))).max(1);
+        let parts: Vec<Option<Vec<Jet>>> = items
+            .par_chunks(per)
+            .map(|its| {
+                let mut acc = vec![Jet::default(); n];
+                let (mut ql, mut vl, mut rl) = (Vec::new(), Vec::new(), Vec::new());
+                for &(b, s, e) in its {
+                    let blk = &self.blocks[b];
+                    let nl = blk.n_local;
+                    for el in s..e {
+                        let plan = &self.plans[b][el];
+                        let raw = &blk.raw[el * nl..(el + 1) * nl];
+                        ql.clear();
+                        vl.clear();
+                        for (j, &a) in raw.iter().enumerate() {
+                            let (mut v, mut w) = (Jet::cst(offsets.value[a]), Jet::cst(offsets.rate[a]));
+                            for &(ci, c) in &plan.t_entries[plan.t_ptr[j] as usize..plan.t_ptr[j + 1] as usize] {
+                                let col = plan.cols[ci as usize] as usize;
+                                v += q[col] * c;
+                                w += qdot[col] * c;
+                            }
+                            ql.push(v);
+                            vl.push(w);
+                        }
+                        rl.clear();
+                        rl.resize(nl, Jet::default());
+                        if !kernels[b].eval_jet(el, &ql, &vl, &mut rl) {
+                            return None;
+                        }
+                        for (i, ri) in rl.iter().enumerate() {
+                            for &(rr, s, g) in &plan.s_entries[plan.s_ptr[i] as usize..plan.s_ptr[i + 1] as usize] {
+                                acc[plan.rows[rr as usize] as usize] += *ri * (s * self.group_scale[g as usize]);
+                            }
+                        }
+                    }
+                }
+                Some(acc)
+            })
+            .collect();
+        let mut total: Option<Vec<Jet>> = None;
+        for p in parts {
+            let Some(p) = p else {
+                return Err(VelumError::solver("assembly", "jet residual: a degenerate element at the jets' values"));
+            };
+            match total.as_mut() {
+                None => total = Some(p),
+                Some(t) => t.iter_mut().zip(&p).for_each(|(x, y)| *x += *y),
+            }
+        }
+        Ok(Some(total.unwrap_or_else(|| vec![Jet::default(); n])))
     }
 }
 

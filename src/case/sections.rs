@@ -6,6 +6,7 @@ use crate::error::{Result, VelumError};
 /// The solver options a case names are the solvers' own types.
 pub use crate::solvers::eigen::KrylovMethod;
 pub use crate::solvers::linear::LuKind;
+pub use crate::solvers::normal_form::Derivatives;
 pub use crate::solvers::time::{StepNewton, StepPredictor, TimeScheme};
 pub use crate::solvers::track::Refine;
 use serde::{Deserialize, Serialize};
@@ -857,6 +858,11 @@ pub struct TrackSection {
     /// Finest mesh level the accuracy-targeted onset may use (default 5).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_level: Option<u32>,
+    /// How the normal form at the onset takes its second and third derivatives:
+    /// "exact" (default: Taylor jets where the kernels have them) or
+    /// "finite_differences" (of K and C over a step scan, a check).
+    #[serde(default, skip_serializing_if = "Derivatives::is_default")]
+    pub normal_form: Derivatives,
 }
 
 impl TrackSection {

@@ -4,7 +4,13 @@
 //! and their rates dq_e/dt to r_e (length n_local) and, when asked, to
 //! K_e = dr_e/dq_e and C_e = dr_e/d(dq_e/dt) (n_local x n_local, row-major);
 //! [`fd_check_element`] compares K_e, C_e with central differences of r_e:
-//! K_fd[i][j] = (r_i(q + h e_j) - r_i(q - h e_j)) / 2h, h = eps (1 + |q_j|).
+//! K_fd[i][j] = (r_i(q + h e_j) - r_i(q - h e_j)) / 2h, h = eps (1 + |q_j|);
+//! [`jet_check_element`] compares a kernel's Taylor-jet residual with central
+//! differences of its exact K_e and C_e along the real and imaginary parts of
+//! a complex direction (the second and third derivatives B and T).
+
+use super::jet::Jet;
+use faer::c64;
 
 /// Output buffers of one element evaluation.
 #[derive(Debug, Clone, Default)]
@@ -49,6 +55,16 @@ pub trait Kernel: Send + Sync {
     fn eval(&self, e: usize, q: &[f64], qdot: &[f64], out: &mut ElemOut);
     /// Short name for diagnostics (e.g. "beam", "fluid").
     fn name(&self) -> &str;
+    /// Whether [`Kernel::eval_jet`] is implemented.
+    fn has_jets(&self) -> bool {
+        false
+    }
+    /// Add r_e(q_e, dq_e/dt) in Taylor-jet arithmetic ([`crate::elements::jet`])
+    /// to `r` (zeroed on entry). False when not implemented or the element is
+    /// degenerate at the jets' values.
+    fn eval_jet(&self, _e: usize, _q: &[Jet], _qdot: &[Jet], _r: &mut [Jet]) -> bool {
+        false
+    }
 }
 
 /// Finite-difference check of one element: compares K_e and C_e with central
@@ -95,4 +111,60 @@ pub fn fd_check_element(kernel: &dyn Kernel, e: usize, q: &[f64], qdot: &[f64], 
         a.iter().zip(b).fold(0.0f64, |m, (x, y)| m.max((x - y).abs())) / scale
     };
     (rel(&k, &kfd), rel(&c, &cfd))
+}
+
+/// Check of a kernel's jet residual ([`Kernel::eval_jet`]) at (q, qdot) along
+/// the complex direction V = (v, vdot): the z^2, z zb and z^2 zb coefficients
+/// of r_e(Y0 + z V + zb Vb) against B(V, V)/2, B(V, Vb) and T(V, V, Vb)/2 from
+/// central differences of K_e x + C_e xdot with step h along Re V and Im V.
+/// Returns the largest difference relative to the largest coefficient, or None
+/// when the kernel has no jets.
+pub fn jet_check_element(kernel: &dyn Kernel, e: usize, q: &[f64], qdot: &[f64], v: &[c64], vdot: &[c64], h: f64) -> Option<f64> {
+    use super::jet::{Z1ZB, Z2, Z2ZB};
+    let n = kernel.n_local();
+    if !kernel.has_jets() {
+        return None;
+    }
+    let zero = c64::new(0.0, 0.0);
+    let qj: Vec<Jet> = (0..n).map(|i| Jet::new([c64::new(q[i], 0.0), v[i], zero, v[i].conj(), zero, zero])).collect();
+    let dj: Vec<Jet> = (0..n).map(|i| Jet::new([c64::new(qdot[i], 0.0), vdot[i], zero, vdot[i].conj(), zero, zero])).collect();
+    let mut r = vec![Jet::default(); n];
+    if !kernel.eval_jet(e, &qj, &dj, &mut r) {
+        return None;
+    }
+    // Kf(Y0 + s d) x for the real direction d and vector x
+    let kf = |d: (&[f64], &[f64]), s: f64, x: (&[f64], &[f64])| -> Vec<f64> {
+        let qp: Vec<f64> = (0..n).map(|i| q[i] + s * d.0[i]).collect();
+        let vp: Vec<f64> = (0..n).map(|i| qdot[i] + s * d.1[i]).collect();
+        let mut o = ElemOut::new(n);
+        kernel.eval(e, &qp, &vp, &mut o);
+        (0..n).map(|i| (0..n).map(|j| o.k[i * n + j] * x.0[j] + o.c[i * n + j] * x.1[j]).sum()).collect()
+    };
+    let (a, ad): (Vec<f64>, Vec<f64>) = (v.iter().map(|z| z.re).collect(), vdot.iter().map(|z| z.re).collect());
+    let (b, bd): (Vec<f64>, Vec<f64>) = (v.iter().map(|z| z.im).collect(), vdot.iter().map(|z| z.im).collect());
+    // (B(d, x), T(d, d, x)) by central differences
+    let bt = |d: (&[f64], &[f64]), x: (&[f64], &[f64])| -> (Vec<f64>, Vec<f64>) {
+        let (p, m, z) = (kf(d, h, x), kf(d, -h, x), kf(d, 0.0, x));
+        ((0..n).map(|i| (p[i] - m[i]) / (2.0 * h)).collect(), (0..n).map(|i| (p[i] - 2.0 * z[i] + m[i]) / (h * h)).collect())
+    };
+    let (ra, rb) = ((&a[..], &ad[..]), (&b[..], &bd[..]));
+    let (baa, taaa) = bt(ra, ra);
+    let (bab, taab) = bt(ra, rb);
+    let (bba, tbba) = bt(rb, ra);
+    let (bbb, tbbb) = bt(rb, rb);
+    let mut err = 0.0f64;
+    let mut scale = 0.0f64;
+    for i in 0..n {
+        let want = [
+            c64::new(baa[i] - bbb[i], bab[i] + bba[i]) * 0.5,
+            c64::new(baa[i] + bbb[i], 0.0),
+            c64::new(taaa[i] + tbba[i], taab[i] + tbbb[i]) * 0.5,
+        ];
+        let got = [r[i].0[Z2], r[i].0[Z1ZB], r[i].0[Z2ZB]];
+        for k in 0..3 {
+            err = err.max((want[k] - got[k]).norm());
+            scale = scale.max(got[k].norm());
+        }
+    }
+    Some(err / scale.max(1e-300))
 }

@@ -7,10 +7,13 @@
 //!   Gauss-Legendre points and weights (exact to degree 2n - 1);
 //! * [`kernel`]: the element kernel interface r_e(q_e, dq_e/dt), K_e, C_e
 //!   that physics implements and assembly calls;
+//! * [`jet`]: the number type kernels are generic over (f64, and Taylor jets
+//!   that give exact second and third directional derivatives of r_e);
 //! * [`SOLID_DOFS_PER_NODE`]: the raw dof layout [X, Y, VX, VY] of a solid
 //!   node, which the plate mesh numbers and the solid kernel reads.
 
 pub mod hermite;
+pub mod jet;
 pub mod kernel;
 pub mod shape;
 

@@ -12,6 +12,8 @@
 //! J_km = sum_a x_a,k dN_a/ds_m; [`geometry`] gives det J and the physical
 //! gradients dN_a/dx_k = sum_m dN_a/ds_m (J^-1)_mk.
 
+use super::jet::Scalar;
+
 /// 1-d quadratic Lagrange functions on [-1, 1] (nodes -1, 0, 1) and their derivatives.
 #[inline]
 pub(crate) fn lagrange2(s: f64) -> ([f64; 3], [f64; 3]) {
@@ -52,8 +54,9 @@ pub(crate) fn q9_node_param(a: usize) -> [f64; 2] {
 /// Geometry of an element at a reference point: shape values, physical
 /// gradients and det J. `None` for a degenerate element.
 #[inline]
-pub fn geometry(x: &[[f64; 2]; 9], dn: &[[f64; 2]; 9]) -> Option<([[f64; 2]; 9], f64)> {
-    let mut j = [[0.0; 2]; 2];
+pub fn geometry<T: Scalar>(x: &[[T; 2]; 9], dn: &[[f64; 2]; 9]) -> Option<([[T; 2]; 9], T)> {
+    let z = T::cst(0.0);
+    let mut j = [[z; 2]; 2];
     for a in 0..9 {
         for k in 0..2 {
             j[k][0] += x[a][k] * dn[a][0];
@@ -61,16 +64,16 @@ pub fn geometry(x: &[[f64; 2]; 9], dn: &[[f64; 2]; 9]) -> Option<([[f64; 2]; 9],
         }
     }
     let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-    if det == 0.0 || !det.is_finite() {
+    if det.value() == 0.0 || !det.value().is_finite() {
         return None;
     }
-    let id = 1.0 / det;
+    let id = T::cst(1.0) / det;
     // inverse of J: [[j11, -j01], [-j10, j00]] / det ; G_a,k = sum_m dn_a,m Jinv[m][k]
     let inv = [[j[1][1] * id, -j[0][1] * id], [-j[1][0] * id, j[0][0] * id]];
-    let mut g = [[0.0; 2]; 9];
+    let mut g = [[z; 2]; 9];
     for a in 0..9 {
-        g[a][0] = dn[a][0] * inv[0][0] + dn[a][1] * inv[1][0];
-        g[a][1] = dn[a][0] * inv[0][1] + dn[a][1] * inv[1][1];
+        g[a][0] = inv[0][0] * dn[a][0] + inv[1][0] * dn[a][1];
+        g[a][1] = inv[0][1] * dn[a][0] + inv[1][1] * dn[a][1];
     }
     Some((g, det))
 }

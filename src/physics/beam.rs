@@ -18,6 +18,7 @@
 //!   [X, X', Y, Y', VX, VX', VY, VY'] (primes: d/dxi).
 
 use crate::elements::hermite::{gauss01, hermite};
+use crate::elements::jet::{Jet, Scalar};
 use crate::elements::kernel::{ElemOut, Kernel};
 
 /// Local index of the position dof of component k (0 = x, 1 = y) and Hermite function m.
@@ -125,12 +126,100 @@ impl BeamKernel {
     }
 }
 
+/// Strain measures of one Gauss point and their first variations ([k][m]).
+struct BeamPoint<T> {
+    /// A = |R'|^2, sqrt(A), gamma = (A - 1)/2, c = R' x R'', B = c / sqrt(A)
+    a: T,
+    sa: T,
+    gam: T,
+    c: T,
+    b: T,
+    dg: [[T; 4]; 2],
+    da: [[T; 4]; 2],
+    dc: [[T; 4]; 2],
+    db: [[T; 4]; 2],
+}
+
+impl BeamKernel {
+    /// Add the residual of Gauss point ig of element e (Hermite values `hm`) to r.
+    fn add_point_residual<T: Scalar>(
+        &self,
+        e: usize,
+        ig: usize,
+        hm: &crate::elements::hermite::Hermite,
+        q: &[T],
+        qd: &[T],
+        r: &mut [T],
+    ) -> BeamPoint<T> {
+        let el = self.elems[e];
+        let h2 = self.h * self.h / 12.0;
+        let lam = self.lambda_sq;
+        let f = self.load_factor;
+        let w = self.gw[ig] * el.le;
+        let (psi, dpsi, d2psi) = (hm.psi, hm.dpsi, hm.d2psi);
+        let z = T::cst(0.0);
+        let mut rp = [z; 2];
+        let mut rpp = [z; 2];
+        let mut xd = [z; 2];
+        let mut v = [z; 2];
+        let mut vd = [z; 2];
+        for k in 0..2 {
+            for m in 0..4 {
+                rp[k] += q[pos(k, m)] * dpsi[m];
+                rpp[k] += q[pos(k, m)] * d2psi[m];
+                xd[k] += qd[pos(k, m)] * psi[m];
+                v[k] += q[vel(k, m)] * psi[m];
+                vd[k] += qd[vel(k, m)] * psi[m];
+            }
+        }
+        let a = rp[0] * rp[0] + rp[1] * rp[1];
+        let sa = a.sqrt();
+        let gam = (a - 1.0) * 0.5;
+        let c = rp[0] * rpp[1] - rp[1] * rpp[0];
+        let b = c / sa;
+        let g = self.load[e][ig];
+        let mut dg = [[z; 4]; 2];
+        let mut da = [[z; 4]; 2];
+        let mut dc = [[z; 4]; 2];
+        let mut db = [[z; 4]; 2];
+        for m in 0..4 {
+            for k in 0..2 {
+                dg[k][m] = rp[k] * dpsi[m];
+                da[k][m] = dg[k][m] * 2.0;
+            }
+            dc[0][m] = rpp[1] * dpsi[m] - rp[1] * d2psi[m];
+            dc[1][m] = rp[0] * d2psi[m] - rpp[0] * dpsi[m];
+            for k in 0..2 {
+                db[k][m] = dc[k][m] / sa - b * da[k][m] / (a * 2.0);
+            }
+        }
+        for k in 0..2 {
+            for m in 0..4 {
+                r[pos(k, m)] += (xd[k] - v[k]) * (w * psi[m]);
+                r[vel(k, m)] += (vd[k] * lam * psi[m] + gam * dg[k][m] + b * h2 * db[k][m] - sa * f * g[k] * psi[m]) * w;
+            }
+        }
+        BeamPoint { a, sa, gam, c, b, dg, da, dc, db }
+    }
+}
+
 impl Kernel for BeamKernel {
     fn n_local(&self) -> usize {
         16
     }
     fn name(&self) -> &str {
         "beam"
+    }
+
+    fn has_jets(&self) -> bool {
+        true
+    }
+    fn eval_jet(&self, e: usize, q: &[Jet], qd: &[Jet], r: &mut [Jet]) -> bool {
+        for (ig, &s) in self.gp.iter().enumerate() {
+            let hm = hermite(s, self.elems[e].le);
+            self.add_point_residual(e, ig, &hm, q, qd, r);
+        }
+        true
     }
 
     fn eval(&self, e: usize, q: &[f64], qd: &[f64], out: &mut ElemOut) {
@@ -143,48 +232,8 @@ impl Kernel for BeamKernel {
             let hm = hermite(s, el.le);
             let w = self.gw[ig] * el.le;
             let (psi, dpsi, d2psi) = (hm.psi, hm.dpsi, hm.d2psi);
-            let mut rp = [0.0; 2];
-            let mut rpp = [0.0; 2];
-            let mut xd = [0.0; 2];
-            let mut v = [0.0; 2];
-            let mut vd = [0.0; 2];
-            for k in 0..2 {
-                for m in 0..4 {
-                    rp[k] += dpsi[m] * q[pos(k, m)];
-                    rpp[k] += d2psi[m] * q[pos(k, m)];
-                    xd[k] += psi[m] * qd[pos(k, m)];
-                    v[k] += psi[m] * q[vel(k, m)];
-                    vd[k] += psi[m] * qd[vel(k, m)];
-                }
-            }
-            let a = rp[0] * rp[0] + rp[1] * rp[1];
-            let sa = a.sqrt();
-            let gam = 0.5 * (a - 1.0);
-            let c = rp[0] * rpp[1] - rp[1] * rpp[0];
-            let b = c / sa;
+            let BeamPoint { a, sa, gam, c, b, dg, da, dc, db } = self.add_point_residual(e, ig, &hm, q, qd, &mut out.r);
             let g = self.load[e][ig];
-            // first variations, indexed [k][m]
-            let mut dg = [[0.0; 4]; 2];
-            let mut da = [[0.0; 4]; 2];
-            let mut dc = [[0.0; 4]; 2];
-            let mut db = [[0.0; 4]; 2];
-            for m in 0..4 {
-                for k in 0..2 {
-                    dg[k][m] = rp[k] * dpsi[m];
-                    da[k][m] = 2.0 * dg[k][m];
-                }
-                dc[0][m] = dpsi[m] * rpp[1] - rp[1] * d2psi[m];
-                dc[1][m] = rp[0] * d2psi[m] - dpsi[m] * rpp[0];
-                for k in 0..2 {
-                    db[k][m] = dc[k][m] / sa - b * da[k][m] / (2.0 * a);
-                }
-            }
-            for k in 0..2 {
-                for m in 0..4 {
-                    out.r[pos(k, m)] += w * psi[m] * (xd[k] - v[k]);
-                    out.r[vel(k, m)] += w * (lam * vd[k] * psi[m] + gam * dg[k][m] + h2 * b * db[k][m] - f * sa * g[k] * psi[m]);
-                }
-            }
             if !out.want_mats {
                 continue;
             }
@@ -243,6 +292,14 @@ impl Kernel for PointLoad {
     fn eval(&self, _e: usize, _q: &[f64], _qd: &[f64], out: &mut ElemOut) {
         out.r[0] -= self.load_factor * self.p[0];
         out.r[1] -= self.load_factor * self.p[1];
+    }
+    fn has_jets(&self) -> bool {
+        true
+    }
+    fn eval_jet(&self, _e: usize, _q: &[Jet], _qd: &[Jet], r: &mut [Jet]) -> bool {
+        r[0] -= Jet::cst(self.load_factor * self.p[0]);
+        r[1] -= Jet::cst(self.load_factor * self.p[1]);
+        true
     }
 }
 

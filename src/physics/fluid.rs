@@ -38,6 +38,7 @@
 //! Quadrature: 3 x 3 Gauss.
 
 use crate::elements::hermite::gauss_legendre;
+use crate::elements::jet::{Jet, Scalar};
 use crate::elements::kernel::{ElemOut, Kernel};
 
 /// Number of local dofs of the element.
@@ -110,6 +111,115 @@ impl FluidKernel {
     }
 }
 
+/// Nodal values of one element: positions, velocities and their rates, pressures.
+struct Nodal<T> {
+    x: [[T; 2]; 9],
+    u: [[T; 2]; 9],
+    ud: [[T; 2]; 9],
+    xd: [[T; 2]; 9],
+    p: [T; 4],
+}
+
+impl<T: Scalar> Nodal<T> {
+    fn of(q: &[T], qd: &[T]) -> Self {
+        let z = T::cst(0.0);
+        let mut n = Nodal { x: [[z; 2]; 9], u: [[z; 2]; 9], ud: [[z; 2]; 9], xd: [[z; 2]; 9], p: [z; 4] };
+        for a in 0..9 {
+            for k in 0..2 {
+                n.x[a][k] = q[lx(a, k)];
+                n.u[a][k] = q[lu(a, k)];
+                n.ud[a][k] = qd[lu(a, k)];
+                n.xd[a][k] = qd[lx(a, k)];
+            }
+        }
+        for c in 0..4 {
+            n.p[c] = q[lp(c)];
+        }
+        n
+    }
+}
+
+/// The fields at one Gauss point and the momentum integrand F_ai per node.
+struct GaussPoint<T> {
+    /// dN_a/dx
+    gr: [[T; 2]; 9],
+    /// det J times the weight
+    dv: T,
+    /// l[i][j] = d_j u_i
+    l: [[T; 2]; 2],
+    /// convecting velocity u - w
+    cv: [T; 2],
+    divu: T,
+    pp: T,
+    fa: [[T; 2]; 9],
+    /// (S G_a)_i, S = grad u + grad u^T
+    sg: [[T; 2]; 9],
+}
+
+impl<T: Scalar> GaussPoint<T> {
+    /// r_(a,i) += dv F_ai, r_c -= dv psi_c div u.
+    fn add_residual(&self, tab: &Tables, g: usize, r: &mut [T]) {
+        for a in 0..9 {
+            for i in 0..2 {
+                r[lu(a, i)] += self.dv * self.fa[a][i];
+            }
+        }
+        for c in 0..4 {
+            r[lp(c)] -= self.dv * tab.psi[g][c] * self.divu;
+        }
+    }
+}
+
+impl FluidKernel {
+    /// The fields at Gauss point g (None: a degenerate element).
+    fn point<T: Scalar>(&self, g: usize, nd: &Nodal<T>) -> Option<GaussPoint<T>> {
+        let (re, st, f) = (self.re, self.st, self.body_force);
+        let nn = &self.tab.n[g];
+        let psi = &self.tab.psi[g];
+        let (gr, det) = geometry(&nd.x, &self.tab.dn[g])?;
+        let dv = det * self.tab.w[g];
+        // interpolated fields
+        let z = T::cst(0.0);
+        let mut uu = [z; 2];
+        let mut ww = [z; 2];
+        let mut udd = [z; 2];
+        let mut l = [[z; 2]; 2]; // l[i][j] = d_j u_i
+        for a in 0..9 {
+            let na = nn[a];
+            for i in 0..2 {
+                uu[i] += nd.u[a][i] * na;
+                ww[i] += nd.xd[a][i] * na;
+                udd[i] += nd.ud[a][i] * na;
+                l[i][0] += nd.u[a][i] * gr[a][0];
+                l[i][1] += nd.u[a][i] * gr[a][1];
+            }
+        }
+        ww[0] = ww[0] * st;
+        ww[1] = ww[1] * st;
+        let mut pp = z;
+        for c in 0..4 {
+            pp += nd.p[c] * psi[c];
+        }
+        let cv = [uu[0] - ww[0], uu[1] - ww[1]];
+        let conv = [cv[0] * l[0][0] + cv[1] * l[0][1], cv[0] * l[1][0] + cv[1] * l[1][1]];
+        let s = [[l[0][0] * 2.0, l[0][1] + l[1][0]], [l[0][1] + l[1][0], l[1][1] * 2.0]];
+        let divu = l[0][0] + l[1][1];
+        // body of the momentum row without the test function: Re(St ud + conv) - f
+        let bodyv = [(udd[0] * st + conv[0]) * re - f[0], (udd[1] * st + conv[1]) * re - f[1]];
+        // per-node momentum integrand F_ai
+        let mut fa = [[z; 2]; 9];
+        let mut sg = [[z; 2]; 9];
+        for a in 0..9 {
+            let ga = gr[a];
+            sg[a] = [s[0][0] * ga[0] + s[0][1] * ga[1], s[1][0] * ga[0] + s[1][1] * ga[1]];
+            for i in 0..2 {
+                fa[a][i] = bodyv[i] * nn[a] + sg[a][i] - pp * ga[i];
+            }
+        }
+        Some(GaussPoint { gr, dv, l, cv, divu, pp, fa, sg })
+    }
+}
+
 impl Kernel for FluidKernel {
     fn n_local(&self) -> usize {
         N_LOCAL
@@ -118,85 +228,37 @@ impl Kernel for FluidKernel {
         "fluid"
     }
 
+    fn has_jets(&self) -> bool {
+        true
+    }
+    fn eval_jet(&self, _e: usize, q: &[Jet], qd: &[Jet], r: &mut [Jet]) -> bool {
+        let nodal = Nodal::of(q, qd);
+        (0..self.tab.w.len()).all(|g| self.point(g, &nodal).map(|pt| pt.add_residual(&self.tab, g, r)).is_some())
+    }
+
     fn eval(&self, _e: usize, q: &[f64], qd: &[f64], out: &mut ElemOut) {
         const N: usize = N_LOCAL;
         let re = self.re;
         let st = self.st;
-        let f = self.body_force;
-        let mut x = [[0.0; 2]; 9];
-        let mut u = [[0.0; 2]; 9];
-        let mut ud = [[0.0; 2]; 9];
-        let mut xd = [[0.0; 2]; 9];
-        let mut p = [0.0; 4];
-        for a in 0..9 {
-            for k in 0..2 {
-                x[a][k] = q[lx(a, k)];
-                u[a][k] = q[lu(a, k)];
-                ud[a][k] = qd[lu(a, k)];
-                xd[a][k] = qd[lx(a, k)];
-            }
-        }
-        for c in 0..4 {
-            p[c] = q[lp(c)];
-        }
+        let nodal = Nodal::of(q, qd);
         let mats = out.want_mats;
         let shape = mats && self.shape_derivatives;
         for g in 0..self.tab.w.len() {
             let nn = &self.tab.n[g];
             let psi = &self.tab.psi[g];
-            let (gr, det) = match geometry(&x, &self.tab.dn[g]) {
-                Some(v) => v,
-                None => {
-                    // degenerate element: poison the residual so Newton rejects the state
-                    out.r.iter_mut().for_each(|r| *r = f64::NAN);
-                    return;
-                }
+            let Some(pt) = self.point(g, &nodal) else {
+                // degenerate element: poison the residual so Newton rejects the state
+                out.r.iter_mut().for_each(|r| *r = f64::NAN);
+                return;
             };
-            let dv = det * self.tab.w[g];
-            // interpolated fields
-            let mut uu = [0.0; 2];
-            let mut ww = [0.0; 2];
-            let mut udd = [0.0; 2];
-            let mut l = [[0.0; 2]; 2]; // l[i][j] = d_j u_i
-            for a in 0..9 {
-                let na = nn[a];
-                for i in 0..2 {
-                    uu[i] += na * u[a][i];
-                    ww[i] += na * xd[a][i];
-                    udd[i] += na * ud[a][i];
-                    l[i][0] += u[a][i] * gr[a][0];
-                    l[i][1] += u[a][i] * gr[a][1];
-                }
-            }
-            ww[0] *= st;
-            ww[1] *= st;
-            let mut pp = 0.0;
-            for c in 0..4 {
-                pp += psi[c] * p[c];
-            }
-            let cv = [uu[0] - ww[0], uu[1] - ww[1]];
-            let conv = [cv[0] * l[0][0] + cv[1] * l[0][1], cv[0] * l[1][0] + cv[1] * l[1][1]];
-            let s = [[2.0 * l[0][0], l[0][1] + l[1][0]], [l[0][1] + l[1][0], 2.0 * l[1][1]]];
-            let divu = l[0][0] + l[1][1];
-            // body of the momentum row without the test function: Re(St ud + conv) - f
-            let bodyv = [re * (st * udd[0] + conv[0]) - f[0], re * (st * udd[1] + conv[1]) - f[1]];
-            // per-node momentum integrand F_ai and helpers
-            let mut fa = [[0.0; 2]; 9];
-            let mut sg = [[0.0; 2]; 9]; // (S G_a)_i
+            pt.add_residual(&self.tab, g, &mut out.r);
+            let GaussPoint { gr, dv, l, cv, divu, pp, fa, sg, .. } = pt;
             let mut ltg = [[0.0; 2]; 9]; // (L^T G_a)_k = sum_j L_jk G_aj
             let mut cg = [0.0; 9]; // c . G_a
             for a in 0..9 {
                 let ga = gr[a];
-                sg[a] = [s[0][0] * ga[0] + s[0][1] * ga[1], s[1][0] * ga[0] + s[1][1] * ga[1]];
                 ltg[a] = [l[0][0] * ga[0] + l[1][0] * ga[1], l[0][1] * ga[0] + l[1][1] * ga[1]];
                 cg[a] = cv[0] * ga[0] + cv[1] * ga[1];
-                for i in 0..2 {
-                    fa[a][i] = bodyv[i] * nn[a] + sg[a][i] - pp * ga[i];
-                    out.r[lu(a, i)] += dv * fa[a][i];
-                }
-            }
-            for c in 0..4 {
-                out.r[lp(c)] -= dv * psi[c] * divu;
             }
             if !mats {
                 continue;
@@ -271,7 +333,8 @@ impl Kernel for FluidKernel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::elements::kernel::fd_check_element;
+    use crate::elements::kernel::{fd_check_element, jet_check_element};
+    use faer::c64;
 
     #[test]
     fn shape_functions_partition_of_unity() {
@@ -308,5 +371,19 @@ mod tests {
         let (ek, ec) = fd_check_element(&kern, 0, &q, &qd, 1e-6);
         assert!(ek < 1e-7, "K error {ek}");
         assert!(ec < 1e-7, "C error {ec}");
+        // the jet residual's second and third derivatives against differences of K and C
+        let v: Vec<c64> = (0..N_LOCAL).map(|i| c64::new((0.37 * i as f64).sin() * 0.1, (0.71 * i as f64).cos() * 0.1)).collect();
+        let vd: Vec<c64> = (0..N_LOCAL).map(|i| c64::new((1.3 * i as f64).cos() * 0.2, (0.9 * i as f64).sin() * 0.2)).collect();
+        let ej = jet_check_element(&kern, 0, &q, &qd, &v, &vd, 1e-4).unwrap();
+        assert!(ej < 1e-6, "jet error {ej}");
+        // and the jet's value part is the residual
+        let mut out = ElemOut::new(N_LOCAL);
+        kern.eval(0, &q, &qd, &mut out);
+        let qj: Vec<Jet> = q.iter().map(|&x| Jet::cst(x)).collect();
+        let dj: Vec<Jet> = qd.iter().map(|&x| Jet::cst(x)).collect();
+        let mut r = vec![Jet::default(); N_LOCAL];
+        assert!(kern.eval_jet(0, &qj, &dj, &mut r));
+        // (to round-off: a jet divides in complex arithmetic)
+        assert!(r.iter().zip(&out.r).all(|(a, b)| (a.0[0].re - b).abs() <= 1e-13 * (1.0 + b.abs())), "the f64 and jet residuals agree");
     }
 }

@@ -49,6 +49,7 @@
 
 use crate::case::Constitutive;
 use crate::elements::hermite::gauss_legendre;
+use crate::elements::jet::{Jet, Scalar};
 use crate::elements::kernel::{ElemOut, Kernel};
 use crate::error::{Result, VelumError};
 
@@ -105,17 +106,40 @@ impl Material {
         Ok(Material { law, nu, lam: nu / ((1.0 + nu) * (1.0 - 2.0 * nu)), mu: 0.5 / (1.0 + nu) })
     }
 
+    /// The second Piola-Kirchhoff stress [S11, S22, S12] for the deformation
+    /// gradient F (row-major F[i][J]); NaN for J <= 0 (neo-Hookean).
+    pub fn pk2<T: Scalar>(&self, f: &[[T; 2]; 2]) -> [T; 3] {
+        let [c11, c22, c12] = right_cauchy_green(f);
+        let (lam, mu) = (self.lam, self.mu);
+        match self.law {
+            Constitutive::Svk => {
+                let e = [(c11 - 1.0) * 0.5, (c22 - 1.0) * 0.5, c12 * 0.5];
+                let tr = e[0] + e[1];
+                [tr * lam + e[0] * (2.0 * mu), tr * lam + e[1] * (2.0 * mu), e[2] * (2.0 * mu)]
+            }
+            Constitutive::NeoHookean => {
+                let jac = f[0][0] * f[1][1] - f[0][1] * f[1][0];
+                if !(jac.value() > 0.0) {
+                    return [T::cst(f64::NAN); 3];
+                }
+                let detc = jac * jac;
+                let (ci00, ci11, ci01) = (c22 / detc, c11 / detc, -c12 / detc);
+                let lnj = jac.ln();
+                let one = T::cst(1.0);
+                [(one - ci00) * mu + lnj * lam * ci00, (one - ci11) * mu + lnj * lam * ci11, (lnj * lam - mu) * ci01]
+            }
+        }
+    }
+
     /// Stress, tangent and energy density for the deformation gradient F (row-major F[i][J]).
     pub fn response(&self, f: &[[f64; 2]; 2]) -> Response {
-        let c11 = f[0][0] * f[0][0] + f[1][0] * f[1][0];
-        let c22 = f[0][1] * f[0][1] + f[1][1] * f[1][1];
-        let c12 = f[0][0] * f[0][1] + f[1][0] * f[1][1];
+        let s = self.pk2(f);
+        let [c11, c22, c12] = right_cauchy_green(f);
         let (lam, mu) = (self.lam, self.mu);
         match self.law {
             Constitutive::Svk => {
                 let e = [0.5 * (c11 - 1.0), 0.5 * (c22 - 1.0), c12 * 0.5];
                 let tr = e[0] + e[1];
-                let s = [lam * tr + 2.0 * mu * e[0], lam * tr + 2.0 * mu * e[1], 2.0 * mu * e[2]];
                 let d = [[lam + 2.0 * mu, lam, 0.0], [lam, lam + 2.0 * mu, 0.0], [0.0, 0.0, mu]];
                 let w = 0.5 * lam * tr * tr + mu * (e[0] * e[0] + e[1] * e[1] + 2.0 * e[2] * e[2]);
                 Response { s, s33: lam * tr, d, w }
@@ -128,11 +152,6 @@ impl Material {
                 let detc = jac * jac;
                 let ci = [[c22 / detc, -c12 / detc], [-c12 / detc, c11 / detc]];
                 let lnj = jac.ln();
-                let s = [
-                    mu * (1.0 - ci[0][0]) + lam * lnj * ci[0][0],
-                    mu * (1.0 - ci[1][1]) + lam * lnj * ci[1][1],
-                    (-mu + lam * lnj) * ci[0][1],
-                ];
                 let g = mu - lam * lnj;
                 let idx = [(0usize, 0usize), (1, 1), (0, 1)];
                 let mut d = [[0.0; 3]; 3];
@@ -146,6 +165,12 @@ impl Material {
             }
         }
     }
+}
+
+/// C = F^T F as [C11, C22, C12].
+#[inline]
+fn right_cauchy_green<T: Scalar>(f: &[[T; 2]; 2]) -> [T; 3] {
+    [f[0][0] * f[0][0] + f[1][0] * f[1][0], f[0][1] * f[0][1] + f[1][1] * f[1][1], f[0][0] * f[0][1] + f[1][0] * f[1][1]]
 }
 
 /// Precomputed data of one Gauss point.
@@ -314,18 +339,58 @@ impl SolidKernel {
 
 /// F and v at a Gauss point.
 #[inline]
-fn kinematics_fv(gd: &GaussData, q: &[f64]) -> ([[f64; 2]; 2], [f64; 2]) {
-    let mut f = [[0.0; 2]; 2];
-    let mut v = [0.0; 2];
+fn kinematics_fv<T: Scalar>(gd: &GaussData, q: &[T]) -> ([[T; 2]; 2], [T; 2]) {
+    let z = T::cst(0.0);
+    let mut f = [[z; 2]; 2];
+    let mut v = [z; 2];
     for a in 0..9 {
         for i in 0..2 {
             let xa = q[pos(a, i)];
             f[i][0] += xa * gd.g[a][0];
             f[i][1] += xa * gd.g[a][1];
-            v[i] += gd.n[a] * q[vel(a, i)];
+            v[i] += q[vel(a, i)] * gd.n[a];
         }
     }
     (f, v)
+}
+
+/// dE/dx_ai in Voigt form for every local node a and component i.
+type Bmat<T> = [[[T; 3]; 2]; 9];
+
+impl SolidKernel {
+    /// Add the residual of one Gauss point to r (kinematic rows scaled by `ks`);
+    /// F and B there for the matrices.
+    fn add_point_residual<T: Scalar>(&self, gd: &GaussData, ks: f64, q: &[T], qd: &[T], r: &mut [T]) -> ([[T; 2]; 2], Bmat<T>) {
+        let z = T::cst(0.0);
+        let lam2 = self.lambda_sq;
+        let w = gd.w;
+        let (f, v) = kinematics_fv(gd, q);
+        let mut xd = [z; 2];
+        let mut vd = [z; 2];
+        for a in 0..9 {
+            for i in 0..2 {
+                xd[i] += qd[pos(a, i)] * gd.n[a];
+                vd[i] += qd[vel(a, i)] * gd.n[a];
+            }
+        }
+        let s = self.material.pk2(&f);
+        let mut b = [[[z; 3]; 2]; 9];
+        for a in 0..9 {
+            let g = gd.g[a];
+            for i in 0..2 {
+                b[a][i] = [f[i][0] * g[0], f[i][1] * g[1], f[i][0] * g[1] + f[i][1] * g[0]];
+            }
+        }
+        for a in 0..9 {
+            let na = gd.n[a];
+            for i in 0..2 {
+                r[pos(a, i)] += (xd[i] - v[i]) * (ks * w * na);
+                let bb = &b[a][i];
+                r[vel(a, i)] += (vd[i] * lam2 * na + s[0] * bb[0] + s[1] * bb[1] + s[2] * bb[2] - na * self.body_force[i]) * w;
+            }
+        }
+        (f, b)
+    }
 }
 
 impl Kernel for SolidKernel {
@@ -336,6 +401,17 @@ impl Kernel for SolidKernel {
         "solid2d"
     }
 
+    fn has_jets(&self) -> bool {
+        true
+    }
+    fn eval_jet(&self, e: usize, q: &[Jet], qd: &[Jet], r: &mut [Jet]) -> bool {
+        let ks = 1.0 / self.gauss[e].iter().map(|g| g.w).sum::<f64>();
+        for gd in &self.gauss[e] {
+            self.add_point_residual(gd, ks, q, qd, r);
+        }
+        true
+    }
+
     fn eval(&self, e: usize, q: &[f64], qd: &[f64], out: &mut ElemOut) {
         const N: usize = N_LOCAL_Q9;
         let lam2 = self.lambda_sq;
@@ -343,36 +419,12 @@ impl Kernel for SolidKernel {
         let ks = 1.0 / self.gauss[e].iter().map(|g| g.w).sum::<f64>();
         for gd in &self.gauss[e] {
             let w = gd.w;
-            let (f, v) = kinematics_fv(gd, q);
-            let mut xd = [0.0; 2];
-            let mut vd = [0.0; 2];
-            for a in 0..9 {
-                for i in 0..2 {
-                    xd[i] += gd.n[a] * qd[pos(a, i)];
-                    vd[i] += gd.n[a] * qd[vel(a, i)];
-                }
-            }
-            let resp = self.material.response(&f);
-            let s = resp.s;
-            // B_ai (Voigt) for every local node a and component i
-            let mut b = [[[0.0; 3]; 2]; 9];
-            for a in 0..9 {
-                let g = gd.g[a];
-                for i in 0..2 {
-                    b[a][i] = [f[i][0] * g[0], f[i][1] * g[1], f[i][0] * g[1] + f[i][1] * g[0]];
-                }
-            }
-            for a in 0..9 {
-                let na = gd.n[a];
-                for i in 0..2 {
-                    out.r[pos(a, i)] += ks * w * na * (xd[i] - v[i]);
-                    let bb = &b[a][i];
-                    out.r[vel(a, i)] += w * (lam2 * vd[i] * na + s[0] * bb[0] + s[1] * bb[1] + s[2] * bb[2] - na * self.body_force[i]);
-                }
-            }
+            let (f, b) = self.add_point_residual(gd, ks, q, qd, &mut out.r);
             if !out.want_mats {
                 continue;
             }
+            let resp = self.material.response(&f);
+            let s = resp.s;
             let d = &resp.d;
             for a in 0..9 {
                 let na = gd.n[a];
@@ -505,8 +557,79 @@ impl Kernel for EdgeTractionKernel {
         "solid2d_traction"
     }
 
+    fn has_jets(&self) -> bool {
+        true
+    }
+    fn eval_jet(&self, e: usize, q: &[Jet], _qd: &[Jet], r: &mut [Jet]) -> bool {
+        self.add_residual(e, q, r);
+        true
+    }
+
     fn eval(&self, e: usize, q: &[f64], _qd: &[f64], out: &mut ElemOut) {
         const N: usize = N_LOCAL_EDGE;
+        self.add_residual(e, q, &mut out.r);
+        let f = self.load_factor;
+        if f == 0.0 || !out.want_mats {
+            return;
+        }
+        let spec = &self.edges[e];
+        for (g, &s) in self.gp.iter().enumerate() {
+            let (n, dn) = lagrange2(s);
+            let w = self.gw[g];
+            let t = self.load[e][g];
+            if t[0] == 0.0 && t[1] == 0.0 {
+                continue;
+            }
+            match spec.kind {
+                EdgeLoadKind::PerUndeformedLength => {}
+                EdgeLoadKind::PerDeformedLength => {
+                    let d = edge_tangent(&dn, q);
+                    let j = (d[0] * d[0] + d[1] * d[1]).sqrt();
+                    if j > 0.0 {
+                        for a in 0..3 {
+                            for i in 0..2 {
+                                let row = vel(a, i) * N;
+                                for b in 0..3 {
+                                    for k in 0..2 {
+                                        out.k[row + pos(b, k)] -= f * w * n[a] * t[i] * d[k] * dn[b] / j;
+                                    }
+                                }
+                            }
+                        }
+                    }
+                }
+                EdgeLoadKind::Pressure => {
+                    let p = t[0];
+                    let sg = spec.normal_sign;
+                    for a in 0..3 {
+                        for b in 0..3 {
+                            let c = f * w * n[a] * p * sg * dn[b];
+                            // d tv_x / d x_by = -p sg dn_b ; d tv_y / d x_bx = p sg dn_b
+                            out.k[vel(a, 0) * N + pos(b, 1)] += c;
+                            out.k[vel(a, 1) * N + pos(b, 0)] -= c;
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// dx/ds of an edge at the point with shape derivatives `dn`.
+#[inline]
+fn edge_tangent<T: Scalar>(dn: &[f64; 3], q: &[T]) -> [T; 2] {
+    let mut d = [T::cst(0.0); 2];
+    for a in 0..3 {
+        for k in 0..2 {
+            d[k] += q[pos(a, k)] * dn[a];
+        }
+    }
+    d
+}
+
+impl EdgeTractionKernel {
+    /// Add r_(V a i) = -f int N_a t_i dGamma of edge e to r.
+    fn add_residual<T: Scalar>(&self, e: usize, q: &[T], r: &mut [T]) {
         let f = self.load_factor;
         if f == 0.0 {
             return;
@@ -527,60 +650,28 @@ impl Kernel for EdgeTractionKernel {
                     let j0 = (d0[0] * d0[0] + d0[1] * d0[1]).sqrt();
                     for a in 0..3 {
                         for i in 0..2 {
-                            out.r[vel(a, i)] -= f * w * n[a] * t[i] * j0;
+                            r[vel(a, i)] -= T::cst(f * w * n[a] * t[i] * j0);
                         }
                     }
                 }
                 EdgeLoadKind::PerDeformedLength => {
-                    let mut d = [0.0; 2];
-                    for a in 0..3 {
-                        for k in 0..2 {
-                            d[k] += dn[a] * q[pos(a, k)];
-                        }
-                    }
+                    let d = edge_tangent(&dn, q);
                     let j = (d[0] * d[0] + d[1] * d[1]).sqrt();
                     for a in 0..3 {
                         for i in 0..2 {
-                            out.r[vel(a, i)] -= f * w * n[a] * t[i] * j;
-                        }
-                    }
-                    if out.want_mats && j > 0.0 {
-                        for a in 0..3 {
-                            for i in 0..2 {
-                                let row = vel(a, i) * N;
-                                for b in 0..3 {
-                                    for k in 0..2 {
-                                        out.k[row + pos(b, k)] -= f * w * n[a] * t[i] * d[k] * dn[b] / j;
-                                    }
-                                }
-                            }
+                            r[vel(a, i)] -= j * (f * w * n[a] * t[i]);
                         }
                     }
                 }
                 EdgeLoadKind::Pressure => {
                     let p = t[0];
                     let sg = spec.normal_sign;
-                    let mut d = [0.0; 2];
-                    for a in 0..3 {
-                        for k in 0..2 {
-                            d[k] += dn[a] * q[pos(a, k)];
-                        }
-                    }
+                    let d = edge_tangent(&dn, q);
                     // t dGamma = -p sg (d_y, -d_x) ds
-                    let tv = [-p * sg * d[1], p * sg * d[0]];
+                    let tv = [d[1] * (-p * sg), d[0] * (p * sg)];
                     for a in 0..3 {
                         for i in 0..2 {
-                            out.r[vel(a, i)] -= f * w * n[a] * tv[i];
-                        }
-                    }
-                    if out.want_mats {
-                        for a in 0..3 {
-                            for b in 0..3 {
-                                let c = f * w * n[a] * p * sg * dn[b];
-                                // d tv_x / d x_by = -p sg dn_b ; d tv_y / d x_bx = p sg dn_b
-                                out.k[vel(a, 0) * N + pos(b, 1)] += c;
-                                out.k[vel(a, 1) * N + pos(b, 0)] -= c;
-                            }
+                            r[vel(a, i)] -= tv[i] * (f * w * n[a]);
                         }
                     }
                 }
@@ -592,7 +683,7 @@ impl Kernel for EdgeTractionKernel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::elements::kernel::fd_check_element;
+    use crate::elements::kernel::{fd_check_element, jet_check_element};
 
     fn ref_elem() -> [[f64; 2]; 9] {
         // a curved, non-affine reference element
@@ -637,7 +728,15 @@ mod tests {
             eprintln!("{law:?}: FD errors K {ek:.2e}, C {ec:.2e}");
             assert!(ek < 1e-7, "{law:?}: K error {ek}");
             assert!(ec < 1e-7, "{law:?}: C error {ec}");
+            let ej = jet_check_element(&k, 0, &q, &qd, &test_direction(36, 0.05), &test_direction(36, 0.3), 1e-4).unwrap();
+            eprintln!("{law:?}: jet error {ej:.2e}");
+            assert!(ej < 1e-6, "{law:?}: jet error {ej}");
         }
+    }
+
+    /// A complex direction with every component set.
+    fn test_direction(n: usize, size: f64) -> Vec<faer::c64> {
+        (0..n).map(|i| faer::c64::new((0.37 * i as f64 + 0.2).sin() * size, (0.71 * i as f64).cos() * size)).collect()
     }
 
     #[test]
@@ -679,6 +778,8 @@ mod tests {
             }
             assert!(ek < 1e-7, "{kind:?}: K error {ek}");
             assert!(ec < 1e-7, "{kind:?}: C error {ec}");
+            let ej = jet_check_element(&k, 0, &q, &qd, &test_direction(12, 0.05), &test_direction(12, 0.1), 1e-4).unwrap();
+            assert!(ej < 1e-6, "{kind:?}: jet error {ej}");
         }
     }
 }

@@ -105,6 +105,26 @@ pub struct NormalFormSettings {
     pub target_sensitivity: f64,
     pub max_step: f64,
     pub lu: LuKind,
+    /// How B and T are evaluated.
+    pub derivatives: Derivatives,
+}
+
+/// How the normal form's second and third derivatives are evaluated (`track.normal_form`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Derivatives {
+    /// Exact, by Taylor jets, where every kernel of the system has them; else finite differences.
+    #[default]
+    Exact,
+    /// Finite differences of K and C over the step scan (a check of the exact route).
+    FiniteDifferences,
+}
+
+impl Derivatives {
+    /// Whether this is the default (for `skip_serializing_if`).
+    pub fn is_default(&self) -> bool {
+        *self == Derivatives::default()
+    }
 }
 
 impl Default for NormalFormSettings {
@@ -116,6 +136,7 @@ impl Default for NormalFormSettings {
             target_sensitivity: 1e-4,
             max_step: 0.031_622_776_601_683_79,
             lu: LuKind::default(),
+            derivatives: Derivatives::Exact,
         }
     }
 }
@@ -172,11 +193,14 @@ pub struct NormalForm {
     pub z_sq_per_p: Option<f64>,
     /// d omega / dp along the cycle: Im alpha - Im c1 Re alpha / Re c1.
     pub omega_per_p_on_cycle: Option<f64>,
-    /// The step of the reported value (the smaller one of a Richardson pair).
+    /// How B and T were evaluated: "exact (Taylor jets)" or "finite differences".
+    pub derivatives: &'static str,
+    /// The step of the reported value (the smaller one of a Richardson pair; 0 when exact).
     pub step: f64,
     /// c1 at the scanned steps.
     pub scan: Vec<StepPoint>,
-    /// The reported value's change over a decade of steps, relative to |c1| (NaN without a scan).
+    /// The reported value's change over a decade of steps, relative to |c1| (NaN without a
+    /// scan; 0 with exact derivatives, which have no step).
     pub step_sensitivity: f64,
     /// Relative residuals of the pair: ||(J - i omega M) v||, ||(J - i omega M)^H w|| (scaled as the eigen solver's).
     pub right_residual_rel: f64,
@@ -203,6 +227,14 @@ pub struct NormalForm {
 impl NormalForm {
     pub fn c1(&self) -> c64 {
         c64::new(self.c1[0], self.c1[1])
+    }
+    /// Whether the derivatives were exact, or the finite differences' step sensitivity.
+    pub fn derivative_note(&self) -> String {
+        if self.scan.is_empty() && self.step_sensitivity == 0.0 {
+            "exact derivatives".into()
+        } else {
+            format!("step sensitivity {:.1e}", self.step_sensitivity)
+        }
     }
     /// c1 for the eigenvector s v (c1 |s|^2).
     pub fn c1_scaled(&self, s: f64) -> c64 {
@@ -437,6 +469,73 @@ fn c1_at_step(
     Ok(AtStep { c1: t1 + t2 + t3, terms: [t1, t2, t3], h20, h11, h20_res, h11_res })
 }
 
+/// c1 with exact B and T: the residual in Taylor jets along the line
+/// Y0 + z V + zb Vb gives B(V, V) (twice the z^2 coefficient), B(V, Vb) (z zb)
+/// and T(V, V, Vb)/2 (z^2 zb); along the path with h20 and h11 added the z^2 zb
+/// coefficient is the whole bracket of c1, and with h11 alone it gives B(V, H11)
+/// for the split into terms. None when the system has no jet residual.
+#[allow(clippy::too_many_arguments)]
+fn c1_exact(
+    sys: &dyn System,
+    q0: &[f64],
+    omega: f64,
+    v: &[c64],
+    w: &[c64],
+    wcv: c64,
+    lu_c: &mut SparseLu<c64>,
+    lu_r: &mut SparseLu<f64>,
+    assemblies: &mut usize,
+) -> Result<Option<AtStep>> {
+    use crate::elements::jet::{Jet, Z1ZB, Z2, Z2ZB};
+    let n = q0.len();
+    let zero = c64::new(0.0, 0.0);
+    let iw = c64::new(0.0, omega);
+    // the path q = q0 + z v + zb vb + z^2 h20 / 2 + z zb h11, its rate (dz/dt = i omega z)
+    let path = |h20: Option<&[c64]>, h11: Option<&[f64]>| -> (Vec<Jet>, Vec<Jet>) {
+        (0..n)
+            .map(|i| {
+                let (a, b) = (h20.map_or(zero, |h| h[i] * 0.5), h11.map_or(zero, |h| c64::new(h[i], 0.0)));
+                let q = Jet::new([c64::new(q0[i], 0.0), v[i], a, v[i].conj(), b, zero]);
+                let qd = Jet::new([zero, iw * v[i], iw * a * 2.0, -iw * v[i].conj(), zero, zero]);
+                (q, qd)
+            })
+            .unzip()
+    };
+    let (q, qd) = path(None, None);
+    let Some(r1) = sys.residual_jets(0.0, &q, &qd)? else {
+        return Ok(None);
+    };
+    *assemblies += 1;
+    let mut h20: Vec<c64> = r1.iter().map(|j| -j.0[Z2] * 2.0).collect();
+    let mut h11: Vec<f64> = r1.iter().map(|j| -j.0[Z1ZB].re).collect();
+    let t_half: Vec<c64> = r1.iter().map(|j| j.0[Z2ZB]).collect();
+    drop(r1);
+    let h20_res = lu_c.checked_solve(&mut h20)?;
+    let h11_res = lu_r.checked_solve(&mut h11)?;
+    if !(h20_res < 1e-8 && h11_res < 1e-8) {
+        return Err(VelumError::Singular {
+            what: "normal form".into(),
+            detail: format!("h20 solve residual {h20_res:.2e}, h11 solve residual {h11_res:.2e}: 2 i omega or 0 is (nearly) an eigenvalue"),
+        });
+    }
+    let bracket = |h20: Option<&[c64]>, h11: Option<&[f64]>| -> Result<c64> {
+        let (q, qd) = path(h20, h11);
+        let r = sys.residual_jets(0.0, &q, &qd)?.ok_or_else(|| VelumError::solver("normal form", "the jet residual vanished"))?;
+        let s: Vec<c64> = r.iter().map(|j| j.0[Z2ZB]).collect();
+        Ok(wdot(w, &s))
+    };
+    let full = bracket(Some(&h20), Some(&h11))?;
+    let with_h11 = bracket(None, Some(&h11))?;
+    *assemblies += 2;
+    let wt = wdot(w, &t_half);
+    // c1 = -w^H [B(V, H11) + B(Vb, H20)/2 + T(V, V, Vb)/2] / (w^H C v)
+    let c1 = -full / wcv;
+    let t1 = -wt / wcv;
+    let t2 = -(with_h11 - wt) / wcv;
+    let t3 = -(full - with_h11) / wcv;
+    Ok(Some(AtStep { c1, terms: [t1, t2, t3], h20, h11, h20_res, h11_res }))
+}
+
 /// The reported c1 of a step scan (module doc): (index of its step, c1, its change
 /// over a decade of steps, the Richardson values of neighbouring steps).
 fn pick_step(raw: &[(f64, AtStep)]) -> (usize, c64, f64, Vec<c64>) {
@@ -454,6 +553,56 @@ fn pick_step(raw: &[(f64, AtStep)]) -> (usize, c64, f64, Vec<c64>) {
     }
     let (best, c1, spread) = cands.iter().copied().min_by(|a, b| a.2.total_cmp(&b.2)).unwrap_or((0, raw[0].1.c1, f64::NAN));
     (best, c1, spread, rich)
+}
+
+/// c1 by finite differences of K and C over the step scan (module doc):
+/// (the reported evaluation, c1, its change over a decade of steps, its step, the scan).
+#[allow(clippy::too_many_arguments)]
+fn fd_scan(
+    sys: &dyn System,
+    pt: &HopfPoint,
+    st: &NormalFormSettings,
+    omega: f64,
+    v: &[c64],
+    w: &[c64],
+    wcv: c64,
+    k0: &Assembled,
+    lu_c: &mut SparseLu<c64>,
+    lu_r: &mut SparseLu<f64>,
+    assemblies: &mut usize,
+) -> Result<(AtStep, c64, f64, f64, Vec<StepPoint>)> {
+    let lam = c64::new(0.0, omega);
+    let vv = CDir { q: v.to_vec(), qd: v.iter().map(|z| z * lam).collect() };
+    // c1 at the steps step 10^(k/2), k = -2..=2; Richardson on neighbours (ratio sqrt(10),
+    // O(h^2) error removed); the reported value is the extrapolation of the pair whose
+    // extrapolation changes least to the next one (the plateau between round-off and truncation)
+    let mut ks: Vec<f64> = if st.scan { vec![-1.0, 0.0, 1.0] } else { vec![0.0] };
+    let mut raw = Vec::new();
+    for k in &ks {
+        let s = st.step * 10f64.powf(0.5 * k);
+        let r = c1_at_step(sys, pt.q, omega, &vv, w, wcv, k0, lu_c, lu_r, s, assemblies)?;
+        raw.push((s, r));
+    }
+    let (mut best, mut c1, mut spread, mut rich) = pick_step(&raw);
+    // round-off dominated up to the largest step (fine meshes): extend the scan upwards
+    while st.scan && spread > st.target_sensitivity * c1.norm() && best + 3 >= raw.len() {
+        let k = ks.last().copied().unwrap_or(0.0) + 1.0;
+        let s = st.step * 10f64.powf(0.5 * k);
+        if s > st.max_step {
+            break;
+        }
+        let r = c1_at_step(sys, pt.q, omega, &vv, w, wcv, k0, lu_c, lu_r, s, assemblies)?;
+        ks.push(k);
+        raw.push((s, r));
+        (best, c1, spread, rich) = pick_step(&raw);
+    }
+    let mut scan: Vec<StepPoint> = raw.iter().map(|(s, r)| StepPoint { step: *s, c1: [r.c1.re, r.c1.im], extrapolated: None }).collect();
+    for (i, r) in rich.iter().enumerate() {
+        scan[i].extrapolated = Some([r.re, r.im]);
+    }
+    let main = raw.swap_remove(best).1;
+    let step_used = ks.get(best).map(|k| st.step * 10f64.powf(0.5 * k)).unwrap_or(st.step);
+    Ok((main, c1, spread, step_used, scan))
 }
 
 /// The Hopf normal form of `sys` at the onset `pt` (module doc).
@@ -506,36 +655,18 @@ pub fn hopf_normal_form(sys: &dyn System, pt: &HopfPoint, st: &NormalFormSetting
     let mut lu_r = SparseLu::<f64>::new(&sym);
     lu_r.factor(&k0.k)?;
     let real_lu_seconds = tr.elapsed().as_secs_f64();
-    let vv = CDir { q: v.clone(), qd: v.iter().map(|z| z * lam).collect() };
-    // c1 at the steps step 10^(k/2), k = -2..=2; Richardson on neighbours (ratio sqrt(10),
-    // O(h^2) error removed); the reported value is the extrapolation of the pair whose
-    // extrapolation changes least to the next one (the plateau between round-off and truncation)
-    let mut ks: Vec<f64> = if st.scan { vec![-1.0, 0.0, 1.0] } else { vec![0.0] };
-    let mut raw = Vec::new();
-    for k in &ks {
-        let s = st.step * 10f64.powf(0.5 * k);
-        let r = c1_at_step(sys, pt.q, omega, &vv, &w, wcv, &k0, &mut lu_c, &mut lu_r, s, &mut assemblies)?;
-        raw.push((s, r));
-    }
-    let (mut best, mut c1, mut spread, mut rich) = pick_step(&raw);
-    // round-off dominated up to the largest step (fine meshes): extend the scan upwards
-    while st.scan && spread > st.target_sensitivity * c1.norm() && best + 3 >= raw.len() {
-        let k = ks.last().copied().unwrap_or(0.0) + 1.0;
-        let s = st.step * 10f64.powf(0.5 * k);
-        if s > st.max_step {
-            break;
+    let exact = if st.derivatives == Derivatives::Exact {
+        c1_exact(sys, pt.q, omega, &v, &w, wcv, &mut lu_c, &mut lu_r, &mut assemblies)?
+    } else {
+        None
+    };
+    let (main, c1, spread, step_used, scan) = match exact {
+        Some(e) => {
+            let c1 = e.c1;
+            (e, c1, 0.0, 0.0, Vec::new())
         }
-        let r = c1_at_step(sys, pt.q, omega, &vv, &w, wcv, &k0, &mut lu_c, &mut lu_r, s, &mut assemblies)?;
-        ks.push(k);
-        raw.push((s, r));
-        (best, c1, spread, rich) = pick_step(&raw);
-    }
-    let mut scan: Vec<StepPoint> = raw.iter().map(|(s, r)| StepPoint { step: *s, c1: [r.c1.re, r.c1.im], extrapolated: None }).collect();
-    for (i, r) in rich.iter().enumerate() {
-        scan[i].extrapolated = Some([r.re, r.im]);
-    }
-    let main = raw.swap_remove(best).1;
-    let step_used = ks.get(best).map(|k| st.step * 10f64.powf(0.5 * k)).unwrap_or(st.step);
+        None => fd_scan(sys, pt, st, omega, &v, &w, wcv, &k0, &mut lu_c, &mut lu_r, &mut assemblies)?,
+    };
     let term_scale = main.terms.iter().map(|t| t.norm()).sum::<f64>();
     let relative_re_c1 = c1.re.abs() / term_scale.max(1e-300);
     let fd_bound = if spread.is_finite() { 10.0 * spread } else { 0.0 };
@@ -559,6 +690,7 @@ pub fn hopf_normal_form(sys: &dyn System, pt: &HopfPoint, st: &NormalFormSetting
         alpha: pt.alpha.map(|a| [a.re, a.im]),
         z_sq_per_p,
         omega_per_p_on_cycle,
+        derivatives: if spread == 0.0 && scan.is_empty() { "exact (Taylor jets)" } else { "finite differences" },
         step: step_used,
         scan,
         step_sensitivity: spread / c1.norm().max(1e-300),

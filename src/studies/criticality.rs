@@ -285,18 +285,19 @@ pub fn criticality_check(
         .criticality
         .clone()
         .ok_or_else(|| VelumError::solver("criticality", "the normal form at the onset failed (see the track warnings)"))?;
-    let k = match (nf.criticality, nf.tip_amplitude_sq_per_re) {
-        (Criticality::Supercritical | Criticality::Subcritical, Some(k)) if k.is_finite() && k != 0.0 => k,
-        _ => {
-            return Err(VelumError::solver(
-                "criticality",
-                format!(
-                    "the cubic normal form is not decisive at Re_c = {re_c:.6} (c1_tip = {:.3e}{:+.3e}i, step sensitivity {:.1e}): no cycle amplitude to check",
-                    nf.c1_tip[0], nf.c1_tip[1], nf.normal_form.step_sensitivity
+    let k =
+        match (nf.criticality, nf.tip_amplitude_sq_per_re) {
+            (Criticality::Supercritical | Criticality::Subcritical, Some(k)) if k.is_finite() && k != 0.0 => k,
+            _ => {
+                return Err(VelumError::solver(
+                    "criticality",
+                    format!(
+                    "the cubic normal form is not decisive at Re_c = {re_c:.6} (c1_tip = {:.3e}{:+.3e}i, {}): no cycle amplitude to check",
+                    nf.c1_tip[0], nf.c1_tip[1], nf.normal_form.derivative_note()
                 ),
-            ))
-        }
-    };
+                ))
+            }
+        };
     let super_ = nf.criticality == Criticality::Supercritical;
     let (c1r, c1i) = (nf.c1_tip[0], nf.c1_tip[1]);
     let period = 2.0 * std::f64::consts::PI / omega_c;

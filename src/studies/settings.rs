@@ -2,6 +2,7 @@
 //! `[time]` sections turned into the solvers' own settings (the solvers never
 //! see a [`Case`]).
 //!
+//! * normal form: the derivatives of `track.normal_form`, the LU variant;
 //! * Newton: tol, atol, step_tol, max_iter from `[newton]`, the LU variant
 //!   from `linear.lu` ([`OfCase`] for [`NewtonSettings`]);
 //! * eigen: nev, tol, max_dim, max_restarts, method, reuse_lu from `[eigen]`,
@@ -15,6 +16,7 @@
 use crate::case::{Case, EigenSection, NewtonSection, TimeSection};
 use crate::solvers::eigen::EigenSettings;
 use crate::solvers::newton::NewtonSettings;
+use crate::solvers::normal_form::NormalFormSettings;
 use crate::solvers::time::{ErrorControl, StepSettings};
 
 /// Settings built from a whole case.
@@ -34,6 +36,14 @@ impl OfCase for EigenSettings {
     /// The case's `[eigen]` settings with its `[linear]` LU variant.
     fn of(case: &Case) -> Self {
         EigenSettings { lu: case.linear.lu, ..EigenSettings::from(&case.eigen) }
+    }
+}
+
+impl OfCase for NormalFormSettings {
+    /// The derivatives of `track.normal_form` with the case's `[linear]` LU variant.
+    fn of(case: &Case) -> Self {
+        let derivatives = case.track.as_ref().map(|t| t.normal_form).unwrap_or_default();
+        NormalFormSettings { lu: case.linear.lu, derivatives, ..NormalFormSettings::default() }
     }
 }
 

@@ -1174,7 +1174,7 @@ pub fn track_with(case: &Case, progress: &dyn Progress, set: BranchSet) -> Resul
                         alpha: Some(c64::new(h.dsigma_dp, h.domega_dp)),
                         weights: &sw,
                     };
-                    let nst = crate::solvers::normal_form::NormalFormSettings { lu: ns.lu, ..Default::default() };
+                    let nst = crate::solvers::normal_form::NormalFormSettings { lu: ns.lu, ..OfCase::of(case) };
                     match crate::solvers::normal_form::hopf_normal_form(&m, &pt, &nst) {
                         Ok(nf) => {
                             point_a = PointANormalForm::of(&nf, m.point_a_perturbation(&nf.v)[1]);
@@ -2501,7 +2501,7 @@ impl BoundaryScene for ThBoundaryScene {
     fn criticality(
         &self,
         m: &mut TurekHronFsi,
-        _case: &Case,
+        case: &Case,
         q: &[f64],
         omega: f64,
         v: &[c64],
@@ -2516,7 +2516,7 @@ impl BoundaryScene for ThBoundaryScene {
             if omega < 0.0 { (-omega, cj(v), cj(left), alpha.map(|a| a.conj())) } else { (omega, v.to_vec(), left.to_vec(), alpha) };
         let sw = m.structure_weights();
         let pt = crate::solvers::normal_form::HopfPoint { q, omega, right: &v, left: &left, alpha, weights: &sw };
-        let nst = crate::solvers::normal_form::NormalFormSettings { lu: NewtonSettings::default().lu, ..Default::default() };
+        let nst = crate::solvers::normal_form::NormalFormSettings { lu: NewtonSettings::default().lu, ..OfCase::of(case) };
         let nf = crate::solvers::normal_form::hopf_normal_form(&*m, &pt, &nst)?;
         let a = PointANormalForm::of(&nf, m.point_a_perturbation(&nf.v)[1]);
         Ok(PointCriticality { criticality: nf.criticality, l1: nf.l1, c1_tip: a.map(|a| a.c1_a).unwrap_or([f64::NAN; 2]) })

@@ -14,6 +14,7 @@ pub mod cli;
 
 use faer::sparse::SymbolicSparseColMat;
 use velum::assembly::{Assembled, Assembler, BlockConn, DofMapBuilder, Offsets, Want};
+use velum::elements::jet::Jet;
 use velum::elements::kernel::Kernel;
 use velum::system::Parametric;
 use velum::system::System;
@@ -53,6 +54,9 @@ impl<K: Kernel> System for Toy<K> {
     }
     fn assemble(&self, _t: f64, q: &[f64], qd: &[f64], w: Want, out: &mut Assembled) -> velum::Result<()> {
         self.asm.assemble(&[&self.k], &self.off, q, qd, w, out)
+    }
+    fn residual_jets(&self, _t: f64, q: &[Jet], qd: &[Jet]) -> velum::Result<Option<Vec<Jet>>> {
+        self.asm.residual_jets(&[&self.k], &self.off, q, qd)
     }
     fn algebraic(&self) -> &[bool] {
         self.asm.map.algebraic()

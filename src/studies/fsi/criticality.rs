@@ -82,11 +82,11 @@ impl FsiCriticality {
     /// "supercritical (l1 = ...)" for result lines.
     pub fn brief(&self) -> String {
         format!(
-            "{}, c1 = {:.4e}{:+.4e}i (tip-normalised), step sensitivity {:.1e}",
+            "{}, c1 = {:.4e}{:+.4e}i (tip-normalised), {}",
             self.criticality.as_str(),
             self.c1_tip[0],
             self.c1_tip[1],
-            self.normal_form.step_sensitivity
+            self.normal_form.derivative_note()
         )
     }
 }
@@ -148,7 +148,7 @@ pub fn criticality_at(
         }
     };
     m.set_parameter(re);
-    let st = NormalFormSettings { lu: ns.lu, ..NormalFormSettings::default() };
+    let st = NormalFormSettings::of(case);
     let pt = HopfPoint { q, omega, right: v, left: &w, alpha: Some(alpha), weights: &weights };
     let nf = hopf_normal_form(&*m, &pt, &st)?;
     let vt = tip_of(m, q, &nf.v);
