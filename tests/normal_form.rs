@@ -564,3 +564,31 @@ fn validate_criticality_writes_its_runs_checks_and_figure() {
     assert!(err.contains("criticality.delta") && !err.contains("panicked"), "{err}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// Both plate models at level 0, one level: the exact c1 (Taylor jets through
+/// every kernel, the moving mesh and the coupling) against the finite
+/// differences of K and C, within ten times their own step sensitivity.
+#[test]
+fn exact_and_finite_difference_c1_agree_on_both_plate_models() {
+    for file in ["cases/fsi_beam1d.toml", "cases/fsi_solid2d.toml"] {
+        let nf = |d: &str| {
+            let sets = ["mesh.level=0".to_string(), format!("track.normal_form={d}")];
+            let mut c = velum::case::Case::load(std::path::Path::new(file), &sets).unwrap();
+            if let Some(t) = c.track.as_mut() {
+                t.accuracy = None;
+            }
+            let (_, tr) = velum::studies::fsi::onset(&c, &velum::io::Silent).unwrap();
+            tr.criticality.unwrap().normal_form
+        };
+        let (ex, fd) = (nf("exact"), nf("finite_differences"));
+        assert_eq!((ex.derivatives, fd.derivatives), ("exact (Taylor jets)", "finite differences"), "{file}");
+        let d = (ex.c1() - fd.c1()).norm() / ex.c1().norm();
+        println!(
+            "{file}: exact c1 {:?}, finite differences {:?} (step sensitivity {:.1e}): relative difference {d:.2e}",
+            ex.c1, fd.c1, fd.step_sensitivity
+        );
+        assert!(d < 10.0 * fd.step_sensitivity + 1e-7, "{file}: relative difference {d:.2e}");
+        assert_eq!(ex.criticality, fd.criticality);
+        assert!(ex.assemblies < fd.assemblies);
+    }
+}

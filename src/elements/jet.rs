@@ -164,7 +164,9 @@ impl Mul for Jet {
 }
 impl Div for Jet {
     type Output = Jet;
+    /// self times the reciprocal of o.
     #[inline]
+    #[allow(clippy::suspicious_arithmetic_impl)]
     fn div(self, o: Jet) -> Jet {
         self * o.recip()
     }

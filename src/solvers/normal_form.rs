@@ -43,7 +43,24 @@
 //! + Im c1 |z|^2. c1 scales with the eigenvector's normalisation: v -> s v gives
 //! c1 -> |s|^2 c1 ([`NormalForm::c1_scaled`]); |z| |v| does not change.
 //!
-//! Directional derivatives by central differences of K and C (both exact at
+//! Exact derivatives (the default, [`Derivatives::Exact`]): when every kernel of
+//! the system evaluates its residual in Taylor jets ([`crate::elements::jet`],
+//! [`System::residual_jets`]), r is evaluated along the polynomial path
+//!
+//!   Y(z, zb) = Y0 + z V + zb Vb + 1/2 z^2 H20 + z zb H11,
+//!
+//! rates included (a monomial z^j zb^k carries i omega (j - k)), in the algebra
+//! of polynomials truncated to z^j zb^k, j <= 2, k <= 1. Pass 1 (the line,
+//! without H20 and H11) gives B(V, V) (twice the z^2 coefficient), B(V, Vb)
+//! (the z zb coefficient) and T(V, V, Vb)/2 (the z^2 zb coefficient); after the
+//! h20 and h11 solves, pass 2 (the whole path) gives the z^2 zb coefficient
+//! B(V, H11) + B(Vb, H20)/2 + T(V, V, Vb)/2, the bracket of c1, summed inside
+//! the arithmetic (no cancellation of differences), and pass 3 (H11 alone) splits
+//! it into the three terms. No step, no truncation: c1 to round-off. Cost: three
+//! jet residuals, one assembly at Y0, the two LUs below.
+//!
+//! Finite differences (the fallback for kernels without jets, and a check:
+//! [`Derivatives::FiniteDifferences`]): directional derivatives by central differences of K and C (both exact at
 //! any (q, dq/dt)) along a real direction d = (d_q, d_qd):
 //!
 //!   B(d, X)    ~ [Kf(Y0 + h d) X - Kf(Y0 - h d) X] / (2h),
@@ -80,7 +97,7 @@
 //!
 //! Not decisive: |Re c1| <= `decisive_tol` |c1| (Re c1 about zero: a Bautin point
 //! nearby, the cubic normal form does not decide) or |Re c1| <= 10 times the step
-//! scan's change (the finite differences do not resolve its sign).
+//! scan's change (finite differences only: they do not resolve its sign).
 
 use super::linear::{LuKind, SparseLu, SymbolicFactor};
 use crate::assembly::{Assembled, Products, Want};
