@@ -196,12 +196,12 @@ impl Kernel for Hopf {
             }
         }
     }
-    fn has_jets(&self) -> bool {
-        self.jets
-    }
-    fn eval_jet(&self, _e: usize, q: &[Jet], qd: &[Jet], r: &mut [Jet]) -> bool {
+    fn eval_jet(&self, _e: usize, q: &[Jet], qd: &[Jet], r: &mut [Jet]) -> Option<bool> {
+        if !self.jets {
+            return None;
+        }
         r.copy_from_slice(&self.residual([q[0], q[1], q[2]], [qd[0], qd[1], qd[2]]));
-        true
+        Some(true)
     }
 }
 
@@ -295,6 +295,10 @@ fn c1_matches_the_closed_form_super_and_subcritical() {
             .unwrap();
         let nf = hopf_normal_form(&f.sys, &pt, &NormalFormSettings::default()).unwrap();
         assert_eq!((nf.derivatives, fd.derivatives), ("exact (Taylor jets)", "finite differences"));
+        // a kernel without jets falls back to the finite differences
+        let plain = system(Hopf { jets: false, ..f.sys.k });
+        let fb = hopf_normal_form(&plain, &pt, &NormalFormSettings::default()).unwrap();
+        assert_eq!((fb.derivatives, fb.c1), ("finite differences", fd.c1));
         let s = scale_of(&nf.v);
         let exact = f.sys.k.c1();
         for (nf, tol) in [(&nf, 1e-10), (&fd, 1e-6)] {

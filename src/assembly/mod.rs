@@ -391,17 +391,18 @@ struct ElemPlan {
 }
 
 impl ElemPlan {
-    /// The element's raw values and rates from the free ones: q_raw = T q + b.
-    fn gather(&self, raw: &[usize], offsets: &Offsets, q: &[f64], qdot: &[f64], ql: &mut Vec<f64>, vl: &mut Vec<f64>) {
+    /// The element's raw values and rates from the free ones: q_raw = T q + b
+    /// (in f64 or in Taylor jets).
+    fn gather<T: Scalar>(&self, raw: &[usize], offsets: &Offsets, q: &[T], qdot: &[T], ql: &mut Vec<T>, vl: &mut Vec<T>) {
         ql.clear();
         vl.clear();
         for (j, &a) in raw.iter().enumerate() {
-            let mut v = offsets.value[a];
-            let mut w = offsets.rate[a];
+            let mut v = T::cst(offsets.value[a]);
+            let mut w = T::cst(offsets.rate[a]);
             for &(ci, c) in &self.t_entries[self.t_ptr[j] as usize..self.t_ptr[j + 1] as usize] {
                 let col = self.cols[ci as usize] as usize;
-                v += c * q[col];
-                w += c * qdot[col];
+                v += q[col] * c;
+                w += qdot[col] * c;
             }
             ql.push(v);
             vl.push(w);
@@ -785,12 +786,10 @@ impl Assembler {
         if kernels.len() != self.blocks.len() || q.len() != n || qdot.len() != n {
             return Err(VelumError::solver("assembly", "jet residual: kernels or state do not match the assembler"));
         }
-        if !kernels.iter().all(|k| k.has_jets()) {
-            return Ok(None);
-        }
         let (nthreads, items) = self.work_items();
         let per = items.len().div_ceil(nthreads.min(items.len().max(1))).max(1);
-        let parts: Vec<Option<Vec<Jet>>> = items
+        // Err(true): a kernel without jets; Err(false): a degenerate element
+        let parts: Vec<std::result::Result<Vec<Jet>, bool>> = items
             .par_chunks(per)
             .map(|its| {
                 let mut acc = vec![Jet::default(); n];
@@ -800,23 +799,12 @@ impl Assembler {
                     let nl = blk.n_local;
                     for el in s..e {
                         let plan = &self.plans[b][el];
-                        let raw = &blk.raw[el * nl..(el + 1) * nl];
-                        ql.clear();
-                        vl.clear();
-                        for (j, &a) in raw.iter().enumerate() {
-                            let (mut v, mut w) = (Jet::cst(offsets.value[a]), Jet::cst(offsets.rate[a]));
-                            for &(ci, c) in &plan.t_entries[plan.t_ptr[j] as usize..plan.t_ptr[j + 1] as usize] {
-                                let col = plan.cols[ci as usize] as usize;
-                                v += q[col] * c;
-                                w += qdot[col] * c;
-                            }
-                            ql.push(v);
-                            vl.push(w);
-                        }
+                        plan.gather(&blk.raw[el * nl..(el + 1) * nl], offsets, q, qdot, &mut ql, &mut vl);
                         rl.clear();
                         rl.resize(nl, Jet::default());
-                        if !kernels[b].eval_jet(el, &ql, &vl, &mut rl) {
-                            return None;
+                        match kernels[b].eval_jet(el, &ql, &vl, &mut rl) {
+                            Some(true) => {}
+                            other => return Err(other.is_none()),
                         }
                         for (i, ri) in rl.iter().enumerate() {
                             for &(rr, s, g) in &plan.s_entries[plan.s_ptr[i] as usize..plan.s_ptr[i + 1] as usize] {
@@ -825,20 +813,18 @@ impl Assembler {
                         }
                     }
                 }
-                Some(acc)
+                Ok(acc)
             })
             .collect();
-        let mut total: Option<Vec<Jet>> = None;
+        let mut total = vec![Jet::default(); n];
         for p in parts {
-            let Some(p) = p else {
-                return Err(VelumError::solver("assembly", "jet residual: a degenerate element at the jets' values"));
-            };
-            match total.as_mut() {
-                None => total = Some(p),
-                Some(t) => t.iter_mut().zip(&p).for_each(|(x, y)| *x += *y),
+            match p {
+                Ok(p) => total.iter_mut().zip(&p).for_each(|(x, y)| *x += *y),
+                Err(true) => return Ok(None),
+                Err(false) => return Err(VelumError::solver("assembly", "jet residual: a degenerate element at the jets' values")),
             }
         }
-        Ok(Some(total.unwrap_or_else(|| vec![Jet::default(); n])))
+        Ok(Some(total))
     }
 }
 

@@ -55,15 +55,11 @@ pub trait Kernel: Send + Sync {
     fn eval(&self, e: usize, q: &[f64], qdot: &[f64], out: &mut ElemOut);
     /// Short name for diagnostics (e.g. "beam", "fluid").
     fn name(&self) -> &str;
-    /// Whether [`Kernel::eval_jet`] is implemented.
-    fn has_jets(&self) -> bool {
-        false
-    }
     /// Add r_e(q_e, dq_e/dt) in Taylor-jet arithmetic ([`crate::elements::jet`])
-    /// to `r` (zeroed on entry). False when not implemented or the element is
-    /// degenerate at the jets' values.
-    fn eval_jet(&self, _e: usize, _q: &[Jet], _qdot: &[Jet], _r: &mut [Jet]) -> bool {
-        false
+    /// to `r` (zeroed on entry): Some(true) done, Some(false) a degenerate element
+    /// at the jets' values, None (the default) not implemented.
+    fn eval_jet(&self, _e: usize, _q: &[Jet], _qdot: &[Jet], _r: &mut [Jet]) -> Option<bool> {
+        None
     }
 }
 
@@ -122,14 +118,11 @@ pub fn fd_check_element(kernel: &dyn Kernel, e: usize, q: &[f64], qdot: &[f64], 
 pub fn jet_check_element(kernel: &dyn Kernel, e: usize, q: &[f64], qdot: &[f64], v: &[c64], vdot: &[c64], h: f64) -> Option<f64> {
     use super::jet::{Z1ZB, Z2, Z2ZB};
     let n = kernel.n_local();
-    if !kernel.has_jets() {
-        return None;
-    }
     let zero = c64::new(0.0, 0.0);
     let qj: Vec<Jet> = (0..n).map(|i| Jet::new([c64::new(q[i], 0.0), v[i], zero, v[i].conj(), zero, zero])).collect();
     let dj: Vec<Jet> = (0..n).map(|i| Jet::new([c64::new(qdot[i], 0.0), vdot[i], zero, vdot[i].conj(), zero, zero])).collect();
     let mut r = vec![Jet::default(); n];
-    if !kernel.eval_jet(e, &qj, &dj, &mut r) {
+    if kernel.eval_jet(e, &qj, &dj, &mut r) != Some(true) {
         return None;
     }
     // Kf(Y0 + s d) x for the real direction d and vector x

@@ -110,17 +110,14 @@ impl Kernel for Zero {
     fn name(&self) -> &str {
         "zero"
     }
-    fn has_jets(&self) -> bool {
-        true
-    }
     fn eval_jet(
         &self,
         _e: usize,
         _q: &[crate::elements::jet::Jet],
         _qd: &[crate::elements::jet::Jet],
         _r: &mut [crate::elements::jet::Jet],
-    ) -> bool {
-        true
+    ) -> Option<bool> {
+        Some(true)
     }
 }
 

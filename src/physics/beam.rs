@@ -211,15 +211,12 @@ impl Kernel for BeamKernel {
         "beam"
     }
 
-    fn has_jets(&self) -> bool {
-        true
-    }
-    fn eval_jet(&self, e: usize, q: &[Jet], qd: &[Jet], r: &mut [Jet]) -> bool {
+    fn eval_jet(&self, e: usize, q: &[Jet], qd: &[Jet], r: &mut [Jet]) -> Option<bool> {
         for (ig, &s) in self.gp.iter().enumerate() {
             let hm = hermite(s, self.elems[e].le);
             self.add_point_residual(e, ig, &hm, q, qd, r);
         }
-        true
+        Some(true)
     }
 
     fn eval(&self, e: usize, q: &[f64], qd: &[f64], out: &mut ElemOut) {
@@ -293,13 +290,10 @@ impl Kernel for PointLoad {
         out.r[0] -= self.load_factor * self.p[0];
         out.r[1] -= self.load_factor * self.p[1];
     }
-    fn has_jets(&self) -> bool {
-        true
-    }
-    fn eval_jet(&self, _e: usize, _q: &[Jet], _qd: &[Jet], r: &mut [Jet]) -> bool {
+    fn eval_jet(&self, _e: usize, _q: &[Jet], _qd: &[Jet], r: &mut [Jet]) -> Option<bool> {
         r[0] -= Jet::cst(self.load_factor * self.p[0]);
         r[1] -= Jet::cst(self.load_factor * self.p[1]);
-        true
+        Some(true)
     }
 }
 

@@ -228,12 +228,9 @@ impl Kernel for FluidKernel {
         "fluid"
     }
 
-    fn has_jets(&self) -> bool {
-        true
-    }
-    fn eval_jet(&self, _e: usize, q: &[Jet], qd: &[Jet], r: &mut [Jet]) -> bool {
+    fn eval_jet(&self, _e: usize, q: &[Jet], qd: &[Jet], r: &mut [Jet]) -> Option<bool> {
         let nodal = Nodal::of(q, qd);
-        (0..self.tab.w.len()).all(|g| self.point(g, &nodal).map(|pt| pt.add_residual(&self.tab, g, r)).is_some())
+        Some((0..self.tab.w.len()).all(|g| self.point(g, &nodal).map(|pt| pt.add_residual(&self.tab, g, r)).is_some()))
     }
 
     fn eval(&self, _e: usize, q: &[f64], qd: &[f64], out: &mut ElemOut) {

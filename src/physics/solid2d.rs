@@ -401,15 +401,12 @@ impl Kernel for SolidKernel {
         "solid2d"
     }
 
-    fn has_jets(&self) -> bool {
-        true
-    }
-    fn eval_jet(&self, e: usize, q: &[Jet], qd: &[Jet], r: &mut [Jet]) -> bool {
+    fn eval_jet(&self, e: usize, q: &[Jet], qd: &[Jet], r: &mut [Jet]) -> Option<bool> {
         let ks = 1.0 / self.gauss[e].iter().map(|g| g.w).sum::<f64>();
         for gd in &self.gauss[e] {
             self.add_point_residual(gd, ks, q, qd, r);
         }
-        true
+        Some(true)
     }
 
     fn eval(&self, e: usize, q: &[f64], qd: &[f64], out: &mut ElemOut) {
@@ -557,12 +554,9 @@ impl Kernel for EdgeTractionKernel {
         "solid2d_traction"
     }
 
-    fn has_jets(&self) -> bool {
-        true
-    }
-    fn eval_jet(&self, e: usize, q: &[Jet], _qd: &[Jet], r: &mut [Jet]) -> bool {
+    fn eval_jet(&self, e: usize, q: &[Jet], _qd: &[Jet], r: &mut [Jet]) -> Option<bool> {
         self.add_residual(e, q, r);
-        true
+        Some(true)
     }
 
     fn eval(&self, e: usize, q: &[f64], _qd: &[f64], out: &mut ElemOut) {

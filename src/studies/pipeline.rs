@@ -9,6 +9,12 @@
 //!   covering radius of each shift (every eigenvalue with |lambda - s| < r_s
 //!   was found, r_s the distance of the farthest converged one) and each pair
 //!   labelled by the scene's own rule (structural share, mode shape).
+//! * The accuracy-targeted refinement over mesh levels, [`refine_levels`]:
+//!   after the coarse level's onset p_c(l0), the scene computes the onset on
+//!   each finer level (Newton from the coarser one); after three levels the
+//!   Richardson estimate |p(L) - p_inf| / p_inf over the three finest (h
+//!   halving; the order capped at [`MAX_ORDER`], the last difference when the
+//!   differences change sign), until it is below the target or `max_level`.
 //! * The progress line of a steady continuation, [`continuation_message`]
 //!   (the continuation itself, Newton at the start then natural continuation
 //!   in the parameter, is [`crate::solvers::continuation::solve_and_continue`],
@@ -166,4 +172,120 @@ impl Progress for Prefixed<'_> {
     fn interrupted(&self) -> Option<&'static str> {
         self.inner.interrupted()
     }
+}
+
+/// The largest order of convergence of an eigenvalue the Taylor-Hood Q2/Q1
+/// and Q9 elements can give (h^(2k), k = 2). A larger observed order over three
+/// levels is pre-asymptotic (the corner sequence's levels 0-1-2 give 5.3 for the
+/// plate, while levels 1-2-3 give 3.1): the error estimate then uses this order,
+/// which is the less optimistic choice, and says so.
+pub const MAX_ORDER: f64 = 4.0;
+
+/// Richardson limit with order `p` of the last two values b, c (h halving).
+pub fn richardson_with(p: f64, b: f64, c: f64) -> f64 {
+    c + (c - b) / (2f64.powf(p) - 1.0)
+}
+
+/// "level L (k of at most n): ", the progress prefix of level L of l0..=lmax.
+pub fn level_prefix(level: u32, l0: u32, lmax: u32) -> String {
+    format!("level {level} ({} of at most {}): ", level - l0 + 1, lmax.saturating_sub(l0) + 1)
+}
+
+/// The error estimate of [`refine_levels`].
+#[derive(Debug, Clone, Copy)]
+pub struct LevelEstimate {
+    /// The order used (NaN: the differences changed sign; the last difference is the estimate).
+    pub order: f64,
+    /// The Richardson limit (the finest value when the differences changed sign).
+    pub limit: f64,
+    /// |p(finest) - limit| / |limit|.
+    pub error: f64,
+}
+
+/// What [`refine_levels`] ends with.
+#[derive(Debug, Clone)]
+pub struct Refinement {
+    /// The estimate over the three finest levels (None: fewer than three).
+    pub estimate: Option<LevelEstimate>,
+    /// The order observed over the three finest levels when they were monotone.
+    pub observed: Option<f64>,
+    /// The number of levels and the observed order of the last monotone triple.
+    pub last_monotone: Option<(usize, f64)>,
+    /// Whether the estimate is below the target.
+    pub reached: bool,
+    /// Why the estimate is unreliable or the target was not reached.
+    pub flags: Vec<String>,
+}
+
+/// The accuracy-targeted refinement (module doc). `p0` is the onset on the
+/// coarse level `l0`; `onset(level, progress, flags)` computes the next level's
+/// onset and returns its p_c (it keeps its own level rows and state); `what`
+/// names p in the flags ("Re_c", "U_c").
+pub fn refine_levels(
+    progress: &dyn Progress,
+    [l0, lmax]: [u32; 2],
+    tol: f64,
+    what: &str,
+    p0: f64,
+    mut flags: Vec<String>,
+    mut onset: impl FnMut(u32, &Prefixed, &mut Vec<String>) -> Result<f64>,
+) -> Result<Refinement> {
+    let (mut ps, mut lv) = (vec![p0], vec![l0]);
+    let (mut estimate, mut observed, mut last_monotone) = (None, None, None);
+    for level in l0 + 1..=lmax {
+        if let Some(sig) = progress.interrupted() {
+            flags.push(format!("interrupted by {sig} before level {level}"));
+            break;
+        }
+        let lp = Prefixed::new(progress, level_prefix(level, l0, lmax));
+        ps.push(onset(level, &lp, &mut flags)?);
+        lv.push(level);
+        let n = ps.len();
+        if n < 3 {
+            continue;
+        }
+        let levels = format!("levels {}-{}", lv[n - 3], lv[n - 1]);
+        match crate::analysis::extrapolation::richardson(ps[n - 3], ps[n - 2], ps[n - 1]) {
+            Some((p_obs, lim_obs)) => {
+                observed = Some(p_obs);
+                last_monotone = Some((n, p_obs));
+                let (p, lim) = if p_obs > MAX_ORDER {
+                    flags.push(format!(
+                        "{levels}: observed order {p_obs:.2} above {MAX_ORDER} (pre-asymptotic); the error is estimated with order {MAX_ORDER}"
+                    ));
+                    (MAX_ORDER, richardson_with(MAX_ORDER, ps[n - 2], ps[n - 1]))
+                } else {
+                    (p_obs, lim_obs)
+                };
+                let error = (ps[n - 1] - lim).abs() / lim.abs();
+                estimate = Some(LevelEstimate { order: p, limit: lim, error });
+                if error < tol {
+                    break;
+                }
+            }
+            None => {
+                let error = (ps[n - 1] - ps[n - 2]).abs() / ps[n - 1].abs();
+                flags.push(format!(
+                    "{levels}: {what} differences {:.3e}, {:.3e} not monotone; error estimated by the last difference {error:.2e}",
+                    ps[n - 2] - ps[n - 3],
+                    ps[n - 1] - ps[n - 2]
+                ));
+                estimate = Some(LevelEstimate { order: f64::NAN, limit: ps[n - 1], error });
+            }
+        }
+    }
+    let reached = estimate.is_some_and(|e| e.error < tol);
+    let finest = lv.last().copied().unwrap_or(l0);
+    if !reached {
+        flags.push(match estimate {
+            Some(e) => {
+                format!("target {tol:.1e} not reached by level {finest} (track.max_level = {lmax}): estimated error {:.2e}", e.error)
+            }
+            None => format!("target {tol:.1e}: fewer than three levels, no error estimate (track.max_level = {lmax})"),
+        });
+    }
+    if let Some(p) = estimate.map(|e| e.order).filter(|p| p.is_finite() && *p < 1.0) {
+        flags.push(format!("observed order {p:.2} below 1: the levels may not be in the asymptotic range"));
+    }
+    Ok(Refinement { estimate, observed, last_monotone, reached, flags })
 }

@@ -847,14 +847,9 @@ pub struct ThAccurateOnset {
     pub total_seconds: f64,
 }
 
-/// Richardson limit with order `p` of the last two values (h halving).
-fn richardson_with(p: f64, b: f64, c: f64) -> f64 {
-    c + (c - b) / (2f64.powf(p) - 1.0)
-}
-
 /// [`track`] with `track.accuracy = tol`: see [`ThAccurateOnset`].
 fn accurate_track(case: &Case, tol: f64, progress: &dyn Progress) -> Result<(TurekHronFsi, TrackStudy)> {
-    use crate::studies::fsi::onset::MAX_ORDER;
+    use crate::studies::pipeline::{level_prefix, refine_levels, richardson_with, Refinement};
     let t0 = Instant::now();
     let tr = case.track.clone().ok_or_else(|| VelumError::case("track", "section [track] is required for velum track"))?;
     if !(tol.is_finite() && tol > 0.0 && tol < 1.0) {
@@ -872,9 +867,8 @@ fn accurate_track(case: &Case, tol: f64, progress: &dyn Progress) -> Result<(Tur
         }
         c.validate().map(|_| c)
     };
-    let plan = |level: u32| format!("level {level} ({} of at most {}): ", level - l0 + 1, lmax.saturating_sub(l0) + 1);
     let tl = Instant::now();
-    let (mut m, mut study) = track(&at_level(l0)?, &Prefixed::new(progress, plan(l0)))?;
+    let (mut m, mut study) = track(&at_level(l0)?, &Prefixed::new(progress, level_prefix(l0, l0, lmax)))?;
     let Some(on) = study.onset.clone() else {
         // no sign change on the coarse level: the sweep is the result (exit 3)
         return Ok((m, study));
@@ -897,15 +891,9 @@ fn accurate_track(case: &Case, tol: f64, progress: &dyn Progress) -> Result<(Tur
     let ns = NewtonSettings::of(case);
     let mut es = EigenSettings::of(case);
     es.nev = es.nev.clamp(3, 6);
-    let (mut estimate, mut observed, mut f_ex): (Option<(f64, f64, f64)>, Option<f64>, Option<(f64, f64)>) = (None, None, None);
-    for level in l0 + 1..=lmax {
-        if let Some(sig) = progress.interrupted() {
-            flags.push(format!("interrupted by {sig} before level {level}"));
-            break;
-        }
+    let refined = refine_levels(progress, [l0, lmax], tol, "U_c", on.u_c, flags, |level, lp, flags| {
         let tl = Instant::now();
         let prev = levels.last().cloned().ok_or_else(|| VelumError::solver("onset", "no level"))?;
-        let lp = Prefixed::new(progress, plan(level));
         lp.message(&format!("steady state at U = {:.8} m/s", prev.u_c));
         let c = at_level(level)?;
         let mut mf = TurekHronFsi::from_case(&c)?;
@@ -948,54 +936,21 @@ fn accurate_track(case: &Case, tol: f64, progress: &dyn Progress) -> Result<(Tur
             seconds: tl.elapsed().as_secs_f64(),
         });
         m = mf;
-        let us: Vec<f64> = levels.iter().map(|l| l.u_c).collect();
-        let fs: Vec<f64> = levels.iter().map(|l| l.frequency_hz).collect();
-        let n = us.len();
-        if n >= 3 {
-            match crate::analysis::extrapolation::richardson(us[n - 3], us[n - 2], us[n - 1]) {
-                Some((p_obs, lim_obs)) => {
-                    observed = Some(p_obs);
-                    let (p, lim) = if p_obs > MAX_ORDER {
-                        flags.push(format!(
-                            "levels {}-{}: observed order {p_obs:.2} above {MAX_ORDER} (pre-asymptotic); the error is estimated with order {MAX_ORDER}",
-                            levels[n - 3].level,
-                            levels[n - 1].level
-                        ));
-                        (MAX_ORDER, richardson_with(MAX_ORDER, us[n - 2], us[n - 1]))
-                    } else {
-                        (p_obs, lim_obs)
-                    };
-                    let err = (us[n - 1] - lim).abs() / lim.abs();
-                    estimate = Some((p, lim, err));
-                    let fl = richardson_with(p, fs[n - 2], fs[n - 1]);
-                    f_ex = Some((fl, (fs[n - 1] - fl).abs() / fl.abs()));
-                    if err < tol {
-                        break;
-                    }
-                }
-                None => {
-                    let err = (us[n - 1] - us[n - 2]).abs() / us[n - 1].abs();
-                    flags.push(format!(
-                        "levels {}-{}: U_c differences {:.3e}, {:.3e} not monotone; error estimated by the last difference {err:.2e}",
-                        levels[n - 3].level,
-                        levels[n - 1].level,
-                        us[n - 2] - us[n - 3],
-                        us[n - 1] - us[n - 2]
-                    ));
-                    estimate = Some((f64::NAN, us[n - 1], err));
-                    f_ex = Some((fs[n - 1], (fs[n - 1] - fs[n - 2]).abs() / fs[n - 1].abs()));
-                }
-            }
-        }
-    }
+        Ok(r.p_c)
+    })?;
+    let Refinement { estimate, observed, reached, flags, .. } = refined;
     let fin = levels.last().cloned().ok_or_else(|| VelumError::solver("onset", "no level"))?;
-    let reached = estimate.is_some_and(|e| e.2 < tol);
-    if !reached {
-        flags.push(match estimate {
-            Some((_, _, e)) => format!("target {tol:e} not reached: estimate {e:.2e} at level {} (track.max_level = {lmax})", fin.level),
-            None => format!("no error estimate: fewer than three levels (track.max_level = {lmax})"),
-        });
-    }
+    // f_c extrapolated with U_c's order (the last difference when U_c's differences changed sign)
+    let fs: Vec<f64> = levels.iter().map(|l| l.frequency_hz).collect();
+    let f_ex = estimate.map(|e| {
+        let n = fs.len();
+        if e.order.is_finite() {
+            let fl = richardson_with(e.order, fs[n - 2], fs[n - 1]);
+            (fl, (fs[n - 1] - fl).abs() / fl.abs())
+        } else {
+            (fs[n - 1], (fs[n - 1] - fs[n - 2]).abs() / fs[n - 1].abs())
+        }
+    });
     let nu = m.params.nu_f;
     study.level = fin.level;
     study.unknowns = fin.unknowns;
@@ -1004,11 +959,11 @@ fn accurate_track(case: &Case, tol: f64, progress: &dyn Progress) -> Result<(Tur
         u_c: fin.u_c,
         re_c: fin.re_c,
         frequency_hz: fin.frequency_hz,
-        error_estimate: estimate.map(|e| e.2),
+        error_estimate: estimate.map(|e| e.error),
         observed_order: observed,
-        order_used: estimate.map(|e| e.0).filter(|p| p.is_finite()),
-        u_c_extrapolated: estimate.map(|e| e.1),
-        re_c_extrapolated: estimate.map(|e| e.1 * LENGTH_SCALE / nu),
+        order_used: estimate.map(|e| e.order).filter(|p| p.is_finite()),
+        u_c_extrapolated: estimate.map(|e| e.limit),
+        re_c_extrapolated: estimate.map(|e| e.limit * LENGTH_SCALE / nu),
         frequency_extrapolated_hz: f_ex.map(|x| x.0),
         frequency_error_estimate: f_ex.map(|x| x.1),
         target: tol,

@@ -26,7 +26,8 @@ use std::time::Instant;
 use super::base::{continuation_settings, steady_base};
 use super::criticality::{criticality_at, FsiCriticality};
 use super::eigen::{fsi_eigen, fsi_shifts, FsiPair};
-use crate::studies::pipeline::Prefixed;
+pub use crate::studies::pipeline::MAX_ORDER;
+use crate::studies::pipeline::{level_prefix, refine_levels, richardson_with, Prefixed, Refinement};
 
 /// Result of `velum track` for FSI.
 #[derive(Debug, Clone, Serialize)]
@@ -218,13 +219,6 @@ fn with_level(case: &Case, level: u32) -> Result<Case> {
     Ok(c)
 }
 
-/// The largest order of convergence of an eigenvalue the Taylor-Hood Q2/Q1
-/// and Q9 elements can give (h^(2k), k = 2). A larger observed order over three
-/// levels is pre-asymptotic (the corner sequence's levels 0-1-2 give 5.3 for the
-/// plate, while levels 1-2-3 give 3.1): the error estimate then uses this order,
-/// which is the less optimistic choice, and says so.
-pub const MAX_ORDER: f64 = 4.0;
-
 /// Richardson over the last three values of `v` (levels refined by 2):
 /// (order, extrapolated value) when the differences decrease monotonically.
 fn richardson_last3(v: &[f64]) -> Option<(f64, f64)> {
@@ -288,8 +282,7 @@ pub fn accurate_onset_or_sweep(case: &Case, tol: f64, progress: &dyn Progress) -
     }
     let (l0, lmax) = (tr.coarse_level.unwrap_or(1), tr.max_level.unwrap_or(5));
     // the sweep on the coarse level
-    let plan = |level: u32| format!("level {level} ({} of at most {}): ", level - l0 + 1, lmax.saturating_sub(l0) + 1);
-    let lp = Prefixed::new(progress, plan(l0));
+    let lp = Prefixed::new(progress, level_prefix(l0, l0, lmax));
     lp.message("sweep");
     let c0 = with_level(case, l0)?;
     let tl = Instant::now();
@@ -331,26 +324,17 @@ pub fn accurate_onset_or_sweep(case: &Case, tol: f64, progress: &dyn Progress) -
     // the coarser level's base state near its Re_c (the start of the next level's Newton)
     let mut q_prev = sweep.track.onset_state.clone();
     let mut x_prev = sweep.track.onset_vector.clone();
-    let mut flags = Vec::new();
-    let mut estimate: Option<(f64, f64, f64)> = None; // (order used, limit, error)
-    let mut observed: Option<f64> = None;
-    let mut omega_ex = None;
     let ns = NewtonSettings::of(case);
     let mut es = EigenSettings::of(case);
     es.nev = es.nev.clamp(3, 6);
-    for level in l0 + 1..=lmax {
-        if let Some(sig) = progress.interrupted() {
-            flags.push(format!("interrupted by {sig} before level {level}"));
-            break;
-        }
+    let refined = refine_levels(progress, [l0, lmax], tol, "Re_c", on.p_c, Vec::new(), |level, lp, flags| {
         let tl = Instant::now();
         let prev = levels.last().cloned().ok_or_else(|| VelumError::solver("onset", "no level"))?;
-        let lp = Prefixed::new(progress, plan(level));
         lp.message(&format!("Newton from Re = {:.6}", prev.re_c));
         let c = with_level(case, level)?;
         let mut mf = Fsi::from_case(&c)?;
         // base state at the coarser Re_c from the coarser state interpolated (nested meshes)
-        let (mut q, rep) = super::base::steady_base_from(&mut mf, &m, &q_prev, prev.re_c, &ns, &lp)?;
+        let (mut q, rep) = super::base::steady_base_from(&mut mf, &m, &q_prev, prev.re_c, &ns, lp)?;
         let base_s = rep.seconds;
         let w = mf.structure_weights();
         let os = OnsetSettings {
@@ -411,73 +395,23 @@ pub fn accurate_onset_or_sweep(case: &Case, tol: f64, progress: &dyn Progress) -
             newton: r.history,
             criticality,
         });
-        let res: Vec<f64> = levels.iter().map(|l| l.re_c).collect();
-        let ws: Vec<f64> = levels.iter().map(|l| l.omega_c).collect();
-        if levels.len() >= 3 {
-            match richardson_last3(&res) {
-                Some((p_obs, lim_obs)) => {
-                    let n = res.len();
-                    observed = Some(p_obs);
-                    let (p, lim) = if p_obs > MAX_ORDER {
-                        flags.push(format!(
-                            "levels {}-{}: observed order {p_obs:.2} above {MAX_ORDER} (pre-asymptotic); the error is estimated with order {MAX_ORDER}",
-                            levels[n - 3].level,
-                            levels[n - 1].level
-                        ));
-                        let k = 2f64.powf(MAX_ORDER) - 1.0;
-                        (MAX_ORDER, res[n - 1] + (res[n - 1] - res[n - 2]) / k)
-                    } else {
-                        (p_obs, lim_obs)
-                    };
-                    let err = (res[n - 1] - lim).abs() / lim.abs();
-                    estimate = Some((p, lim, err));
-                    omega_ex = richardson_last3(&ws).map(|x| {
-                        if p_obs > MAX_ORDER {
-                            ws[n - 1] + (ws[n - 1] - ws[n - 2]) / (2f64.powf(MAX_ORDER) - 1.0)
-                        } else {
-                            x.1
-                        }
-                    });
-                    if err < tol {
-                        break;
-                    }
-                }
-                None => {
-                    let n = res.len();
-                    let err = (res[n - 1] - res[n - 2]).abs() / res[n - 1].abs();
-                    flags.push(format!(
-                        "levels {}-{}: Re_c differences {:.3e}, {:.3e} not monotone; error estimated by the last difference {err:.2e}",
-                        levels[n - 3].level,
-                        levels[n - 1].level,
-                        res[n - 2] - res[n - 3],
-                        res[n - 1] - res[n - 2]
-                    ));
-                    estimate = Some((f64::NAN, res[n - 1], err));
-                }
-            }
-        }
-    }
+        Ok(r.p_c)
+    })?;
+    let Refinement { estimate, observed, last_monotone, reached, flags } = refined;
     let fin = levels.last().cloned().ok_or_else(|| VelumError::solver("onset", "no level"))?;
-    let reached = estimate.is_some_and(|e| e.2 < tol);
-    if !reached {
-        flags.push(match estimate {
-            Some(e) => format!("target {tol:.1e} not reached by level {} (max_level): estimated error {:.2e}", fin.level, e.2),
-            None => format!("target {tol:.1e}: fewer than three levels, no error estimate"),
-        });
-    }
-    if let Some((p, _, _)) = estimate {
-        if p.is_finite() && p < 1.0 {
-            flags.push(format!("observed order {p:.2} below 1: the levels may not be in the asymptotic range"));
-        }
-    }
+    // omega_c extrapolated with Re_c's order (its own when that is below MAX_ORDER)
+    let omega_ex = last_monotone.and_then(|(n, p_obs)| {
+        let ws: Vec<f64> = levels[..n].iter().map(|l| l.omega_c).collect();
+        richardson_last3(&ws).map(|x| if p_obs > MAX_ORDER { richardson_with(MAX_ORDER, ws[n - 2], ws[n - 1]) } else { x.1 })
+    });
     let (criticality, c1_change) = level_criticality(&levels);
     let res = AccurateOnset {
         re_c: fin.re_c,
         omega_c: fin.omega_c,
-        error_estimate: estimate.map(|e| e.2),
+        error_estimate: estimate.map(|e| e.error),
         observed_order: observed.filter(|p| p.is_finite()),
-        order_used: estimate.map(|e| e.0).filter(|p| p.is_finite()),
-        re_c_extrapolated: estimate.map(|e| e.1),
+        order_used: estimate.map(|e| e.order).filter(|p| p.is_finite()),
+        re_c_extrapolated: estimate.map(|e| e.limit),
         omega_c_extrapolated: omega_ex,
         target: tol,
         reached,
