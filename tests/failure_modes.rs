@@ -285,7 +285,7 @@ fn e_newton_without_continuation_fails_at_high_re_continuation_recovers() {
     m.set_re(1.0);
     let mut q = m.initial_state();
     let s = ContinuationSettings { initial_step: re - 1.0, min_step: 1e-2, max_step: re, grow: 1.5, easy_iterations: 5 };
-    let rep = continue_to(&mut m, &mut q, re, &s, &ns, &sym, &mut lu, |_| {}).unwrap();
+    let rep = continue_to(&mut m, &mut q, re, &s, &ns, &sym, &mut lu, |_, _| {}).unwrap();
     println!(
         "continuation 1 -> {re} from rest: {} steps, {} halvings, {} Newton iterations: {:?}",
         rep.steps.len(),

@@ -596,28 +596,9 @@ pub fn bench(quick: bool, out: &Path, quiet: bool) -> Result<()> {
             let f = |s: Option<&Stage>| s.map(|s| format!("{:.4} ({:.4})", s.seconds, s.cpu_seconds)).unwrap_or_default();
             let mb = s1.map(|s| format!("{:.0}", s.peak_rss_mb)).unwrap_or_default();
             let note = s1.map(|s| s.note.clone()).unwrap_or_default();
-            text.push_str(&format!(
-                "{:<22} {:>8} {:>9} {:<20} {:>17} {:>17} {:>8}  {}\n",
-                p.name,
-                p.unknowns,
-                p.nonzeros,
-                name,
-                f(s1),
-                f(s2),
-                mb,
-                note
-            ));
-            md.push_str(&format!(
-                "| {} | {} | {} | {} | {} | {} | {} | {} |\n",
-                p.name,
-                p.unknowns,
-                p.nonzeros,
-                name,
-                f(s1),
-                f(s2),
-                mb,
-                note.replace('|', "/")
-            ));
+            let (a, b, c) = (p.unknowns.to_string(), p.nonzeros.to_string(), [f(s1), f(s2), mb]);
+            text.push_str(&format!("{:<22} {a:>8} {b:>9} {name:<20} {:>17} {:>17} {:>8}  {note}\n", p.name, c[0], c[1], c[2]));
+            md.push_str(&format!("| {} | {a} | {b} | {name} | {} | {} | {} | {} |\n", p.name, c[0], c[1], c[2], note.replace('|', "/")));
         }
     }
     crate::io::write_atomic(&dir.file("bench.md"), md.as_bytes())?;

@@ -20,6 +20,21 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 
+/// `$body!(chart)` on the chart built by `$b` with a log x axis (1, 2, 5 x 10^k
+/// labels and light 1..9 x 10^k lines, the shared log ticks) or a linear one.
+macro_rules! on_x_axis {
+    ($body:ident, $b:expr, $log_x:expr, ($x0:expr, $x1:expr), ($y0:expr, $y1:expr)) => {
+        if $log_x {
+            let (major, minor) = log_ticks($x0, $x1);
+            $body!($b
+                .build_cartesian_2d(($x0..$x1).log_scale().with_key_points(major).with_light_points(minor), $y0..$y1)
+                .map_err(|e| e.to_string())?);
+        } else {
+            $body!($b.build_cartesian_2d($x0..$x1, $y0..$y1).map_err(|e| e.to_string())?);
+        }
+    };
+}
+
 /// What the figure shows.
 pub struct BoundaryFigure<'a> {
     pub boundary: &'a Boundary,
@@ -168,14 +183,7 @@ fn draw_frequency<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, f: &Boundar
             upper_right_legend(&mut chart)?;
         }};
     }
-    if log_x {
-        let (major, minor) = log_ticks(x0, x1);
-        body!(b
-            .build_cartesian_2d((x0..x1).log_scale().with_key_points(major).with_light_points(minor), y0..y1)
-            .map_err(|e| e.to_string())?);
-    } else {
-        body!(b.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| e.to_string())?);
-    }
+    on_x_axis!(body, b, log_x, (x0, x1), (y0, y1));
     Ok(())
 }
 
@@ -297,15 +305,7 @@ fn draw_onset<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, f: &BoundaryFig
             upper_right_legend(&mut chart)?;
         }};
     }
-    if log_x {
-        // 1, 2, 5 x 10^k labels and light 1..9 x 10^k lines (the shared log ticks)
-        let (major, minor) = log_ticks(x0, x1);
-        body!(b
-            .build_cartesian_2d((x0..x1).log_scale().with_key_points(major).with_light_points(minor), y0..y1)
-            .map_err(|e| e.to_string())?);
-    } else {
-        body!(b.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| e.to_string())?);
-    }
+    on_x_axis!(body, b, log_x, (x0, x1), (y0, y1));
     Ok(())
 }
 

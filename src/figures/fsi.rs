@@ -452,37 +452,26 @@ pub fn cross_validation_figure(r: &CrossValidation, path: &Path, name: &str) -> 
     };
     let sig = |x: &CrossRow| x.eigen_sigma;
     let omg = |x: &CrossRow| x.eigen_omega;
+    // the transient fits of both schemes as points
+    let fits = |s: &mut Vec<Series>, value: fn(&CrossRow) -> Option<f64>, dts: [&str; 2]| {
+        for (k, (rows, scheme)) in [(&mid, "midpoint"), (&bdf, "BDF2")].into_iter().enumerate() {
+            s.push(Series {
+                name: format!("transient, {scheme}{}", dts[k]),
+                points: rows.iter().filter_map(|x| value(x).map(|v| (x.re_number, v))).collect(),
+                style: Style::Points,
+                color: 1 + k,
+            });
+        }
+    };
     let mut s1 = eigen_series(&sig);
-    s1.push(Series {
-        name: "transient, midpoint dt = T/50".into(),
-        points: mid.iter().filter_map(|x| x.transient_sigma.map(|s| (x.re_number, s))).collect(),
-        style: Style::Points,
-        color: 1,
-    });
-    s1.push(Series {
-        name: "transient, BDF2 dt = T/12".into(),
-        points: bdf.iter().filter_map(|x| x.transient_sigma.map(|s| (x.re_number, s))).collect(),
-        style: Style::Points,
-        color: 2,
-    });
+    fits(&mut s1, |x| x.transient_sigma, [" dt = T/50", " dt = T/12"]);
     s1.push(Series::dashed(
         "",
         vec![(mid.first().map(|x| x.re_number).unwrap_or(0.0), 0.0), (mid.last().map(|x| x.re_number).unwrap_or(1.0), 0.0)],
         8,
     ));
     let mut s2 = eigen_series(&omg);
-    s2.push(Series {
-        name: "transient, midpoint".into(),
-        points: mid.iter().filter_map(|x| x.transient_omega.map(|s| (x.re_number, s))).collect(),
-        style: Style::Points,
-        color: 1,
-    });
-    s2.push(Series {
-        name: "transient, BDF2".into(),
-        points: bdf.iter().filter_map(|x| x.transient_omega.map(|s| (x.re_number, s))).collect(),
-        style: Style::Points,
-        color: 2,
-    });
+    fits(&mut s2, |x| x.transient_omega, ["", ""]);
     let mut a1 = Axes::new(&format!("growth rate: transient fit against eigenvalue, {name}"), "Re", "sigma (U/H)");
     a1.notes = notes(&sig);
     let mut a2 = Axes::new("frequency (log axis)", "Re", "omega (U/H)");

@@ -563,17 +563,11 @@ impl Kernel for EdgeTractionKernel {
         const N: usize = N_LOCAL_EDGE;
         self.add_residual(e, q, &mut out.r);
         let f = self.load_factor;
-        if f == 0.0 || !out.want_mats {
+        if !out.want_mats {
             return;
         }
         let spec = &self.edges[e];
-        for (g, &s) in self.gp.iter().enumerate() {
-            let (n, dn) = lagrange2(s);
-            let w = self.gw[g];
-            let t = self.load[e][g];
-            if t[0] == 0.0 && t[1] == 0.0 {
-                continue;
-            }
+        for (n, dn, w, t) in self.loaded_points(e) {
             match spec.kind {
                 EdgeLoadKind::PerUndeformedLength => {}
                 EdgeLoadKind::PerDeformedLength => {
@@ -622,20 +616,25 @@ fn edge_tangent<T: Scalar>(dn: &[f64; 3], q: &[T]) -> [T; 2] {
 }
 
 impl EdgeTractionKernel {
+    /// The Gauss points of edge e that carry a load (none at load factor 0):
+    /// (N, dN/ds, weight, t).
+    fn loaded_points(&self, e: usize) -> impl Iterator<Item = ([f64; 3], [f64; 3], f64, [f64; 2])> + '_ {
+        let on = self.load_factor != 0.0;
+        self.gp.iter().enumerate().filter(move |_| on).filter_map(move |(g, &s)| {
+            let t = self.load[e][g];
+            if t[0] == 0.0 && t[1] == 0.0 {
+                return None;
+            }
+            let (n, dn) = lagrange2(s);
+            Some((n, dn, self.gw[g], t))
+        })
+    }
+
     /// Add r_(V a i) = -f int N_a t_i dGamma of edge e to r.
     fn add_residual<T: Scalar>(&self, e: usize, q: &[T], r: &mut [T]) {
         let f = self.load_factor;
-        if f == 0.0 {
-            return;
-        }
         let spec = &self.edges[e];
-        for (g, &s) in self.gp.iter().enumerate() {
-            let (n, dn) = lagrange2(s);
-            let w = self.gw[g];
-            let t = self.load[e][g];
-            if t[0] == 0.0 && t[1] == 0.0 {
-                continue;
-            }
+        for (n, dn, w, t) in self.loaded_points(e) {
             match spec.kind {
                 EdgeLoadKind::PerUndeformedLength => {
                     let x0 = &spec.x0;

@@ -57,24 +57,10 @@ pub fn solve_here(sys: &dyn System, q: &mut [f64], ns: &NewtonSettings, sym: &Sy
 }
 
 /// Continue the steady state in `q` (converged at the current parameter, or
-/// a guess if `first_solve`) to `target`.
-pub fn continue_to(
-    sys: &mut dyn Parametric,
-    q: &mut Vec<f64>,
-    target: f64,
-    s: &ContinuationSettings,
-    ns: &NewtonSettings,
-    sym: &SymbolicFactor,
-    lu: &mut SparseLu<f64>,
-    mut on_step: impl FnMut(&ContinuationStep),
-) -> Result<ContinuationReport> {
-    continue_to_observed(sys, q, target, s, ns, sym, lu, |st, _| on_step(st))
-}
-
-/// [`continue_to`], with the converged state of every accepted step passed
-/// to `on_step` (`Some(q)`; `None` for a rejected step).
+/// a guess if `first_solve`) to `target`, with every step passed to `on_step`
+/// and the converged state of an accepted one (`Some(q)`; `None` for a rejected step).
 #[allow(clippy::too_many_arguments)]
-pub fn continue_to_observed(
+pub fn continue_to(
     sys: &mut dyn Parametric,
     q: &mut Vec<f64>,
     target: f64,
@@ -184,7 +170,7 @@ pub(crate) fn solve_and_continue(
 }
 
 /// [`solve_and_continue`], with the converged state at `start` and at every
-/// accepted step passed to `on_step` (as in [`continue_to_observed`]; the
+/// accepted step passed to `on_step` (as in [`continue_to`]; the
 /// first solve is reported as an accepted step at `start`).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn solve_and_continue_observed(
@@ -222,6 +208,6 @@ fn solve_and_continue_inner(
         );
     }
     let continuation =
-        if target != start { continue_to_observed(sys, q, target, s, ns, sym, &mut lu, on_step)? } else { ContinuationReport::default() };
+        if target != start { continue_to(sys, q, target, s, ns, sym, &mut lu, on_step)? } else { ContinuationReport::default() };
     Ok(SolveAndContinue { first_newton_iterations, continuation })
 }

@@ -259,6 +259,39 @@ impl NormalForm {
     }
 }
 
+/// An onset as an onset Newton or a sweep gives it: the steady state q at the
+/// onset parameter, the eigenvalue i omega (either sign) with its right
+/// eigenvector, and where known the left eigenvector and dlambda/dp.
+#[derive(Clone, Copy)]
+pub struct Onset<'a> {
+    pub q: &'a [f64],
+    pub omega: f64,
+    pub right: &'a [c64],
+    pub left: Option<&'a [c64]>,
+    pub alpha: Option<c64>,
+}
+
+/// The onset written for +i omega (the normal form's convention): omega > 0,
+/// the vectors and alpha conjugated when the given omega is negative.
+pub struct PositiveOnset {
+    pub omega: f64,
+    pub right: Vec<c64>,
+    pub left: Option<Vec<c64>>,
+    pub alpha: Option<c64>,
+}
+
+impl Onset<'_> {
+    /// The onset for +i omega.
+    pub fn positive(&self) -> PositiveOnset {
+        let cj = |x: &[c64]| x.iter().map(|z| z.conj()).collect::<Vec<_>>();
+        if self.omega < 0.0 {
+            PositiveOnset { omega: -self.omega, right: cj(self.right), left: self.left.map(cj), alpha: self.alpha.map(|a| a.conj()) }
+        } else {
+            PositiveOnset { omega: self.omega, right: self.right.to_vec(), left: self.left.map(|w| w.to_vec()), alpha: self.alpha }
+        }
+    }
+}
+
 /// The onset the normal form is computed at.
 pub struct HopfPoint<'a> {
     /// Steady state (r(q, 0) = 0) at the onset parameter.

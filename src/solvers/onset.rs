@@ -357,7 +357,7 @@ pub fn onset_newton(
             Err(_) => {
                 sys.set_parameter(pg);
                 *q = qg;
-                continue_to(sys, q, p_next, &st.cont, &st.newton, &sym, &mut lu, |_| {})?.newton_iterations
+                continue_to(sys, q, p_next, &st.cont, &st.newton, &sym, &mut lu, |_, _| {})?.newton_iterations
             }
         };
         shift = lg + d.total * dp;

@@ -246,7 +246,7 @@ pub(crate) fn track_until(
             return Ok(res);
         }
         let tb = std::time::Instant::now();
-        let cr = continue_to(sys, q, p, &st.cont, &st.newton, &sym, &mut lu, |_| {})?;
+        let cr = continue_to(sys, q, p, &st.cont, &st.newton, &sym, &mut lu, |_, _| {})?;
         res.base_newton_iterations += cr.newton_iterations;
         res.continuation_halvings += cr.halvings;
         res.seconds_base += tb.elapsed().as_secs_f64();
@@ -380,7 +380,7 @@ pub(crate) fn track_until(
             let mut qc = qn.clone();
             sys.set_parameter(*pn);
             let tb = std::time::Instant::now();
-            let cr = continue_to(sys, &mut qc, c, &st.cont, &st.newton, &sym, &mut lu, |_| {})?;
+            let cr = continue_to(sys, &mut qc, c, &st.cont, &st.newton, &sym, &mut lu, |_, _| {})?;
             res.base_newton_iterations += cr.newton_iterations;
             res.seconds_base += tb.elapsed().as_secs_f64();
             let t = (c - a) / (b - a);

@@ -92,7 +92,7 @@ use crate::models::fsi::Fsi;
 use crate::solvers::eigen::{tracked_pair, EigenPair, EigenSettings};
 use crate::solvers::linear::SymbolicFactor;
 use crate::solvers::newton::NewtonSettings;
-use crate::solvers::normal_form::Criticality;
+use crate::solvers::normal_form::{Criticality, Onset};
 use crate::solvers::onset::{onset_newton, OnsetSettings, OnsetStart};
 use crate::solvers::track::TrackResult;
 use crate::studies::fsi::{continuation_settings, criticality_at, fsi_shifts, label_pair, steady_base, track_fsi};
@@ -209,19 +209,9 @@ pub trait BoundaryScene: Sync {
     /// Whether the pair can be a branch of the boundary, and its shape (the
     /// plate: structural pairs, in-vacuo mode nearest in shape).
     fn classify(&self, m: &Self::Model, q: &[f64], p: &EigenPair) -> (bool, Option<usize>);
-    /// The Hopf normal form at a converged onset (state `q`, eigenvalue i omega,
+    /// The Hopf normal form at a converged onset (state, eigenvalue i omega,
     /// right and left eigenvectors, alpha = dlambda/dp).
-    #[allow(clippy::too_many_arguments)]
-    fn criticality(
-        &self,
-        m: &mut Self::Model,
-        case: &Case,
-        q: &[f64],
-        omega: f64,
-        v: &[faer::c64],
-        left: Option<&[faer::c64]>,
-        alpha: Option<faer::c64>,
-    ) -> Result<PointCriticality>;
+    fn criticality(&self, m: &mut Self::Model, case: &Case, at: &Onset) -> Result<PointCriticality>;
     /// The critical mode at the onset p_c (model parameter), omega_c, the pair
     /// `p` at the state `q` (None: the scene adds nothing). The model is left as it was.
     fn describe(&self, _m: &mut Self::Model, _case: &Case, _q: &[f64], _p: &EigenPair, _p_c: f64, _omega_c: f64) -> Option<ModeInfo> {
@@ -262,17 +252,8 @@ impl BoundaryScene for PlateScene {
         let l = label_pair(m, q, p);
         (l.is_structural(), l.shape_mode)
     }
-    fn criticality(
-        &self,
-        m: &mut Fsi,
-        case: &Case,
-        q: &[f64],
-        omega: f64,
-        v: &[faer::c64],
-        left: Option<&[faer::c64]>,
-        alpha: Option<faer::c64>,
-    ) -> Result<PointCriticality> {
-        let c = criticality_at(m, case, q, omega, v, left, alpha)?;
+    fn criticality(&self, m: &mut Fsi, case: &Case, at: &Onset) -> Result<PointCriticality> {
+        let c = criticality_at(m, case, at)?;
         Ok(PointCriticality { criticality: c.criticality, l1: c.l1, c1_tip: c.c1_tip })
     }
     fn sweep(&self, case: &Case) -> std::result::Result<RootSweep<Fsi>, (VelumError, usize)> {
@@ -922,13 +903,14 @@ fn continued<S: BoundaryScene>(scene: &S, case: &Case, pred: &Prediction) -> std
             oc.sort_by(|a, b| a.branch.cmp(&b.branch));
             let alpha = r.history.last().map(|h| c64::new(h.dsigma_dp, h.domega_dp));
             let mode = scene.describe(&mut mw, case, &q, &crit_pair, r.p_c, r.omega_c);
-            let criticality = match scene.criticality(&mut mw, case, &q, lam_c.im, &r.vector, Some(&r.left), alpha) {
-                Ok(c) => Some(c),
-                Err(e) => {
-                    warnings.push(format!("normal form at the onset failed: {e}"));
-                    None
-                }
-            };
+            let criticality =
+                match scene.criticality(&mut mw, case, &Onset { q: &q, omega: lam_c.im, right: &r.vector, left: Some(&r.left), alpha }) {
+                    Ok(c) => Some(c),
+                    Err(e) => {
+                        warnings.push(format!("normal form at the onset failed: {e}"));
+                        None
+                    }
+                };
             return Ok(Solved {
                 re_c,
                 omega_c: r.omega_c,

@@ -81,6 +81,7 @@ use crate::solvers::jacobian_check::wiggle;
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::max_norm;
 use crate::solvers::newton::NewtonSettings;
+use crate::solvers::normal_form::{Onset, PositiveOnset};
 use crate::solvers::onset::{onset_newton, OnsetNewton, OnsetSettings, OnsetStart};
 use crate::solvers::time::{discrete_eigenvalue, ControlReport, ErrorControl, StepCounts, StepPlan, StepSeconds, StepSettings, Stepper};
 use crate::solvers::track::{track as track_branches, TrackResult, TrackSettings};
@@ -2268,7 +2269,7 @@ pub fn branch_points(
     for &u in stations {
         let t0 = Instant::now();
         if u != m.params.u_mean {
-            crate::solvers::continuation::continue_to_observed(m, q, u, cs, ns, &sym, &mut lu, |st, x| {
+            crate::solvers::continuation::continue_to(m, q, u, cs, ns, &sym, &mut lu, |st, x| {
                 if let Some(x) = x {
                     states.push((st.parameter, x.to_vec()));
                 }
@@ -2453,22 +2454,12 @@ impl BoundaryScene for ThBoundaryScene {
         let l = label_pair(m, q, p);
         (true, if l.kind == ModeKind::Flag { l.bending_mode } else { None })
     }
-    fn criticality(
-        &self,
-        m: &mut TurekHronFsi,
-        case: &Case,
-        q: &[f64],
-        omega: f64,
-        v: &[c64],
-        left: Option<&[c64]>,
-        alpha: Option<c64>,
-    ) -> Result<PointCriticality> {
+    fn criticality(&self, m: &mut TurekHronFsi, case: &Case, at: &Onset) -> Result<PointCriticality> {
+        // the normal form is written for the eigenvalue +i omega
+        let PositiveOnset { omega, right: v, left, alpha } = at.positive();
         let left =
             left.filter(|w| w.len() == v.len()).ok_or_else(|| VelumError::solver("normal form", "no left eigenvector at the onset"))?;
-        // the normal form is written for the eigenvalue +i omega
-        let cj = |x: &[c64]| x.iter().map(|z| z.conj()).collect::<Vec<_>>();
-        let (omega, v, left, alpha) =
-            if omega < 0.0 { (-omega, cj(v), cj(left), alpha.map(|a| a.conj())) } else { (omega, v.to_vec(), left.to_vec(), alpha) };
+        let q = at.q;
         let sw = m.structure_weights();
         let pt = crate::solvers::normal_form::HopfPoint { q, omega, right: &v, left: &left, alpha, weights: &sw };
         let nst = crate::solvers::normal_form::NormalFormSettings { lu: NewtonSettings::default().lu, ..OfCase::of(case) };

@@ -29,7 +29,7 @@ use crate::models::fsi::Fsi;
 use crate::solvers::eigen::{tracked_pair, EigenSettings};
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::NewtonSettings;
-use crate::solvers::normal_form::{hopf_normal_form, Criticality, HopfPoint, NormalForm, NormalFormSettings};
+use crate::solvers::normal_form::{hopf_normal_form, Criticality, HopfPoint, NormalForm, NormalFormSettings, Onset, PositiveOnset};
 use crate::solvers::onset::{eigen_derivative, state_sensitivity};
 use crate::studies::settings::OfCase;
 use crate::system::Parametric;
@@ -106,24 +106,11 @@ fn tip_of(m: &Fsi, q: &[f64], v: &[c64]) -> c64 {
 /// The normal form at the onset of `m` (at its current Re, steady state q,
 /// eigenvalue i omega with right eigenvector v; w and alpha if the onset
 /// Newton gave them). The model's Re is unchanged on return.
-pub fn criticality_at(
-    m: &mut Fsi,
-    case: &Case,
-    q: &[f64],
-    omega: f64,
-    v: &[c64],
-    left: Option<&[c64]>,
-    alpha: Option<c64>,
-) -> Result<FsiCriticality> {
+pub fn criticality_at(m: &mut Fsi, case: &Case, at: &Onset) -> Result<FsiCriticality> {
     let t0 = Instant::now();
     // the normal form is written for the eigenvalue +i omega
-    let (omega, v, left, alpha): (f64, Vec<c64>, Option<Vec<c64>>, Option<c64>) = if omega < 0.0 {
-        let cj = |x: &[c64]| x.iter().map(|z| z.conj()).collect::<Vec<_>>();
-        (-omega, cj(v), left.map(cj), alpha.map(|a| a.conj()))
-    } else {
-        (omega, v.to_vec(), left.map(|w| w.to_vec()), alpha)
-    };
-    let (v, left) = (&v[..], left.as_deref());
+    let PositiveOnset { omega, right: v, left, alpha } = at.positive();
+    let (q, v, left) = (at.q, &v[..], left.as_deref());
     let re = m.parameter();
     let weights = m.structure_weights();
     let ns = NewtonSettings::of(case);

@@ -16,6 +16,7 @@ use crate::io::Progress;
 use crate::models::fsi::Fsi;
 use crate::solvers::eigen::{EigenPair, EigenSettings};
 use crate::solvers::newton::NewtonSettings;
+use crate::solvers::normal_form::Onset;
 use crate::solvers::onset::{onset_newton, OnsetIterate, OnsetSettings, OnsetStart};
 use crate::solvers::track::{track_until, TrackResult, TrackSettings};
 use crate::studies::settings::OfCase;
@@ -132,7 +133,7 @@ fn sweep_criticality(m: &mut Fsi, case: &Case, res: &mut TrackResult, progress: 
     m.set_re(re);
     progress.message(&format!("normal form at Re = {re:.8}"));
     let left = if res.onset_left.is_empty() { None } else { Some(&res.onset_left[..]) };
-    let r = criticality_at(m, case, &res.onset_state, omega, &res.onset_vector, left, alpha);
+    let r = criticality_at(m, case, &Onset { q: &res.onset_state, omega, right: &res.onset_vector, left, alpha });
     m.set_re(keep);
     match r {
         Ok(c) => Some(c),
@@ -370,7 +371,11 @@ pub fn accurate_onset_or_sweep(case: &Case, tol: f64, progress: &dyn Progress) -
             Some(h) if r.converged => {
                 progress.message(&format!("level {level}: normal form at Re = {:.8}", h.p));
                 let alpha = faer::c64::new(h.dsigma_dp, h.domega_dp);
-                match criticality_at(&mut mw, &c, &q, h.omega, &r.vector, Some(&r.left), Some(alpha)) {
+                match criticality_at(
+                    &mut mw,
+                    &c,
+                    &Onset { q: &q, omega: h.omega, right: &r.vector, left: Some(&r.left), alpha: Some(alpha) },
+                ) {
                     Ok(x) => Some(x),
                     Err(e) => {
                         flags.push(format!("level {level}: normal form failed: {e}"));
