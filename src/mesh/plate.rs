@@ -110,18 +110,6 @@ impl PlateMesh {
     /// Plate [0, length] x [-thickness/2, thickness/2], nx elements along (graded
     /// towards x = 0 with ratio `grading` >= 1), ny uniform elements across.
     pub fn graded(length: f64, thickness: f64, nx: usize, ny: usize, grading: f64) -> Result<Self> {
-        if nx == 0 {
-            return Err(VelumError::case("mesh.nx", "must be at least 1"));
-        }
-        if ny == 0 {
-            return Err(VelumError::case("mesh.ny", "must be at least 1"));
-        }
-        if !(grading.is_finite() && grading >= 1.0) {
-            return Err(VelumError::case("mesh.grading", format!("must be >= 1 (got {grading})")));
-        }
-        if !(length > 0.0 && thickness > 0.0) {
-            return Err(VelumError::case("solid.length", "length and thickness must be positive"));
-        }
         Self::graded_xy(length, thickness, nx, ny, grading, 1.0)
     }
 

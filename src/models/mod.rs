@@ -18,6 +18,25 @@ use serde::Serialize;
 /// structure), in the order of their raw dofs: both scenes' FSI models.
 pub(crate) const FSI_FIELDS: [&str; 5] = ["fluid velocity", "fluid pressure", "mesh", "structure position", "structure velocity"];
 
+/// The `System` field methods of a monolithic FSI model (inside its
+/// `system_on_assembler!` block): `field_names` ([`FSI_FIELDS`]), `dof_field`
+/// through the model's `raw_field` of the raw dof, and `error_unit`
+/// ([`fsi_error_unit`]).
+macro_rules! fsi_field_methods {
+    () => {
+        fn field_names(&self) -> Vec<&'static str> {
+            $crate::models::FSI_FIELDS.to_vec()
+        }
+        fn dof_field(&self, j: usize) -> usize {
+            self.raw_field(self.asm.map.raw_index(j))
+        }
+        fn error_unit(&self, field: usize) -> Option<usize> {
+            $crate::models::fsi_error_unit(field)
+        }
+    };
+}
+pub(crate) use fsi_field_methods;
+
 /// The unit of field `field` of an FSI system in error-controlled steps
 /// ([`System::error_unit`]): the fluid's and the structure's velocities share
 /// one (no slip makes them one quantity on the interface, and the structure's

@@ -962,15 +962,7 @@ impl TurekHronFsi {
 }
 
 crate::system::system_on_assembler!(TurekHronFsi, |m, t| { asm: m.asm, kernels: [&m.fluid as &dyn Kernel, &m.solid as &dyn Kernel], offsets: m.offsets_at(t) }, {
-    fn field_names(&self) -> Vec<&'static str> {
-        super::FSI_FIELDS.to_vec()
-    }
-    fn dof_field(&self, j: usize) -> usize {
-        self.raw_field(self.asm.map.raw_index(j))
-    }
-    fn error_unit(&self, field: usize) -> Option<usize> {
-        super::fsi_error_unit(field)
-    }
+    super::fsi_field_methods!();
     fn inadmissible(&self, q: &[f64]) -> Option<String> {
         super::inverted_element(&self.mesh.fluid, &self.fluid_positions(q))
     }

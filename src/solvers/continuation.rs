@@ -154,40 +154,11 @@ impl SolveAndContinue {
 /// The steady state at `target`: Newton at p = `start` from the guess in `q`,
 /// then [`continue_to`] `target` (skipped when `target == start`). Every steady
 /// solve of velum that starts away from its target (Stokes flow, the flow at
-/// rest, no load) goes through here.
+/// rest, no load) goes through here. `on_step` sees every continuation step
+/// with the converged state of an accepted one (as in [`continue_to`]), and,
+/// with `report_start`, the first solve as an accepted step at `start`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn solve_and_continue(
-    sys: &mut dyn Parametric,
-    q: &mut Vec<f64>,
-    start: f64,
-    target: f64,
-    s: &ContinuationSettings,
-    ns: &NewtonSettings,
-    sym: &SymbolicFactor,
-    mut on_step: impl FnMut(&ContinuationStep),
-) -> Result<SolveAndContinue> {
-    solve_and_continue_inner(sys, q, start, target, s, ns, sym, false, |st, _| on_step(st))
-}
-
-/// [`solve_and_continue`], with the converged state at `start` and at every
-/// accepted step passed to `on_step` (as in [`continue_to`]; the
-/// first solve is reported as an accepted step at `start`).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn solve_and_continue_observed(
-    sys: &mut dyn Parametric,
-    q: &mut Vec<f64>,
-    start: f64,
-    target: f64,
-    s: &ContinuationSettings,
-    ns: &NewtonSettings,
-    sym: &SymbolicFactor,
-    on_step: impl FnMut(&ContinuationStep, Option<&[f64]>),
-) -> Result<SolveAndContinue> {
-    solve_and_continue_inner(sys, q, start, target, s, ns, sym, true, on_step)
-}
-
-#[allow(clippy::too_many_arguments)]
-fn solve_and_continue_inner(
     sys: &mut dyn Parametric,
     q: &mut Vec<f64>,
     start: f64,

@@ -92,8 +92,17 @@ pub fn steady_channel(ch: &mut ChannelFlow, ns: &NewtonSettings, progress: &dyn 
     let target = ch.params.re;
     let sym = SymbolicFactor::with_kind(ch.pattern(), ns.lu)?;
     let mut q = ch.initial_guess();
-    let done =
-        solve_and_continue(ch, &mut q, 0.0, target, &channel_continuation(target), ns, &sym, continuation_message(progress, target))?;
+    let done = solve_and_continue(
+        ch,
+        &mut q,
+        0.0,
+        target,
+        &channel_continuation(target),
+        ns,
+        &sym,
+        false,
+        continuation_message(progress, target),
+    )?;
     let its = done.first_newton_iterations;
     let mut rep = done.merged(0.0, "Stokes");
     ch.set_re(target);

@@ -83,13 +83,7 @@ pub fn scan_case(
     perturb: f64,
 ) -> Result<(crate::solvers::jacobian_check::JacobianScan, ModelInfo, ScanSettings)> {
     let (sys, q, qd, info, how) = checked_state(case, perturb)?;
-    let cols = if matches!(case.problem.kind, ProblemKind::Channel) {
-        600
-    } else if matches!(case.problem.kind, ProblemKind::OrrSommerfeld) {
-        300
-    } else {
-        1500
-    };
+    let cols = checked_columns(case);
     let r = crate::solvers::jacobian_check::check_scan(&*sys, 0.0, &q, &qd, eps, tol, cols)?;
     Ok((
         r,
@@ -183,16 +177,19 @@ impl System for InVacuoSystem {
     }
 }
 
+/// How many columns of K the check compares (all of them on small systems).
+fn checked_columns(case: &Case) -> usize {
+    match case.problem.kind {
+        ProblemKind::Channel => 600,
+        ProblemKind::OrrSommerfeld => 300,
+        _ => 1500,
+    }
+}
+
 /// Check the case's model at one step `eps`; returns the per-block errors, the model and how.
 pub fn check_case(case: &Case, eps: f64, perturb: f64) -> Result<(JacobianCheck, ModelInfo, CheckSettings)> {
     let (sys, q, qd, info, mut how) = checked_state(case, perturb)?;
-    let cols = if matches!(case.problem.kind, ProblemKind::Channel) {
-        600
-    } else if matches!(case.problem.kind, ProblemKind::OrrSommerfeld) {
-        300
-    } else {
-        1500
-    };
+    let cols = checked_columns(case);
     let r = check(&*sys, 0.0, &q, &qd, eps, cols)?;
     how.eps = eps;
     Ok((r, info, how))

@@ -137,8 +137,8 @@ pub fn labelled_scan<P>(
 
 /// The progress line of a continuation step towards `target`: "base state Re 12.500 of 25.200"
 /// (" (halved)" for a rejected step).
-pub fn continuation_message(progress: &dyn Progress, target: f64) -> impl FnMut(&ContinuationStep) + '_ {
-    move |s| progress.message(&format!("base state Re {:.3} of {target:.3}{}", s.parameter, if s.accepted { "" } else { " (halved)" }))
+pub fn continuation_message(progress: &dyn Progress, target: f64) -> impl FnMut(&ContinuationStep, Option<&[f64]>) + '_ {
+    move |s, _| progress.message(&format!("base state Re {:.3} of {target:.3}{}", s.parameter, if s.accepted { "" } else { " (halved)" }))
 }
 
 /// A progress sink that puts `prefix` before every message of `inner` (a

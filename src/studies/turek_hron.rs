@@ -1799,7 +1799,7 @@ pub fn steady_by_continuation<S: Parametric>(
 ) -> Result<SteadyOutcome> {
     let t0 = std::time::Instant::now();
     let sym = SymbolicFactor::new(sys.pattern())?;
-    let done = solve_and_continue(sys, q, start, target, cs, ns, &sym, |_| {})?;
+    let done = solve_and_continue(sys, q, start, target, cs, ns, &sym, false, |_, _| {})?;
     let (first, continuation) = (done.first_newton_iterations, done.continuation);
     let mut a = Assembled::default();
     sys.assemble(0.0, q, &vec![0.0; q.len()], Want::RESIDUAL, &mut a)?;
@@ -2139,7 +2139,7 @@ pub fn solve_fsi_with_path(
     let mut q = m.initial_guess();
     let sym = SymbolicFactor::new(m.pattern())?;
     let mut states: Vec<(f64, Vec<f64>)> = Vec::new();
-    let done = crate::solvers::continuation::solve_and_continue_observed(m, &mut q, start, target, &cs, ns, &sym, |st, x| {
+    let done = crate::solvers::continuation::solve_and_continue(m, &mut q, start, target, &cs, ns, &sym, true, |st, x| {
         if let Some(x) = x {
             states.push((st.parameter, x.to_vec()));
         }

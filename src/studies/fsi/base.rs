@@ -52,7 +52,7 @@ pub fn steady_base(m: &mut Fsi, re: f64, ns: &NewtonSettings, progress: &dyn Pro
     m.set_re(re0);
     let mut q = m.initial_state();
     let t0 = Instant::now();
-    let done = solve_and_continue(m, &mut q, re0, re, &continuation_settings(re), ns, &sym, continuation_message(progress, re))?;
+    let done = solve_and_continue(m, &mut q, re0, re, &continuation_settings(re), ns, &sym, false, continuation_message(progress, re))?;
     let mut rep = done.merged(re0, "start");
     rep.seconds = t0.elapsed().as_secs_f64();
     Ok((q, rep))
