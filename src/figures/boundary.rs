@@ -320,26 +320,21 @@ pub fn boundary_figure(f: &BoundaryFigure, dir: &Path, stem: &str) -> Result<()>
         move |e: String| VelumError::Plot { what: what.clone(), detail: e }
     };
     // each file is drawn under a temporary name beside it and renamed when complete
-    let tmp = crate::io::temp_path(&png);
-    let r = (|| {
-        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
-        draw(&root, f).map_err(err(&png))?;
-        root.present().map_err(|e| e.to_string()).map_err(err(&png))
-    })();
-    if let Err(e) = r {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e);
+    macro_rules! write_with {
+        ($backend:ident, $path:expr) => {{
+            let tmp = crate::io::temp_path(&$path);
+            let r = (|| {
+                let root = $backend::new(&tmp, size).into_drawing_area();
+                draw(&root, f).map_err(err(&$path))?;
+                root.present().map_err(|e| e.to_string()).map_err(err(&$path))
+            })();
+            if let Err(e) = r {
+                let _ = std::fs::remove_file(&tmp);
+                return Err(e);
+            }
+            crate::io::commit_temp(&tmp, &$path)
+        }};
     }
-    crate::io::commit_temp(&tmp, &png)?;
-    let tmp = crate::io::temp_path(&svg);
-    let r = (|| {
-        let root = SVGBackend::new(&tmp, size).into_drawing_area();
-        draw(&root, f).map_err(err(&svg))?;
-        root.present().map_err(|e| e.to_string()).map_err(err(&svg))
-    })();
-    if let Err(e) = r {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e);
-    }
-    crate::io::commit_temp(&tmp, &svg)
+    write_with!(BitMapBackend, png)?;
+    write_with!(SVGBackend, svg)
 }

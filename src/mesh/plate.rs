@@ -92,18 +92,7 @@ impl PlateMesh {
             }
         }
         let nr = 2 * ny + 1;
-        let mut elements = Vec::with_capacity(nx * ny);
-        for ey in 0..ny {
-            for ex in 0..nx {
-                let mut el = [0usize; 9];
-                for j in 0..3 {
-                    for i in 0..3 {
-                        el[3 * j + i] = (2 * ex + i) * nr + 2 * ey + j;
-                    }
-                }
-                elements.push(el);
-            }
-        }
+        let elements = super::q9_grid(nx, ny, |i, j| i * nr + j);
         Ok(PlateMesh { x_stations: x_stations.to_vec(), y_stations: y_stations.to_vec(), nx, ny, nodes, elements })
     }
 

@@ -40,18 +40,7 @@ impl RectMesh {
                 nodes.push([x, y]);
             }
         }
-        let mut elems = Vec::with_capacity(nx * ny);
-        for ej in 0..ny {
-            for ei in 0..nx {
-                let mut el = [0usize; 9];
-                for b in 0..3 {
-                    for a in 0..3 {
-                        el[3 * b + a] = id(2 * ei + a, 2 * ej + b);
-                    }
-                }
-                elems.push(el);
-            }
-        }
+        let elems = super::q9_grid(nx, ny, id);
         let nj = 2 * ny + 1;
         let left = (0..nj).map(|j| id(0, j)).collect();
         let right = (0..nj).map(|j| id(ni - 1, j)).collect();

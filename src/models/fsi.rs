@@ -144,17 +144,6 @@ pub struct Fsi {
     struct_vel_free: Vec<usize>,
 }
 
-fn smooth_ramp(t: f64, tr: f64) -> (f64, f64) {
-    if tr <= 0.0 || t >= tr {
-        return (1.0, 0.0);
-    }
-    if t <= 0.0 {
-        return (0.0, 0.0);
-    }
-    let a = std::f64::consts::PI / tr;
-    (0.5 * (1.0 - (a * t).cos()), 0.5 * a * (a * t).sin())
-}
-
 impl Fsi {
     /// Build from a case of kind `fsi`.
     pub fn from_case(case: &Case) -> Result<Self> {
@@ -477,7 +466,7 @@ impl Fsi {
 
     /// Offsets at time t (inflow scale and ramp).
     pub fn offsets_at(&self, t: f64) -> std::borrow::Cow<'_, Offsets> {
-        let (r, dr) = smooth_ramp(t, self.ramp_time);
+        let (r, dr) = super::cosine_ramp(t, self.ramp_time);
         if self.inflow_scale == 1.0 && r == 1.0 && dr == 0.0 {
             return std::borrow::Cow::Borrowed(&self.offsets);
         }

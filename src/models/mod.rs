@@ -18,6 +18,19 @@ use serde::Serialize;
 /// structure), in the order of their raw dofs: both scenes' FSI models.
 pub(crate) const FSI_FIELDS: [&str; 5] = ["fluid velocity", "fluid pressure", "mesh", "structure position", "structure velocity"];
 
+/// (1 - cos(pi t / tr))/2 for 0 < t < tr and its rate: the inflow ramp of both
+/// FSI scenes (1 and 0 for tr = 0 or t >= tr).
+pub(crate) fn cosine_ramp(t: f64, tr: f64) -> (f64, f64) {
+    if tr <= 0.0 || t >= tr {
+        return (1.0, 0.0);
+    }
+    if t <= 0.0 {
+        return (0.0, 0.0);
+    }
+    let a = std::f64::consts::PI / tr;
+    (0.5 * (1.0 - (a * t).cos()), 0.5 * a * (a * t).sin())
+}
+
 /// The `System` field methods of a monolithic FSI model (inside its
 /// `system_on_assembler!` block): `field_names` ([`FSI_FIELDS`]), `dof_field`
 /// through the model's `raw_field` of the raw dof, and `error_unit`

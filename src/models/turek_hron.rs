@@ -261,18 +261,6 @@ pub(crate) fn published_periodic(t: TurekHronTest) -> Option<PublishedPeriodic> 
     }
 }
 
-/// (1 - cos(pi t / tr))/2 for 0 < t < tr and its rate (1 for tr = 0 or t >= tr).
-fn cosine_ramp(t: f64, tr: f64) -> (f64, f64) {
-    if tr <= 0.0 || t >= tr {
-        return (1.0, 0.0);
-    }
-    if t <= 0.0 {
-        return (0.0, 0.0);
-    }
-    let a = std::f64::consts::PI / tr;
-    (0.5 * (1.0 - (a * t).cos()), 0.5 * a * (a * t).sin())
-}
-
 /// The scene's parts of a case: parameters, published test and mesh level.
 #[derive(Debug, Clone)]
 pub struct TurekHronSetup {
@@ -351,7 +339,7 @@ fn ramp_length(on: bool, params: &TurekHronParams, groups: &TurekHronGroups) -> 
 
 /// Offsets with the inflow ramped at nondimensional time t (ramp `tr`, same units).
 fn ramped<'a>(base: &'a Offsets, inflow: &[(usize, f64)], t: f64, tr: f64) -> Cow<'a, Offsets> {
-    let (r, dr) = cosine_ramp(t, tr);
+    let (r, dr) = super::cosine_ramp(t, tr);
     if r == 1.0 && dr == 0.0 {
         return Cow::Borrowed(base);
     }
