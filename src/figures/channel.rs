@@ -55,36 +55,14 @@ pub fn colormap(t: f64) -> RGBColor {
 }
 
 /// A panel of the channel in x / H, y / H with its axes drawn (mesh and field figures).
-fn panel<'a, 'b>(
-    area: &'a Area<'b>,
-    title: &str,
-    xr: (f64, f64),
-    yr: (f64, f64),
-) -> std::result::Result<
-    ChartContext<
-        'a,
-        crate::plots::Backend<'b>,
-        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
-    >,
-    String,
-> {
-    let mut chart = ChartBuilder::on(area)
-        .caption(title, ("sans-serif", 22))
-        .margin(10)
-        .x_label_area_size(44)
-        .y_label_area_size(62)
-        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
-        .map_err(|e| e.to_string())?;
-    chart
-        .configure_mesh()
-        .disable_mesh()
-        .x_desc("x / H")
-        .y_desc("y / H")
-        .label_style(("sans-serif", 14))
-        .axis_desc_style(("sans-serif", 15))
-        .draw()
-        .map_err(|e| e.to_string())?;
-    Ok(chart)
+fn panel<'a, 'b>(area: &'a Area<'b>, title: &str, xr: (f64, f64), yr: (f64, f64)) -> super::PanelResult<'a, crate::plots::Backend<'b>> {
+    super::axes_panel(
+        area,
+        title,
+        xr,
+        yr,
+        &super::PanelStyle { caption: 22, x_area: 44, y_area: 62, x_desc: "x / H", y_desc: "y / H", axis_desc: Some(15) },
+    )
 }
 
 fn draw_mesh(

@@ -87,3 +87,49 @@ pub(crate) fn element_outline(el: &[usize; 9], pos: &[[f64; 2]], scale: f64) -> 
     pts.push(pts[0]);
     pts
 }
+
+/// The look of a field panel's axes ([`axes_panel`]): caption size, label area
+/// sizes, axis descriptions and their font size (None: the default).
+pub(crate) struct PanelStyle {
+    pub caption: u32,
+    pub x_area: u32,
+    pub y_area: u32,
+    pub x_desc: &'static str,
+    pub y_desc: &'static str,
+    pub axis_desc: Option<u32>,
+}
+
+/// A chart on x, y ranges ([`axes_panel`]).
+pub(crate) type PanelResult<'a, DB> = std::result::Result<
+    plotters::chart::ChartContext<
+        'a,
+        DB,
+        plotters::coord::cartesian::Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    String,
+>;
+
+/// A panel of a field figure (both scenes' mesh and field plots): the chart on
+/// [xr] x [yr] with its title, the axes drawn without grid lines.
+pub(crate) fn axes_panel<'a, DB: plotters::prelude::DrawingBackend>(
+    area: &'a plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    xr: (f64, f64),
+    yr: (f64, f64),
+    st: &PanelStyle,
+) -> PanelResult<'a, DB> {
+    let mut chart = plotters::prelude::ChartBuilder::on(area)
+        .caption(title, ("sans-serif", st.caption))
+        .margin(10)
+        .x_label_area_size(st.x_area)
+        .y_label_area_size(st.y_area)
+        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+        .map_err(|e| e.to_string())?;
+    let mut mesh = chart.configure_mesh();
+    mesh.disable_mesh().x_desc(st.x_desc).y_desc(st.y_desc).label_style(("sans-serif", 14));
+    if let Some(size) = st.axis_desc {
+        mesh.axis_desc_style(("sans-serif", size));
+    }
+    mesh.draw().map_err(|e| e.to_string())?;
+    Ok(chart)
+}

@@ -38,6 +38,10 @@ pub const FIGURE_LEVEL: u32 = 2;
 
 type Area<DB> = DrawingArea<DB, Shift>;
 
+/// The scene's panels in metres.
+const PANEL: super::PanelStyle =
+    super::PanelStyle { caption: 20, x_area: 38, y_area: 55, x_desc: "x [m]", y_desc: "y [m]", axis_desc: None };
+
 /// Draw figure `name` into `out`.
 pub fn draw(name: &str, out: &Path, opts: &FigureOptions) -> Result<()> {
     let dir = OutDir::create(out)?;
@@ -63,14 +67,7 @@ fn mesh_panel<DB: DrawingBackend>(
     xr: (f64, f64),
     yr: (f64, f64),
 ) -> std::result::Result<(), String> {
-    let mut ch = ChartBuilder::on(area)
-        .caption(title, ("sans-serif", 20))
-        .margin(10)
-        .x_label_area_size(38)
-        .y_label_area_size(55)
-        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
-        .map_err(|e| e.to_string())?;
-    ch.configure_mesh().disable_mesh().x_desc("x [m]").y_desc("y [m]").label_style(("sans-serif", 14)).draw().map_err(|e| e.to_string())?;
+    let mut ch = super::axes_panel(area, title, xr, yr, &PANEL)?;
     ch.draw_series(fluid.iter().map(|p| PathElement::new(p.clone(), RGBColor(110, 110, 110).stroke_width(1))))
         .map_err(|e| e.to_string())?;
     ch.draw_series(flag.iter().map(|p| Polygon::new(p.clone(), RGBColor(120, 170, 230).filled()))).map_err(|e| e.to_string())?;
@@ -119,14 +116,7 @@ fn field_panel<DB: DrawingBackend>(
 ) -> std::result::Result<(), String> {
     let (w, _) = area.dim_in_pixel();
     let (main, bar) = area.split_horizontally(w.saturating_sub(130));
-    let mut ch = ChartBuilder::on(&main)
-        .caption(title, ("sans-serif", 20))
-        .margin(10)
-        .x_label_area_size(38)
-        .y_label_area_size(55)
-        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
-        .map_err(|e| e.to_string())?;
-    ch.configure_mesh().disable_mesh().x_desc("x [m]").y_desc("y [m]").label_style(("sans-serif", 14)).draw().map_err(|e| e.to_string())?;
+    let mut ch = super::axes_panel(&main, title, xr, yr, &PANEL)?;
     let span = (range.1 - range.0).max(1e-300);
     let inside = |p: &[f64; 2]| {
         let (x, y) = (LENGTH_SCALE * p[0], LENGTH_SCALE * p[1]);

@@ -125,6 +125,15 @@ impl FluidLayout {
             Some(if c % 4 < 2 { 3 } else { 4 })
         }
     }
+    /// The FSI field index ([`crate::models::FSI_FIELDS`]) of fluid raw dof a:
+    /// velocity 0, pressure 1, anything else (node positions) the mesh, 2.
+    pub fn fsi_field(&self, a: usize) -> usize {
+        match self.field(a) {
+            Some(0) => 0,
+            Some(1) => 1,
+            _ => 2,
+        }
+    }
 }
 
 impl FluidLayout {

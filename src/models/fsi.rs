@@ -809,11 +809,7 @@ impl Fsi {
                 3
             }
         } else {
-            match self.lay.field(a) {
-                Some(0) => 0,
-                Some(1) => 1,
-                _ => 2,
-            }
+            self.lay.fsi_field(a)
         }
     }
 }

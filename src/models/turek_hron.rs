@@ -940,11 +940,7 @@ impl TurekHronFsi {
                 3
             }
         } else {
-            match self.lay.field(a) {
-                Some(0) => 0,
-                Some(1) => 1,
-                _ => 2,
-            }
+            self.lay.fsi_field(a)
         }
     }
 }
