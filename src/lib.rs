@@ -29,13 +29,15 @@
 //!   (models) --> assembly     dofs, constraints, pattern, scatter
 //!                  |
 //!                  v
-//!   (mesh, physics) --> elements   shape functions, quadrature, kernel interface
+//!   (mesh, physics) --> elements   shape functions, quadrature, kernel interface,
+//!                                  the f64 / Taylor-jet number type of the kernels
 //!
 //!   error, io: leaves used from anywhere; plots uses io
 //! ```
 //!
 //! Physics kernels compute element residuals r_e, K_e = dr_e/dq_e and
-//! C_e = dr_e/d(dq_e/dt) and know nothing of assembly; the assembler knows
+//! C_e = dr_e/d(dq_e/dt) (and r_e in Taylor jets, for the exact second and
+//! third derivatives of the Hopf normal form) and know nothing of assembly; the assembler knows
 //! nothing of physics; solvers see only [`system::System`]. Cases are data
 //! ([`case::Case`]); parameters travel as typed structs. [`studies`] is the
 //! entry point for library users.

@@ -105,7 +105,7 @@ pub enum Command {
         set: Vec<String>,
     },
     /// Stability boundary: Re_c against case field(s) by onset continuation; resumable, sharded (--shard K/N), --merge
-    Boundary(super::boundary::BoundaryArgs),
+    Boundary(BoundaryArgs),
     /// Heavier validation studies of the onset: onset-convergence, cross-validation
     Validate {
         /// The study
@@ -203,3 +203,43 @@ impl Study {
 }
 
 pub use crate::bench::speed_accuracy::{BenchModel, BenchPart};
+
+/// Arguments of `velum boundary`.
+#[derive(Args, Debug, Clone)]
+pub struct BoundaryArgs {
+    /// Case file (TOML); not with --merge
+    pub case: Option<PathBuf>,
+    /// Case field(s) swept together, comma-separated: --param channel.thickness,solid.thickness
+    #[arg(long, value_delimiter = ',')]
+    pub param: Vec<String>,
+    /// The values, comma-separated: --values 20,42,84.2
+    #[arg(long, allow_hyphen_values = true)]
+    pub values: Option<String>,
+    /// n values from a to b: --range a:b:n (with --log: geometric)
+    #[arg(long, allow_hyphen_values = true)]
+    pub range: Option<String>,
+    /// Geometric spacing of --range
+    #[arg(long)]
+    pub log: bool,
+    /// Override a case field: --set mesh.level=1 (repeatable)
+    #[arg(long = "set", value_name = "SECTION.FIELD=VALUE")]
+    pub set: Vec<String>,
+    /// Output directory and point store (default: out/<case name>/boundary_<field>)
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Compute share K of N (1-based): --shard $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT
+    #[arg(long)]
+    pub shard: Option<String>,
+    /// Values per continuation segment (0: one segment); shards split by segment
+    #[arg(long, default_value_t = 10)]
+    pub chain: usize,
+    /// Merge the stores of shard runs into --out
+    #[arg(long, num_args = 1..)]
+    pub merge: Vec<PathBuf>,
+    /// No progress output
+    #[arg(long)]
+    pub quiet: bool,
+    /// Memory the run may use (512M, 3G; default: MemAvailable), see `velum eigen --help`
+    #[arg(long, value_name = "SIZE")]
+    pub max_memory: Option<String>,
+}

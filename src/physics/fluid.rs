@@ -379,7 +379,7 @@ mod tests {
         let qj: Vec<Jet> = q.iter().map(|&x| Jet::cst(x)).collect();
         let dj: Vec<Jet> = qd.iter().map(|&x| Jet::cst(x)).collect();
         let mut r = vec![Jet::default(); N_LOCAL];
-        assert!(kern.eval_jet(0, &qj, &dj, &mut r));
+        assert_eq!(kern.eval_jet(0, &qj, &dj, &mut r), Some(true));
         // (to round-off: a jet divides in complex arithmetic)
         assert!(r.iter().zip(&out.r).all(|(a, b)| (a.0[0].re - b).abs() <= 1e-13 * (1.0 + b.abs())), "the f64 and jet residuals agree");
     }

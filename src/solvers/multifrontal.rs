@@ -52,8 +52,8 @@
 //! on A + A^T (docs/performance.md); this factorisation works on the pattern
 //! MUMPS orders.
 
-use super::linear::LuScalar;
 use crate::error::{Result, VelumError};
+use faer::c64;
 use faer::linalg::matmul::matmul;
 use faer::linalg::triangular_solve::solve_unit_lower_triangular_in_place;
 use faer::prelude::{Reborrow, ReborrowMut};
@@ -61,6 +61,84 @@ use faer::sparse::linalg::cholesky::{factorize_symbolic_cholesky, CholeskySymbol
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SymbolicSparseColMat, SymbolicSparseColMatRef};
 use faer::{Accum, MatMut, Par, Side};
+
+/// The arithmetic of the scalars the factorisations work in (f64 and c64).
+pub trait FactorScalar:
+    faer::traits::ComplexField<Real = f64>
+    + Copy
+    + Send
+    + Sync
+    + std::fmt::Debug
+    + std::ops::Add<Output = Self>
+    + std::ops::Sub<Output = Self>
+    + std::ops::Mul<Output = Self>
+    + std::ops::AddAssign
+    + std::ops::SubAssign
+    + 'static
+{
+    fn abs_val(self) -> f64;
+    /// |z|^2.
+    fn abs2_val(self) -> f64;
+    fn zero_val() -> Self;
+    fn from_f64(x: f64) -> Self;
+    fn to_c64(self) -> c64;
+    fn conj_val(self) -> Self;
+    fn div_val(self, d: Self) -> Self;
+    /// f64: the real part of z; c64: z.
+    fn from_c64(z: c64) -> Self;
+}
+impl FactorScalar for f64 {
+    fn abs_val(self) -> f64 {
+        self.abs()
+    }
+    fn abs2_val(self) -> f64 {
+        self * self
+    }
+    fn zero_val() -> Self {
+        0.0
+    }
+    fn from_f64(x: f64) -> Self {
+        x
+    }
+    fn to_c64(self) -> c64 {
+        c64::new(self, 0.0)
+    }
+    fn conj_val(self) -> Self {
+        self
+    }
+    fn div_val(self, d: Self) -> Self {
+        self / d
+    }
+    fn from_c64(z: c64) -> Self {
+        z.re
+    }
+}
+impl FactorScalar for c64 {
+    fn abs_val(self) -> f64 {
+        self.norm()
+    }
+    fn abs2_val(self) -> f64 {
+        self.re * self.re + self.im * self.im
+    }
+    fn zero_val() -> Self {
+        c64::new(0.0, 0.0)
+    }
+    fn from_f64(x: f64) -> Self {
+        c64::new(x, 0.0)
+    }
+    fn to_c64(self) -> c64 {
+        self
+    }
+    fn conj_val(self) -> Self {
+        self.conj()
+    }
+    fn div_val(self, d: Self) -> Self {
+        self / d
+    }
+    fn from_c64(z: c64) -> Self {
+        z
+    }
+}
 
 /// Columns per block of a front's partial factorisation.
 pub(crate) const BLOCK: usize = 32;
@@ -238,7 +316,7 @@ impl MfSymbolic {
     /// subtree is split into its children (its root moves to the top) until
     /// none holds more than 1/(2 threads) of the work, or there are 8 per
     /// thread. One thread, or a small tree: no subtrees.
-    fn split(&self, threads: usize) -> (Vec<Vec<usize>>, Vec<usize>) {
+    pub(crate) fn split(&self, threads: usize) -> (Vec<Vec<usize>>, Vec<usize>) {
         let ns = self.n_supernodes();
         let all = || (0..ns).collect::<Vec<usize>>();
         let total: f64 = (0..ns).filter(|&s| self.parent[s] == NONE).map(|s| self.work[s]).sum();
@@ -376,7 +454,7 @@ impl<T> Default for MfNumeric<T> {
 }
 
 /// Factorise A (values on the analysed pattern) with threshold `u`.
-pub(crate) fn factor<T: LuScalar>(
+pub(crate) fn factor<T: FactorScalar>(
     sym: &MfSymbolic,
     pat: SymbolicSparseColMatRef<'_, usize>,
     vals: &[T],
@@ -444,7 +522,7 @@ impl<T> MfNumeric<T> {
 
 /// Factorise the supernodes of `list` in order, with the contribution blocks
 /// `incoming` (child index, block) from outside the list.
-fn factor_list<T: LuScalar>(
+fn factor_list<T: FactorScalar>(
     sym: &MfSymbolic,
     scaled: &[T],
     list: &[usize],
@@ -555,7 +633,7 @@ fn factor_list<T: LuScalar>(
 /// column scalings dr, dc (powers of two, so scaling is exact, indexed by the
 /// original numbering) with the largest |dr_i a_ij dc_j| of every row and
 /// column near 1, so that the pivot threshold compares like with like.
-fn equilibrate<T: LuScalar>(pat: SymbolicSparseColMatRef<'_, usize>, vals: &[T], dr: &mut Vec<f64>, dc: &mut Vec<f64>) {
+fn equilibrate<T: FactorScalar>(pat: SymbolicSparseColMatRef<'_, usize>, vals: &[T], dr: &mut Vec<f64>, dc: &mut Vec<f64>) {
     let n = pat.ncols();
     let (cp, ri) = (pat.col_ptr(), pat.row_idx());
     dr.clear();
@@ -597,7 +675,7 @@ fn pow2_inv_sqrt(x: f64) -> f64 {
 /// first `kfs` rows and columns with threshold `u`; swaps rows and columns
 /// (and their lists) so that the accepted pivots come first. Returns k', the
 /// number of pivots accepted.
-fn partial_factor<T: LuScalar>(f: &mut [T], nf: usize, kfs: usize, rows: &mut [usize], cols: &mut [usize], u: f64) -> Result<usize> {
+fn partial_factor<T: FactorScalar>(f: &mut [T], nf: usize, kfs: usize, rows: &mut [usize], cols: &mut [usize], u: f64) -> Result<usize> {
     let mut kc_end = kfs; // untried fully summed columns are [j, kc_end)
     let mut j = 0usize;
     let mut save: Vec<T> = Vec::with_capacity(nf);
@@ -688,7 +766,7 @@ fn swap_cols<T: Copy>(f: &mut [T], nf: usize, a: usize, b: usize) {
 }
 
 /// Solve A x = b in place (`adjoint`: A^H x = b) for one right-hand side.
-pub(crate) fn solve<T: LuScalar>(sym: &MfSymbolic, num: &MfNumeric<T>, b: &mut [T], adjoint: bool) {
+pub(crate) fn solve<T: FactorScalar>(sym: &MfSymbolic, num: &MfNumeric<T>, b: &mut [T], adjoint: bool) {
     let n = sym.n;
     let zero = T::zero_val();
     // A = Dr^-1 Ahat Dc^-1: A x = b -> x = Dc Ahat^-1 Dr b; A^H y = b -> y = Dr Ahat^-H Dc b
@@ -805,7 +883,7 @@ pub(crate) fn solve<T: LuScalar>(sym: &MfSymbolic, num: &MfNumeric<T>, b: &mut [
 }
 
 /// Solve for every column of `rhs`.
-pub(crate) fn solve_mat<T: LuScalar>(sym: &MfSymbolic, num: &MfNumeric<T>, mut rhs: MatMut<'_, T>, adjoint: bool) {
+pub(crate) fn solve_mat<T: FactorScalar>(sym: &MfSymbolic, num: &MfNumeric<T>, mut rhs: MatMut<'_, T>, adjoint: bool) {
     let n = rhs.nrows();
     let mut buf = vec![T::zero_val(); n];
     for j in 0..rhs.ncols() {
@@ -815,187 +893,6 @@ pub(crate) fn solve_mat<T: LuScalar>(sym: &MfSymbolic, num: &MfNumeric<T>, mut r
         solve(sym, num, &mut buf, adjoint);
         for i in 0..n {
             rhs[(i, j)] = buf[i];
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use crate::solvers::linear::{LuKind, LuScalar, SparseLu, SymbolicFactor};
-    use faer::c64;
-    use faer::sparse::SymbolicSparseColMat;
-
-    /// A saddle-point matrix [K B^T; B 0] on an m x m grid (K: nonsymmetric
-    /// 5-point operator with two unknowns per node, B: one constraint per
-    /// node coupling its neighbours), rows and columns shuffled: zero
-    /// diagonals that force delayed pivots.
-    fn saddle(m: usize, seed: u64) -> (SymbolicSparseColMat<usize>, Vec<f64>) {
-        let mut st = seed;
-        let mut rnd = move || {
-            st = st.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((st >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
-        let nv = 2 * m * m;
-        let n = nv + m * m;
-        let node = |i: usize, j: usize| i * m + j;
-        let mut trip: Vec<(usize, usize, f64)> = Vec::new();
-        for i in 0..m {
-            for j in 0..m {
-                let a = node(i, j);
-                let mut nb = vec![a];
-                if i > 0 {
-                    nb.push(node(i - 1, j));
-                }
-                if i + 1 < m {
-                    nb.push(node(i + 1, j));
-                }
-                if j > 0 {
-                    nb.push(node(i, j - 1));
-                }
-                if j + 1 < m {
-                    nb.push(node(i, j + 1));
-                }
-                for d in 0..2 {
-                    for &b in &nb {
-                        let v = if b == a { 4.0 + rnd() } else { -1.0 + 0.5 * rnd() };
-                        trip.push((2 * a + d, 2 * b + d, v));
-                    }
-                }
-                for &b in &nb {
-                    for d in 0..2 {
-                        let v = rnd();
-                        trip.push((nv + a, 2 * b + d, v));
-                        trip.push((2 * b + d, nv + a, v + 0.1 * rnd()));
-                    }
-                }
-            }
-        }
-        // shuffle the numbering
-        let mut perm: Vec<usize> = (0..n).collect();
-        for i in (1..n).rev() {
-            let r = ((rnd() + 0.5) * (i + 1) as f64) as usize % (i + 1);
-            perm.swap(i, r);
-        }
-        let mut cols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
-        for (r, c, v) in trip {
-            cols[perm[c]].push((perm[r], v));
-        }
-        let mut cp = vec![0usize];
-        let mut ri = Vec::new();
-        let mut vals = Vec::new();
-        for col in &mut cols {
-            col.sort_by_key(|e| e.0);
-            let mut last = usize::MAX;
-            for &(r, v) in col.iter() {
-                if r == last {
-                    *vals.last_mut().unwrap() += v;
-                } else {
-                    ri.push(r);
-                    vals.push(v);
-                    last = r;
-                }
-            }
-            cp.push(ri.len());
-        }
-        (SymbolicSparseColMat::new_checked(n, n, cp, None, ri), vals)
-    }
-
-    fn check<T: LuScalar>(pat: &SymbolicSparseColMat<usize>, vals: &[T]) {
-        let sym = SymbolicFactor::with_kind(pat, LuKind::Multifrontal).unwrap();
-        let mut lu = SparseLu::<T>::new(&sym);
-        lu.factor(vals).unwrap();
-        let n = pat.ncols();
-        let b: Vec<T> = (0..n).map(|i| T::from_f64(((i * 7919) % 13) as f64 - 6.0)).collect();
-        let mut x = b.clone();
-        let res = lu.checked_solve(&mut x).unwrap();
-        assert!(res < 1e-13, "residual {res:e}");
-        // adjoint: A^H y = b, checked against A^H applied explicitly
-        let mut y = b.clone();
-        let ym = faer::MatMut::from_column_major_slice_mut(&mut y, n, 1);
-        let mut mem = faer::dyn_stack::MemBuffer::new(lu.solve_scratch(1));
-        lu.solve_adjoint_with_stack(ym, faer::dyn_stack::MemStack::new(&mut mem)).unwrap();
-        let (cp, ri) = (pat.col_ptr(), pat.row_idx());
-        let mut worst = 0.0f64;
-        let mut scale = 0.0f64;
-        for j in 0..n {
-            let mut s = T::zero_val();
-            for k in cp[j]..cp[j + 1] {
-                s += vals[k].conj_val() * y[ri[k]];
-            }
-            worst = worst.max((s - b[j]).abs_val());
-            scale = scale.max(b[j].abs_val());
-        }
-        let ynorm = y.iter().fold(0.0f64, |a, v| a.max(v.abs_val()));
-        assert!(worst / (scale + ynorm) < 1e-11, "adjoint residual {worst:e}");
-    }
-
-    #[test]
-    fn saddle_point_systems_solve_to_round_off_with_delayed_pivots() {
-        for (m, seed) in [(3, 1u64), (8, 2), (20, 3)] {
-            let (pat, vals) = saddle(m, seed);
-            check::<f64>(&pat, &vals);
-            let cv: Vec<c64> = vals.iter().enumerate().map(|(k, &v)| c64::new(v, 0.3 * ((k % 5) as f64 - 2.0) * v)).collect();
-            check::<c64>(&pat, &cv);
-            let sym = SymbolicFactor::with_kind(&pat, LuKind::Multifrontal).unwrap();
-            let (l, u) = sym.exact_fill(&vals).unwrap();
-            assert!(l + u >= pat.row_idx().len(), "fill {l} + {u}");
-        }
-    }
-
-    #[test]
-    fn subtrees_on_two_threads_give_the_same_factors_as_one() {
-        let (pat, vals) = saddle(45, 11);
-        let n = pat.ncols();
-        let b: Vec<f64> = (0..n).map(|i| ((i * 31) % 17) as f64 - 8.0).collect();
-        let solve_on = |threads: usize| {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-            pool.install(|| {
-                let sym = SymbolicFactor::with_kind(&pat, LuKind::Multifrontal).unwrap();
-                if let super::super::linear::Symbolic::Multi(m) = sym.lu_for_tests() {
-                    let (tasks, _) = m.split(threads);
-                    assert!(threads == 1 || tasks.len() >= 2, "the test matrix should split into subtrees");
-                }
-                let mut lu = SparseLu::<f64>::new(&sym);
-                lu.factor(&vals).unwrap();
-                let mut x = b.clone();
-                let res = lu.checked_solve(&mut x).unwrap();
-                assert!(res < 1e-13, "residual {res:e}");
-                x
-            })
-        };
-        assert_eq!(solve_on(1), solve_on(2), "the subtree split must not change a digit");
-    }
-
-    #[test]
-    fn tiny_systems_take_the_simplicial_structure() {
-        // 1 x 1 and a 3 x 3 arrow matrix with a zero diagonal entry
-        let p1 = SymbolicSparseColMat::new_checked(1, 1, vec![0, 1], None, vec![0]);
-        check::<f64>(&p1, &[2.5]);
-        let p3 = SymbolicSparseColMat::new_checked(3, 3, vec![0, 2, 4, 7], None, vec![0, 2, 1, 2, 0, 1, 2]);
-        check::<f64>(&p3, &[1.0, 2.0, 3.0, -1.0, 0.5, 4.0, 0.0]);
-        check::<c64>(
-            &p3,
-            &[
-                c64::new(1.0, 1.0),
-                c64::new(2.0, 0.0),
-                c64::new(3.0, 0.0),
-                c64::new(-1.0, 0.0),
-                c64::new(0.5, 0.0),
-                c64::new(4.0, 0.0),
-                c64::new(0.0, 0.0),
-            ],
-        );
-    }
-
-    #[test]
-    fn delayed_pivots_occur_on_zero_diagonals() {
-        let (pat, vals) = saddle(10, 7);
-        if let super::super::linear::Symbolic::Multi(m) = SymbolicFactor::with_kind(&pat, LuKind::Multifrontal).unwrap().lu_for_tests() {
-            let mut num = super::MfNumeric::default();
-            super::factor(m, pat.as_ref(), &vals, super::THRESHOLD, &mut num).unwrap();
-            assert!(num.delayed > 0, "a saddle-point matrix in AMD order should delay some pivots");
-        } else {
-            panic!("not the multifrontal path");
         }
     }
 }

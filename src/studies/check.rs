@@ -27,6 +27,7 @@ use crate::error::Result;
 use crate::mesh::channel::CantileverShape;
 use crate::models::channel::PlateMotion;
 use crate::models::fsi::Fsi;
+use crate::models::turek_hron::TurekHronScene;
 use crate::models::ModelInfo;
 use crate::solvers::jacobian_check::{check, wiggle, JacobianCheck};
 use crate::system::System;
@@ -120,7 +121,33 @@ fn checked_state(case: &Case, perturb: f64) -> Result<(Box<dyn System>, Vec<f64>
             let info = pc.info();
             Ok((Box::new(pc), q, qd, info, how("perturbed base flow", None)))
         }
-        ProblemKind::TurekHron => super::turek_hron::checked_state(case, perturb),
+        ProblemKind::TurekHron => {
+            // the inflow profile (CFD, FSI) or the undeformed flag (CSM), perturbed
+            // with their own seeds; the FSI traction coupling scaled as the plate's
+            let scene = TurekHronScene::from_case(case)?;
+            let info = scene.info();
+            let wig = |q0: Vec<f64>| -> (Vec<f64>, Vec<f64>) {
+                let q: Vec<f64> = q0.iter().enumerate().map(|(i, v)| v + perturb * wiggle(i, 3)).collect();
+                let qd: Vec<f64> = (0..q.len()).map(|i| perturb * wiggle(i, 4)).collect();
+                (q, qd)
+            };
+            Ok(match scene {
+                TurekHronScene::Csm(m) => {
+                    let (q, qd) = wig(m.initial_state());
+                    (Box::new(m), q, qd, info, how("undeformed flag under gravity, every unknown and rate perturbed", None))
+                }
+                TurekHronScene::Cfd(m) => {
+                    let (q, qd) = wig(m.initial_guess());
+                    (Box::new(m), q, qd, info, how("inflow profile, every unknown and rate perturbed", None))
+                }
+                TurekHronScene::Fsi(mut m) => {
+                    let qc = m.groups.q.max(COUPLING_Q);
+                    m.set_coupling_scale(qc);
+                    let (q, qd) = wig(m.initial_guess());
+                    (Box::new(m), q, qd, info, how("inflow profile in the fluid, flag at rest, every unknown and rate perturbed", Some(qc)))
+                }
+            })
+        }
         ProblemKind::Fsi => {
             let mut m = Fsi::from_case(case)?;
             m.set_load_factor(0.5);

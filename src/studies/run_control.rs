@@ -16,12 +16,20 @@
 //! When the progress sink reports a signal ([`crate::io::Progress::interrupted`])
 //! the run finishes the step in hand, writes a checkpoint and returns its
 //! partial result marked `interrupted`.
+//!
+//! [`run_steps`] is the step loop every scene's transient shares: the
+//! interruption check and its checkpoint, the step, the failed step that ends
+//! the run (the state stays at the last accepted step), the study's own record
+//! of each step ([`StepRecorder`]: traces, powers, snapshots) and the
+//! checkpoints when due and at the end.
 
 #![warn(missing_docs)]
 
 use crate::case::Case;
 use crate::error::{Result, VelumError};
-use crate::solvers::time::StepperState;
+use crate::io::Progress;
+use crate::solvers::time::{StepPlan, Stepper, StepperState};
+use crate::system::System;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
@@ -156,4 +164,74 @@ impl CheckpointClock {
         self.last = Instant::now();
         Ok(())
     }
+}
+
+/// What a study records of its run, step by step ([`run_steps`]).
+pub(crate) trait StepRecorder {
+    /// What a checkpoint holds besides the stepper and the state.
+    type Payload: Serialize;
+    /// Before a step from the state `q`.
+    fn before(&mut self, _stepper: &Stepper, _q: &[f64]) {}
+    /// After step `i` from `qn` to `q` (at `stepper.t`); `last`: the run's last step.
+    fn after(&mut self, i: usize, q: &[f64], qn: &[f64], stepper: &Stepper, last: bool) -> Result<()>;
+    /// The checkpoint payload now.
+    fn payload(&self) -> Self::Payload;
+}
+
+/// How the step loop of [`run_steps`] ended.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct StepLoop {
+    /// The last step completed.
+    pub steps_done: usize,
+    /// Why the run ended before its plan: a failed step or a signal.
+    pub stopped: Option<String>,
+    /// The signal that stopped the run (a checkpoint was written).
+    pub interrupted: Option<&'static str>,
+}
+
+/// The steps of `plan` from step `start` (module doc); `time(t)` writes a
+/// stepper time for the messages.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn run_steps<R: StepRecorder>(
+    sys: &dyn System,
+    stepper: &mut Stepper,
+    q: &mut Vec<f64>,
+    (plan, start): (&StepPlan, usize),
+    (case, control, clock): (&Case, &RunControl, &mut CheckpointClock),
+    progress: &dyn Progress,
+    time: impl Fn(f64) -> String,
+    rec: &mut R,
+) -> Result<StepLoop> {
+    let checkpoint = |i: usize, q: &[f64], stepper: &Stepper, rec: &R| Checkpoint {
+        header: CheckpointHeader::of(case, i),
+        stepper: stepper.state(),
+        q: q.to_vec(),
+        payload: rec.payload(),
+    };
+    let mut out = StepLoop { steps_done: start, ..Default::default() };
+    let mut i = start;
+    while !plan.finished(i, stepper.t) {
+        i += 1;
+        if let Some(sig) = progress.interrupted() {
+            out.interrupted = Some(sig);
+            out.stopped = Some(format!("interrupted by {sig} after {} steps (t = {})", i - 1, time(stepper.t)));
+            clock.write(control, &checkpoint(i - 1, q, stepper, rec))?;
+            break;
+        }
+        let qn = q.clone();
+        rec.before(stepper, q);
+        if let Err(e) = stepper.advance(sys, q, plan) {
+            *q = qn;
+            out.stopped = Some(format!("step {i} (t = {}) failed: {e}", time(stepper.t + stepper.dt)));
+            break;
+        }
+        out.steps_done = i;
+        let last = plan.finished(i, stepper.t);
+        rec.after(i, q, &qn, stepper, last)?;
+        if clock.due(i) || last {
+            clock.write(control, &checkpoint(i, q, stepper, rec))?;
+        }
+        progress.inc(1);
+    }
+    Ok(out)
 }

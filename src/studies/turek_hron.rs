@@ -44,8 +44,6 @@
 //!   ([`crate::solvers::time::discrete_eigenvalue`]).
 //! * [`convergence`]: per mesh level, the steady quantities (CSM1, CFD1, CFD2,
 //!   FSI1) or the flutter eigenvalue (FSI2, FSI3), with unknowns and times.
-//! * [`checked_state`]: the model, state and rates at which `velum
-//!   check-jacobian` compares K and C with finite differences.
 //! * [`steady_from_case_with_branch`] (`velum steady`, FSI model): which steady
 //!   branch the continuation in U returned ([`BranchReport`]: uy(A), the lift,
 //!   uy(A) / h, lift / drag, `symmetric` when |uy(A)| < 0.25 h and
@@ -77,7 +75,6 @@ use crate::models::turek_hron::{
 use crate::models::ModelInfo;
 use crate::solvers::continuation::{solve_and_continue, solve_here, ContinuationReport, ContinuationSettings};
 use crate::solvers::eigen::{tracked_pair, EigenPair, EigenSettings};
-use crate::solvers::jacobian_check::wiggle;
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::max_norm;
 use crate::solvers::newton::NewtonSettings;
@@ -86,9 +83,8 @@ use crate::solvers::onset::{onset_newton, OnsetNewton, OnsetSettings, OnsetStart
 use crate::solvers::time::{discrete_eigenvalue, ControlReport, ErrorControl, StepCounts, StepPlan, StepSeconds, StepSettings, Stepper};
 use crate::solvers::track::{track as track_branches, TrackResult, TrackSettings};
 use crate::studies::boundary::{BoundaryScene, ModeInfo, NamedValue, PointCriticality, RootSweep};
-use crate::studies::check::CheckSettings;
 use crate::studies::pipeline::{factor_and_scan, labelled_scan, Prefixed};
-use crate::studies::run_control::{Checkpoint, CheckpointClock, CheckpointHeader, RunControl};
+use crate::studies::run_control::{run_steps, CheckpointClock, RunControl, StepRecorder};
 use crate::studies::settings::OfCase;
 use crate::system::Parametric;
 use crate::system::System;
@@ -1350,6 +1346,38 @@ pub fn run_controlled(case: &Case, progress: &dyn Progress, control: &RunControl
     run_with_snapshots(case, progress, control, 0)
 }
 
+/// What a Turek-Hron run records per step: point A and the forces
+/// (`sample`, from the step's states), the snapshots.
+struct ThRecorder<F> {
+    sample: F,
+    trace: Vec<TraceRow>,
+    /// (q_{n-1}, h_{n-1}) before the step in hand, for the forces' average.
+    prev: Option<(Vec<f64>, f64)>,
+    snapshots: Vec<(f64, Vec<f64>)>,
+    output_every: usize,
+    snapshot_every: usize,
+}
+
+impl<F: Fn(f64, &[f64], Option<(&[f64], f64)>, Option<(&[f64], f64)>) -> TraceRow> StepRecorder for ThRecorder<F> {
+    type Payload = Vec<TraceRow>;
+    fn before(&mut self, stepper: &Stepper, _q: &[f64]) {
+        self.prev = stepper.history().map(|p| (p.to_vec(), stepper.last_h));
+    }
+    fn after(&mut self, i: usize, q: &[f64], qn: &[f64], stepper: &Stepper, last: bool) -> Result<()> {
+        if i.is_multiple_of(self.output_every) || last {
+            let prev = self.prev.as_ref().map(|(p, h)| (p.as_slice(), *h));
+            self.trace.push((self.sample)(stepper.t, q, Some((qn, stepper.last_h)), prev));
+        }
+        if self.snapshot_every > 0 && (i.is_multiple_of(self.snapshot_every) || last) {
+            self.snapshots.push((stepper.t, q.to_vec()));
+        }
+        Ok(())
+    }
+    fn payload(&self) -> Vec<TraceRow> {
+        self.trace.clone()
+    }
+}
+
 /// [`run_controlled`] keeping the state of every `snapshot_every`-th step
 /// and the start (0: none; a resumed run keeps those after its restart).
 pub fn run_with_snapshots(
@@ -1439,10 +1467,9 @@ pub fn run_with_snapshots(
         };
         TraceRow { t: t * ts, ux: a[0], uy: a[1], drag: f[0], lift: f[1] }
     };
-    let mut trace = vec![sample(0.0, &q, None, None)];
-    let mut stopped = None;
+    let mut rec = ThRecorder { sample, trace: vec![], prev: None, snapshots: Vec::new(), output_every: tc.output_every, snapshot_every };
+    rec.trace.push((rec.sample)(0.0, &q, None, None));
     let mut steps_done = 0;
-    let mut interrupted = None;
     let resumed_from_step = resume.as_ref().map(|c| c.header.step);
     if let Some(c) = resume {
         if c.q.len() != q.len() {
@@ -1450,20 +1477,13 @@ pub fn run_with_snapshots(
         }
         stepper.restore(&m, c.stepper)?;
         q = c.q;
-        trace = c.payload;
+        rec.trace = c.payload;
         steps_done = c.header.step;
     }
-    let mut snapshots = Vec::new();
     if snapshot_every > 0 && steps_done == 0 {
-        snapshots.push((0.0, q.clone()));
+        rec.snapshots.push((0.0, q.clone()));
     }
     let mut clock = CheckpointClock::new(control);
-    let checkpoint = |i: usize, q: &[f64], stepper: &Stepper, trace: &Vec<TraceRow>| Checkpoint {
-        header: CheckpointHeader::of(case, i),
-        stepper: stepper.state(),
-        q: q.to_vec(),
-        payload: trace.clone(),
-    };
     progress.start("run", tc.steps as u64);
     progress.inc(steps_done as u64);
     let t0 = Instant::now();
@@ -1471,34 +1491,10 @@ pub fn run_with_snapshots(
     let control_err =
         crate::studies::settings::error_control(tc).map(|e| ErrorControl { tol: e.tol, h_min: e.h_min / ts, h_max: e.h_max / ts });
     let plan_steps = StepPlan { steps: tc.steps, t_end: tc.steps as f64 * dt, control: control_err };
-    let mut i = steps_done;
-    while !plan_steps.finished(i, stepper.t) {
-        i += 1;
-        if let Some(sig) = progress.interrupted() {
-            interrupted = Some(sig);
-            stopped = Some(format!("interrupted by {sig} after {} steps (t = {:.5} s)", i - 1, stepper.t * ts));
-            clock.write(control, &checkpoint(i - 1, &q, &stepper, &trace))?;
-            break;
-        }
-        let qn = q.clone();
-        let prev = stepper.history().map(|p| (p.to_vec(), stepper.last_h));
-        if let Err(e) = stepper.advance(&m, &mut q, &plan_steps) {
-            stopped = Some(format!("step {i} (t = {:.5} s) failed: {e}", (stepper.t + stepper.dt) * ts));
-            break;
-        }
-        steps_done = i;
-        let last = plan_steps.finished(i, stepper.t);
-        if i % tc.output_every == 0 || last {
-            trace.push(sample(stepper.t, &q, Some((&qn, stepper.last_h)), prev.as_ref().map(|(p, h)| (p.as_slice(), *h))));
-        }
-        if snapshot_every > 0 && (i % snapshot_every == 0 || last) {
-            snapshots.push((stepper.t, q.clone()));
-        }
-        if clock.due(i) || last {
-            clock.write(control, &checkpoint(i, &q, &stepper, &trace))?;
-        }
-        progress.inc(1);
-    }
+    let time = |t: f64| format!("{:.5} s", t * ts);
+    let done = run_steps(&m, &mut stepper, &mut q, (&plan_steps, steps_done), (case, control, &mut clock), progress, time, &mut rec)?;
+    let (steps_done, stopped, interrupted) = (done.steps_done, done.stopped, done.interrupted);
+    let ThRecorder { trace, snapshots, .. } = rec;
     progress.finish();
     let run_seconds = t0.elapsed().as_secs_f64();
     let steps_run = steps_done - resumed_from_step.unwrap_or(0);
@@ -1725,47 +1721,6 @@ pub fn convergence(case: &Case, levels: &[u32], progress: &dyn Progress) -> Resu
         published: published_steady(setup.benchmark),
         published_periodic: published_periodic(setup.benchmark),
         total_seconds: t0.elapsed().as_secs_f64(),
-    })
-}
-
-// ---------------------------------------------------------------- Jacobian check
-
-/// The system, state and rates at which [`crate::studies::check`] checks K and
-/// C of the case's model: the inflow profile (CFD, FSI) or the undeformed flag
-/// (CSM) with every unknown and rate perturbed by `perturb`. The FSI traction
-/// coupling is scaled to Q = max(Q, [`crate::studies::check::COUPLING_Q`]) so
-/// that the fluid-to-structure blocks (linear in Q, 1e-6 in the benchmark)
-/// stand above the round-off of the differences.
-pub fn checked_state(case: &Case, perturb: f64) -> Result<(Box<dyn System>, Vec<f64>, Vec<f64>, ModelInfo, CheckSettings)> {
-    let scene = TurekHronScene::from_case(case)?;
-    let info = scene.info();
-    let wig = |q0: Vec<f64>| -> (Vec<f64>, Vec<f64>) {
-        let q: Vec<f64> = q0.iter().enumerate().map(|(i, v)| v + perturb * wiggle(i, 3)).collect();
-        let qd: Vec<f64> = (0..q.len()).map(|i| perturb * wiggle(i, 4)).collect();
-        (q, qd)
-    };
-    let how = |state: &'static str, coupling_q: Option<f64>| CheckSettings {
-        eps: 0.0,
-        perturbation: perturb,
-        method: "central differences of the assembled residual",
-        state,
-        coupling_q,
-    };
-    Ok(match scene {
-        TurekHronScene::Csm(m) => {
-            let (q, qd) = wig(m.initial_state());
-            (Box::new(m), q, qd, info, how("undeformed flag under gravity, every unknown and rate perturbed", None))
-        }
-        TurekHronScene::Cfd(m) => {
-            let (q, qd) = wig(m.initial_guess());
-            (Box::new(m), q, qd, info, how("inflow profile, every unknown and rate perturbed", None))
-        }
-        TurekHronScene::Fsi(mut m) => {
-            let qc = m.groups.q.max(crate::studies::check::COUPLING_Q);
-            m.set_coupling_scale(qc);
-            let (q, qd) = wig(m.initial_guess());
-            (Box::new(m), q, qd, info, how("inflow profile in the fluid, flag at rest, every unknown and rate perturbed", Some(qc)))
-        }
     })
 }
 

@@ -24,7 +24,7 @@ use crate::solvers::eigen::EigenSettings;
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::NewtonSettings;
 use crate::solvers::time::{discrete_eigenvalue, ControlReport, StepCounts, StepPlan, StepSeconds, StepSettings, Stepper};
-use crate::studies::run_control::{Checkpoint, CheckpointClock, CheckpointHeader, RunControl};
+use crate::studies::run_control::{run_steps, CheckpointClock, RunControl, StepRecorder};
 use crate::studies::settings::OfCase;
 use crate::system::System;
 use faer::c64;
@@ -291,6 +291,69 @@ pub struct FsiRunPayload {
     pub q_nm1: Option<Vec<f64>>,
 }
 
+/// A row of the trace.
+fn row(t: f64, tip: [f64; 2], k: f64, s: f64, work: f64, power: f64) -> TraceRow {
+    TraceRow { t, tip_x: tip[0], tip_y: tip[1], structure_kinetic: k, structure_strain: s, fluid_work: work, fluid_power: power }
+}
+
+/// What an FSI run records per step: the fluid power and its work on the
+/// structure (at the instant the step's residual is evaluated; BDF2: at the
+/// step's end), the tip and energy trace, the snapshots.
+struct FsiRecorder<'a> {
+    m: &'a Fsi,
+    alg: &'a [bool],
+    theta: f64,
+    scheme: TimeScheme,
+    output_every: usize,
+    plan: SnapshotPlan,
+    trace: Trace,
+    work: f64,
+    p_end_prev: f64,
+    q_nm1: Option<Vec<f64>>,
+    snaps: Vec<(f64, Vec<f64>)>,
+}
+
+impl StepRecorder for FsiRecorder<'_> {
+    type Payload = FsiRunPayload;
+    fn after(&mut self, i: usize, q: &[f64], qn: &[f64], stepper: &Stepper, last: bool) -> Result<()> {
+        let (m, theta) = (self.m, self.theta);
+        let h = stepper.last_h;
+        let t1 = stepper.t;
+        let p = match self.q_nm1.as_ref().filter(|_| self.scheme == TimeScheme::Bdf2) {
+            Some(qm1) => {
+                let qd: Vec<f64> = (0..q.len()).map(|j| (3.0 * q[j] - 4.0 * qn[j] + qm1[j]) / (2.0 * h)).collect();
+                let pe = m.fluid_power(t1, q, &qd)?;
+                self.work += 0.5 * h * (self.p_end_prev + pe);
+                self.p_end_prev = pe;
+                pe
+            }
+            None => {
+                let qd: Vec<f64> = q.iter().zip(qn).map(|(a, b)| (a - b) / h).collect();
+                let qt: Vec<f64> = (0..q.len()).map(|j| if self.alg[j] { q[j] } else { theta * q[j] + (1.0 - theta) * qn[j] }).collect();
+                let pm = m.fluid_power(t1 - (1.0 - theta) * h, &qt, &qd)?;
+                self.work += pm * h;
+                if self.scheme == TimeScheme::Bdf2 {
+                    self.p_end_prev = m.fluid_power(t1, q, &qd)?;
+                }
+                pm
+            }
+        };
+        self.q_nm1 = Some(qn.to_vec());
+        if i.is_multiple_of(self.output_every) || last {
+            let tip = m.tip(q);
+            let (k, s) = m.structure_energy(q);
+            self.trace.rows.push(row(t1, tip, k, s, self.work, p));
+        }
+        if self.plan.every > 0 && i.is_multiple_of(self.plan.every) && t1 >= self.plan.from_time - 1e-12 {
+            self.snaps.push((t1, q.to_vec()));
+        }
+        Ok(())
+    }
+    fn payload(&self) -> FsiRunPayload {
+        FsiRunPayload { rows: self.trace.rows.clone(), work: self.work, p_end_prev: self.p_end_prev, q_nm1: self.q_nm1.clone() }
+    }
+}
+
 /// [`run_fsi_with`] with checkpoints, resume and interruption ([`RunControl`]).
 pub fn run_fsi_controlled(m: &mut Fsi, case: &Case, progress: &dyn Progress, plan: SnapshotPlan, control: &RunControl) -> Result<FsiRun> {
     let resume = control.resume_as::<FsiRunPayload>(case)?;
@@ -301,32 +364,32 @@ pub fn run_fsi_controlled(m: &mut Fsi, case: &Case, progress: &dyn Progress, pla
     let dt = tc.dt;
     let mut stepper = Stepper::with_settings(&*m, tc.scheme, tc.theta, dt, 0.0, ns, StepSettings::from(tc))?;
     let theta = stepper.theta;
-    let alg: Vec<bool> = m.algebraic().to_vec();
+    let alg = m.algebraic();
     let tip_base = m.tip(&qbase);
     let tip0 = m.tip(&q);
     let (k0, s0) = m.structure_energy(&q);
     let (kb, sb) = m.structure_energy(&qbase);
     let zeros = vec![0.0; q.len()];
-    let mut p_end_prev = m.fluid_power(0.0, &q, &zeros)?;
-    let row = |t: f64, tip: [f64; 2], k: f64, s: f64, work: f64, power: f64| TraceRow {
-        t,
-        tip_x: tip[0],
-        tip_y: tip[1],
-        structure_kinetic: k,
-        structure_strain: s,
-        fluid_work: work,
-        fluid_power: power,
-    };
-    let mut trace = Trace { rows: vec![row(0.0, tip0, k0, s0, 0.0, p_end_prev)] };
+    let p_end_prev = m.fluid_power(0.0, &q, &zeros)?;
+    let trace = Trace { rows: vec![row(0.0, tip0, k0, s0, 0.0, p_end_prev)] };
     let mut snaps = Vec::new();
     if plan.every > 0 && plan.from_time <= 0.0 {
         snaps.push((0.0, q.clone()));
     }
-    let mut work = 0.0;
-    let mut q_nm1: Option<Vec<f64>> = None;
-    let mut stopped = None;
+    let mut rec = FsiRecorder {
+        m: &*m,
+        alg,
+        theta,
+        scheme: tc.scheme,
+        output_every: tc.output_every,
+        plan,
+        trace,
+        work: 0.0,
+        p_end_prev,
+        q_nm1: None,
+        snaps,
+    };
     let mut steps_done = 0;
-    let mut interrupted = None;
     let resumed_from_step = resume.as_ref().map(|c| c.header.step);
     if let Some(c) = resume {
         if c.q.len() != q.len() {
@@ -334,75 +397,29 @@ pub fn run_fsi_controlled(m: &mut Fsi, case: &Case, progress: &dyn Progress, pla
         }
         stepper.restore(&*m, c.stepper)?;
         q = c.q;
-        trace.rows = c.payload.rows;
-        work = c.payload.work;
-        p_end_prev = c.payload.p_end_prev;
-        q_nm1 = c.payload.q_nm1;
+        rec.trace.rows = c.payload.rows;
+        rec.work = c.payload.work;
+        rec.p_end_prev = c.payload.p_end_prev;
+        rec.q_nm1 = c.payload.q_nm1;
         steps_done = c.header.step;
-        snaps.clear();
+        rec.snaps.clear();
     }
     let mut clock = CheckpointClock::new(control);
-    let checkpoint =
-        |i: usize, q: &[f64], stepper: &Stepper, trace: &Trace, work: f64, p_end_prev: f64, q_nm1: &Option<Vec<f64>>| Checkpoint {
-            header: CheckpointHeader::of(case, i),
-            stepper: stepper.state(),
-            q: q.to_vec(),
-            payload: FsiRunPayload { rows: trace.rows.clone(), work, p_end_prev, q_nm1: q_nm1.clone() },
-        };
     let t0 = Instant::now();
     // fixed steps, or error-controlled ones to the same end time (time.tol)
     let plan_steps = StepPlan { steps: tc.steps, t_end: tc.steps as f64 * dt, control: crate::studies::settings::error_control(tc) };
-    let mut i = steps_done;
-    while !plan_steps.finished(i, stepper.t) {
-        i += 1;
-        if let Some(sig) = progress.interrupted() {
-            interrupted = Some(sig);
-            stopped = Some(format!("interrupted by {sig} after {} steps (t = {:.5})", i - 1, stepper.t));
-            clock.write(control, &checkpoint(i - 1, &q, &stepper, &trace, work, p_end_prev, &q_nm1))?;
-            break;
-        }
-        let qn = q.clone();
-        if let Err(e) = stepper.advance(&*m, &mut q, &plan_steps) {
-            q = qn;
-            stopped = Some(format!("step {i} (t = {:.5}) failed: {e}", stepper.t + stepper.dt));
-            break;
-        }
-        let h = stepper.last_h;
-        steps_done = i;
-        let t1 = stepper.t;
-        let last = plan_steps.finished(i, t1);
-        let bdf = tc.scheme == TimeScheme::Bdf2 && q_nm1.is_some();
-        let p = if bdf {
-            let qm1 = q_nm1.as_ref().unwrap();
-            let qd: Vec<f64> = (0..q.len()).map(|j| (3.0 * q[j] - 4.0 * qn[j] + qm1[j]) / (2.0 * h)).collect();
-            let pe = m.fluid_power(t1, &q, &qd)?;
-            work += 0.5 * h * (p_end_prev + pe);
-            p_end_prev = pe;
-            pe
-        } else {
-            let qd: Vec<f64> = q.iter().zip(&qn).map(|(a, b)| (a - b) / h).collect();
-            let qt: Vec<f64> = (0..q.len()).map(|j| if alg[j] { q[j] } else { theta * q[j] + (1.0 - theta) * qn[j] }).collect();
-            let pm = m.fluid_power(t1 - (1.0 - theta) * h, &qt, &qd)?;
-            work += pm * h;
-            if tc.scheme == TimeScheme::Bdf2 {
-                p_end_prev = m.fluid_power(t1, &q, &qd)?;
-            }
-            pm
-        };
-        q_nm1 = Some(qn);
-        if i % tc.output_every == 0 || last {
-            let tip = m.tip(&q);
-            let (k, s) = m.structure_energy(&q);
-            trace.rows.push(row(t1, tip, k, s, work, p));
-        }
-        if plan.every > 0 && i % plan.every == 0 && t1 >= plan.from_time - 1e-12 {
-            snaps.push((t1, q.clone()));
-        }
-        if clock.due(i) || last {
-            clock.write(control, &checkpoint(i, &q, &stepper, &trace, work, p_end_prev, &q_nm1))?;
-        }
-        progress.inc(1);
-    }
+    let done = run_steps(
+        &*m,
+        &mut stepper,
+        &mut q,
+        (&plan_steps, steps_done),
+        (case, control, &mut clock),
+        progress,
+        |t| format!("{t:.5}"),
+        &mut rec,
+    )?;
+    let (steps_done, stopped, interrupted) = (done.steps_done, done.stopped, done.interrupted);
+    let FsiRecorder { mut trace, work, snaps, .. } = rec;
     if trace.rows.last().map(|r| r.t) != Some(stepper.t) {
         let tip = m.tip(&q);
         let (k, s) = m.structure_energy(&q);
