@@ -186,6 +186,23 @@ pub fn richardson_with(p: f64, b: f64, c: f64) -> f64 {
     c + (c - b) / (2f64.powf(p) - 1.0)
 }
 
+/// The n points of a sweep after p0 towards p1: geometric when the range spans
+/// more than a factor 3 (eigenvalues scale with powers of the flow speed),
+/// else even.
+pub fn sweep_points(p0: f64, p1: f64, n: usize) -> Vec<f64> {
+    let geometric = p1 / p0 > 3.0 || p0 / p1 > 3.0;
+    (1..=n)
+        .map(|i| {
+            let t = i as f64 / n as f64;
+            if geometric {
+                p0 * (p1 / p0).powf(t)
+            } else {
+                p0 + (p1 - p0) * t
+            }
+        })
+        .collect()
+}
+
 /// "level L (k of at most n): ", the progress prefix of level L of l0..=lmax.
 pub fn level_prefix(level: u32, l0: u32, lmax: u32) -> String {
     format!("level {level} ({} of at most {}): ", level - l0 + 1, lmax.saturating_sub(l0) + 1)

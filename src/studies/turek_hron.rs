@@ -1040,17 +1040,7 @@ pub fn track_with(case: &Case, progress: &dyn Progress, set: BranchSet) -> Resul
         return Err(VelumError::solver("track", format!("no unstable or flag eigenvalue found at Re = {}; add shifts", tr.re_start)));
     }
     let n = tr.steps.max(1);
-    let geometric = u1 / u0 > 3.0 || u0 / u1 > 3.0;
-    let us: Vec<f64> = (1..=n)
-        .map(|i| {
-            let t = i as f64 / n as f64;
-            if geometric {
-                u0 * (u1 / u0).powf(t)
-            } else {
-                u0 + (u1 - u0) * t
-            }
-        })
-        .collect();
+    let us = crate::studies::pipeline::sweep_points(u0, u1, n);
     let mut es_t = es;
     es_t.nev = es_t.nev.clamp(3, 6);
     let cont = ContinuationSettings {

@@ -28,7 +28,7 @@ use super::base::{continuation_settings, steady_base};
 use super::criticality::{criticality_at, FsiCriticality};
 use super::eigen::{fsi_eigen, fsi_shifts, FsiPair};
 pub use crate::studies::pipeline::MAX_ORDER;
-use crate::studies::pipeline::{level_prefix, refine_levels, richardson_with, Prefixed, Refinement};
+use crate::studies::pipeline::{level_prefix, refine_levels, richardson_with, sweep_points, Prefixed, Refinement};
 
 /// Result of `velum track` for FSI.
 #[derive(Debug, Clone, Serialize)]
@@ -82,18 +82,7 @@ pub fn track_fsi(m: &mut Fsi, case: &Case, progress: &dyn Progress) -> Result<Fs
         return Err(VelumError::solver("track", format!("no structural eigenvalue found at Re = {}; add shifts", tr.re_start)));
     }
     let n = tr.steps.max(1);
-    // geometric spacing for wide sweeps (eigenvalues scale with powers of U along the ray)
-    let geometric = tr.re_end / tr.re_start > 3.0 || tr.re_start / tr.re_end > 3.0;
-    let ps: Vec<f64> = (1..=n)
-        .map(|i| {
-            let t = i as f64 / n as f64;
-            if geometric {
-                tr.re_start * (tr.re_end / tr.re_start).powf(t)
-            } else {
-                tr.re_start + (tr.re_end - tr.re_start) * t
-            }
-        })
-        .collect();
+    let ps = sweep_points(tr.re_start, tr.re_end, n);
     let mut es = EigenSettings::of(case);
     es.nev = es.nev.clamp(3, 6);
     let st = TrackSettings {
