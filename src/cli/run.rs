@@ -226,7 +226,7 @@ pub fn run(job: &Job, resume: bool) -> Result<i32> {
             }
             match &res.fit {
                 Some(f) => println!(
-                    "growth rate {:.6e} +- {:.1e}, omega {:.6} ({:.4} of in-vacuo mode 2 = {:.6}), quality {:.6}, {}; fluid work per cycle {:.3e} (energy change {:.3e}); tip motion {}; {}{:.3} s/step ({} unknowns)",
+                    "growth rate {:.6e} +- {:.1e}, omega {:.6} ({:.4} of in-vacuo mode 2 = {:.6}), quality {:.6}, {}; fluid work per cycle {:.3e} (energy change {:.3e}); tip motion {}; {}{} ({} unknowns)",
                     f.growth_rate,
                     f.growth_rate_stderr,
                     f.omega,
@@ -238,14 +238,14 @@ pub fn run(job: &Job, resume: bool) -> Result<i32> {
                     res.structure_energy_change_per_cycle.unwrap_or(f64::NAN),
                     res.periodicity.verdict,
                     res.error_control.as_ref().map(|c| format!("{}; ", c.line(""))).unwrap_or_default(),
-                    res.seconds_per_step,
+                    step_time(res.seconds_per_step, res.steps_done, res.resumed_from_step),
                     res.unknowns
                 ),
                 None => println!(
-                    "no fit of the tip trace ({}, tip motion {}, {:.3} s/step)",
+                    "no fit of the tip trace ({}, tip motion {}, {})",
                     res.error_control.as_ref().map(|c| c.line("")).unwrap_or_else(|| format!("{} steps", res.steps_done)),
                     res.periodicity.verdict,
-                    res.seconds_per_step
+                    step_time(res.seconds_per_step, res.steps_done, res.resumed_from_step)
                 ),
             }
             Ok(0)
@@ -339,7 +339,7 @@ fn turek_hron(job: &Job, m: TurekHronFsi, st: th::RunStudy) -> Result<i32> {
         })
         .unwrap_or_default();
     println!(
-        "{} level {}, start {}, {} to t = {:.3} s{}: {}{}{}; {:.3} s/step",
+        "{} level {}, start {}, {} to t = {:.3} s{}: {}{}{}; {}",
         th_name(&job.case),
         st.level,
         st.start.name(),
@@ -352,7 +352,15 @@ fn turek_hron(job: &Job, m: TurekHronFsi, st: th::RunStudy) -> Result<i32> {
         if per.is_empty() { "no periodic statistics".to_string() } else { per },
         if st.periodicity.periodic { String::new() } else { format!(" ({})", st.periodicity.verdict) },
         growth,
-        st.seconds_per_step
+        step_time(st.seconds_per_step, st.steps_done, st.resumed_from_step)
     );
     Ok(run_exit(st.stopped_early.is_some(), st.interrupted))
+}
+
+/// "0.123 s/step", or that a resumed run took no step (its checkpoint was at the end).
+fn step_time(seconds_per_step: f64, steps_done: usize, resumed_from: Option<usize>) -> String {
+    match resumed_from {
+        Some(r) if r >= steps_done => format!("no step taken (resumed at step {r}, the end)"),
+        _ => format!("{seconds_per_step:.3} s/step"),
+    }
 }
