@@ -61,7 +61,7 @@
 //!   the flag pushed by a gravity g and released).
 
 use crate::analysis::fit::Fit;
-use crate::analysis::periodic::{periodicity, Periodicity, PeriodicityTest};
+use crate::analysis::periodic::{periodic_stats, periodicity, stats_over_period, Periodicity, PeriodicityTest};
 use crate::analysis::window::fit_with_halves;
 use crate::assembly::{Assembled, Want};
 use crate::case::{Case, TimeScheme, TurekHronModel, TurekHronStart, TurekHronTest};
@@ -1205,50 +1205,6 @@ pub struct Periodic {
     pub published_frequency_hz: Option<f64>,
     pub relative_error_amplitude: Option<f64>,
     pub relative_error_frequency: Option<f64>,
-}
-
-/// The benchmark statistics of `y(t)` over the period `[ta, tb]`: (mean,
-/// amplitude, frequency) with mean = (max + min)/2, amplitude = (max - min)/2
-/// of the samples in the period and frequency = (up-crossings of the mean in
-/// [ta, tb)) / (tb - ta), the crossing times interpolated between samples (so
-/// that a crossing next to either end of the period is counted once); None
-/// without a sample or a crossing in it.
-pub fn stats_over_period(t: &[f64], y: &[f64], [ta, tb]: [f64; 2]) -> Option<(f64, f64, f64)> {
-    let (mx, mn) =
-        (0..t.len()).filter(|&i| t[i] >= ta && t[i] <= tb).fold((f64::NEG_INFINITY, f64::INFINITY), |m, i| (m.0.max(y[i]), m.1.min(y[i])));
-    if !(mx >= mn) || tb <= ta {
-        return None;
-    }
-    let mid = 0.5 * (mx + mn);
-    let ups = (1..t.len())
-        .filter(|&i| y[i - 1] < mid && y[i] >= mid)
-        .map(|i| t[i - 1] + (t[i] - t[i - 1]) * (mid - y[i - 1]) / (y[i] - y[i - 1]))
-        .filter(|&tc| tc >= ta && tc < tb)
-        .count();
-    (ups > 0).then(|| (mid, 0.5 * (mx - mn), ups as f64 / (tb - ta)))
-}
-
-/// The last period of `y(t)` (crossings of the mean of the last `window`
-/// seconds) and the benchmark statistics over it: (mean, amplitude, 1/period,
-/// period); None with fewer than three crossings.
-pub fn periodic_stats(t: &[f64], y: &[f64], window: f64) -> Option<(f64, f64, f64, [f64; 2])> {
-    let tend = *t.last()?;
-    let i0 = t.iter().position(|&x| x >= tend - window)?;
-    let (tw, yw) = (&t[i0..], &y[i0..]);
-    let ym = yw.iter().sum::<f64>() / yw.len() as f64;
-    let cross: Vec<usize> = (1..yw.len()).filter(|&i| (yw[i - 1] < ym) != (yw[i] < ym)).collect();
-    if cross.len() < 3 {
-        return None;
-    }
-    let (a, b) = (cross[cross.len() - 3], cross[cross.len() - 1]);
-    let per = &yw[a..=b];
-    let (mx, mn) = per.iter().fold((f64::NEG_INFINITY, f64::INFINITY), |m, &v| (m.0.max(v), m.1.min(v)));
-    let interp = |i: usize| {
-        let (y0, y1) = (yw[i - 1] - ym, yw[i] - ym);
-        tw[i - 1] + (tw[i] - tw[i - 1]) * y0 / (y0 - y1)
-    };
-    let (ta, tb) = (interp(a), interp(b));
-    Some((0.5 * (mx + mn), 0.5 * (mx - mn), 1.0 / (tb - ta), [ta, tb]))
 }
 
 /// The early growth of the eigenvector start against the eigenvalue.
@@ -2489,35 +2445,5 @@ impl BoundaryScene for ThBoundaryScene {
             criticality,
             track: st.track,
         })
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// ux(A)-like: twice the frequency with two unequal lobes per cycle,
-    /// y = cos(2 w t) + 0.1 cos(w t): maxima 1.1 and 0.9, minima -1.0025.
-    #[test]
-    fn statistics_of_a_second_harmonic_use_the_fundamental_period() {
-        let (f, n) = (5.0, 4000);
-        let w = 2.0 * std::f64::consts::PI * f;
-        let t: Vec<f64> = (0..n).map(|i| i as f64 * 1e-3 / 2.0).collect();
-        let uy: Vec<f64> = t.iter().map(|&t| (w * t).sin()).collect();
-        let ux: Vec<f64> = t.iter().map(|&t| (2.0 * w * t).cos() + 0.1 * (w * t).cos()).collect();
-        let (_, a_uy, f_uy, period) = periodic_stats(&t, &uy, 0.6).unwrap();
-        assert!((a_uy - 1.0).abs() < 1e-4 && (f_uy / f - 1.0).abs() < 1e-3, "{a_uy} {f_uy}");
-        // the fundamental itself over its own period, whatever the phase of the period's ends
-        // against the samples (a crossing next to an end is counted once)
-        for shift in [0.0, 1e-4, 2.5e-4, 4.9e-4] {
-            let p = [period[0] + shift, period[1] + shift];
-            let (_, a, fr) = stats_over_period(&t, &uy, p).unwrap();
-            assert!((a - 1.0).abs() < 1e-4 && (fr / f - 1.0).abs() < 1e-3, "shift {shift}: {a} {fr}");
-        }
-        let (_, amp, freq) = stats_over_period(&t, &ux, period).unwrap();
-        // the minimum of cos(2x) + 0.1 cos(x) is -1 - 0.1^2/8 at cos(x) = -0.025
-        let (mx, mn) = (1.1, -1.0 - 0.01 / 8.0);
-        assert!((amp - 0.5 * (mx - mn)).abs() < 1e-4, "amplitude {amp}");
-        assert!((freq / (2.0 * f) - 1.0).abs() < 1e-3, "frequency {freq}");
     }
 }
