@@ -126,6 +126,10 @@ pub struct NormalFormSettings {
     pub derivatives: Derivatives,
 }
 
+/// [`NormalForm::derivatives`] of the two routes.
+pub const EXACT: &str = "exact (Taylor jets)";
+pub const FINITE_DIFFERENCES: &str = "finite differences";
+
 /// How the normal form's second and third derivatives are evaluated (`track.normal_form`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -247,7 +251,7 @@ impl NormalForm {
     }
     /// Whether the derivatives were exact, or the finite differences' step sensitivity.
     pub fn derivative_note(&self) -> String {
-        if self.scan.is_empty() && self.step_sensitivity == 0.0 {
+        if self.derivatives == EXACT {
             "exact derivatives".into()
         } else {
             format!("step sensitivity {:.1e}", self.step_sensitivity)
@@ -444,6 +448,26 @@ fn wdot(w: &[c64], x: &[c64]) -> c64 {
     w.iter().zip(x).fold(c64::new(0.0, 0.0), |s, (a, b)| s + a.conj() * b)
 }
 
+/// h20 = (K + 2 i omega C)^-1 (-B(V, V)) and h11 = K^-1 (-B(V, Vb)) from their
+/// right-hand sides, with the relative residuals of the two solves; an error
+/// when either is singular (2 i omega or 0 (nearly) an eigenvalue).
+fn solve_h(
+    lu_c: &mut SparseLu<c64>,
+    lu_r: &mut SparseLu<f64>,
+    mut h20: Vec<c64>,
+    mut h11: Vec<f64>,
+) -> Result<(Vec<c64>, Vec<f64>, f64, f64)> {
+    let h20_res = lu_c.checked_solve(&mut h20)?;
+    let h11_res = lu_r.checked_solve(&mut h11)?;
+    if !(h20_res < 1e-8 && h11_res < 1e-8) {
+        return Err(VelumError::Singular {
+            what: "normal form".into(),
+            detail: format!("h20 solve residual {h20_res:.2e}, h11 solve residual {h11_res:.2e}: 2 i omega or 0 is (nearly) an eigenvalue"),
+        });
+    }
+    Ok((h20, h11, h20_res, h11_res))
+}
+
 /// One evaluation of c1 at the relative step `step`.
 struct AtStep {
     c1: c64,
@@ -494,16 +518,7 @@ fn c1_at_step(
     let bvvb: Vec<f64> = (0..n).map(|i| baa[i] + bbb[i]).collect();
     let tvvv: Vec<c64> = (0..n).map(|i| c64::new(taaa[i] + tbba[i], taab[i] + tbbb[i])).collect();
     // h20: (K + 2 i omega C) h20 = -B(V, V); h11: K h11 = -B(V, Vb)
-    let mut h20: Vec<c64> = bvv.iter().map(|z| -z).collect();
-    let h20_res = lu_c.checked_solve(&mut h20)?;
-    let mut h11: Vec<f64> = bvvb.iter().map(|z| -z).collect();
-    let h11_res = lu_r.checked_solve(&mut h11)?;
-    if !(h20_res < 1e-8 && h11_res < 1e-8) {
-        return Err(VelumError::Singular {
-            what: "normal form".into(),
-            detail: format!("h20 solve residual {h20_res:.2e}, h11 solve residual {h11_res:.2e}: 2 i omega or 0 is (nearly) an eigenvalue"),
-        });
-    }
+    let (h20, h11, h20_res, h11_res) = solve_h(lu_c, lu_r, bvv.iter().map(|z| -z).collect(), bvvb.iter().map(|z| -z).collect())?;
     // second pass, projected on w: w^H B(a, H), w^H B(b, H) for H11 = (h11, 0) and
     // H20 = (h20, 2 i omega h20)
     let zero = vec![c64::new(0.0, 0.0); n];
@@ -556,18 +571,10 @@ fn c1_exact(
         return Ok(None);
     };
     *assemblies += 1;
-    let mut h20: Vec<c64> = r1.iter().map(|j| -j.0[Z2] * 2.0).collect();
-    let mut h11: Vec<f64> = r1.iter().map(|j| -j.0[Z1ZB].re).collect();
     let t_half: Vec<c64> = r1.iter().map(|j| j.0[Z2ZB]).collect();
+    let (h20, h11, h20_res, h11_res) =
+        solve_h(lu_c, lu_r, r1.iter().map(|j| -j.0[Z2] * 2.0).collect(), r1.iter().map(|j| -j.0[Z1ZB].re).collect())?;
     drop(r1);
-    let h20_res = lu_c.checked_solve(&mut h20)?;
-    let h11_res = lu_r.checked_solve(&mut h11)?;
-    if !(h20_res < 1e-8 && h11_res < 1e-8) {
-        return Err(VelumError::Singular {
-            what: "normal form".into(),
-            detail: format!("h20 solve residual {h20_res:.2e}, h11 solve residual {h11_res:.2e}: 2 i omega or 0 is (nearly) an eigenvalue"),
-        });
-    }
     let bracket = |h20: Option<&[c64]>, h11: Option<&[f64]>| -> Result<c64> {
         let (q, qd) = path(h20, h11);
         let r = sys.residual_jets(0.0, &q, &qd)?.ok_or_else(|| VelumError::solver("normal form", "the jet residual vanished"))?;
@@ -710,12 +717,12 @@ pub fn hopf_normal_form(sys: &dyn System, pt: &HopfPoint, st: &NormalFormSetting
     } else {
         None
     };
-    let (main, c1, spread, step_used, scan) = match exact {
+    let (derivatives, (main, c1, spread, step_used, scan)) = match exact {
         Some(e) => {
             let c1 = e.c1;
-            (e, c1, 0.0, 0.0, Vec::new())
+            (EXACT, (e, c1, 0.0, 0.0, Vec::new()))
         }
-        None => fd_scan(sys, pt, st, omega, &v, &w, wcv, &k0, &mut lu_c, &mut lu_r, &mut assemblies)?,
+        None => (FINITE_DIFFERENCES, fd_scan(sys, pt, st, omega, &v, &w, wcv, &k0, &mut lu_c, &mut lu_r, &mut assemblies)?),
     };
     let term_scale = main.terms.iter().map(|t| t.norm()).sum::<f64>();
     let relative_re_c1 = c1.re.abs() / term_scale.max(1e-300);
@@ -740,7 +747,7 @@ pub fn hopf_normal_form(sys: &dyn System, pt: &HopfPoint, st: &NormalFormSetting
         alpha: pt.alpha.map(|a| [a.re, a.im]),
         z_sq_per_p,
         omega_per_p_on_cycle,
-        derivatives: if spread == 0.0 && scan.is_empty() { "exact (Taylor jets)" } else { "finite differences" },
+        derivatives,
         step: step_used,
         scan,
         step_sensitivity: spread / c1.norm().max(1e-300),
