@@ -5,6 +5,7 @@
 pub mod envelope;
 pub mod extrapolation;
 pub mod fit;
+pub mod jumps;
 pub mod periodic;
 pub mod reference;
 pub mod window;

@@ -8,6 +8,7 @@
 
 pub mod continuation;
 pub mod eigen;
+pub mod homotopy;
 pub mod jacobian_check;
 pub mod linear;
 pub mod memory;

@@ -47,20 +47,19 @@
 //! * [`steady_from_case_with_branch`] (`velum steady`, FSI model): which steady
 //!   branch the continuation in U returned ([`BranchReport`]: uy(A), the lift,
 //!   uy(A) / h, lift / drag, `symmetric` when |uy(A)| < 0.25 h and
-//!   |lift| < 0.1 drag) and whether it jumped, by the secant-predictor error
-//!   check [`continuation_jumps`]: along the accepted points (U_k, y_k),
-//!   y = uy(A) or the lift, with h_k = U_k - U_{k-1},
-//!     y_pred,k = y_{k-1} + (y_{k-1} - y_{k-2}) h_k / h_{k-1},  e_k = |y_k - y_pred,k|,
-//!     E_k = e_{k-1} h_k (h_k + h_{k-1}) / (h_{k-1} (h_{k-1} + h_{k-2}))
-//!   (the second-order error the previous step predicts; E_2 = |y_pred,2 - y_1|),
-//!   and step k is a jump when e_k > factor max(E_k, floor max_{j<=k} |y_j|)
-//!   ([`JumpCheck`]: factor 10, floor 0.02). A path that jumps is solved again
+//!   |lift| < 0.1 drag) and whether it jumped: the secant-predictor error
+//!   check of [`crate::analysis::jumps`] on uy(A) and the lift along the
+//!   accepted points (U_k, y_k) ([`continuation_jumps`], [`JumpCheck`]: a step
+//!   whose change is more than 10 times what the previous steps predict and
+//!   more than 0.02 of the quantity). A path that jumps is solved again
 //!   with steps of at most [`REFINED_STEPS`] m/s and the refined state returned.
 //!   [`branch_points`] and [`gravity_push`] are the study of docs/turek_hron.md
 //!   "Steady branches of FSI3" (states and leading eigenvalues at stations in U;
 //!   the flag pushed by a gravity g and released).
 
 use crate::analysis::fit::Fit;
+use crate::analysis::jumps::jumps;
+pub use crate::analysis::jumps::JumpCheck;
 use crate::analysis::periodic::{periodic_stats, periodicity, stats_over_period, Periodicity, PeriodicityTest};
 use crate::analysis::window::fit_with_halves;
 use crate::assembly::{Assembled, Want};
@@ -74,7 +73,8 @@ use crate::models::turek_hron::{
 };
 use crate::models::ModelInfo;
 use crate::solvers::continuation::{solve_and_continue, solve_here, ContinuationReport, ContinuationSettings};
-use crate::solvers::eigen::{tracked_pair, EigenPair, EigenSettings};
+use crate::solvers::eigen::{EigenPair, EigenSettings};
+use crate::solvers::homotopy::{follow_pair, HomotopySettings, PairPath};
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::max_norm;
 use crate::solvers::newton::NewtonSettings;
@@ -447,11 +447,10 @@ pub fn linear_scope() -> LinearScope {
 /// flag's momentum rows) goes from 1 to 0. At s = 0 the flag feels no fluid
 /// and stays straight while the fluid sees it rigid: the spectrum is that of
 /// the rigid obstacle's flow plus the undamped in-vacuo flag modes, so the end
-/// point names the origin. Each step continues the base state by Newton and
-/// re-finds the pair by inverse iteration at the extrapolated eigenvalue from
-/// the previous eigenvector ([`crate::solvers::eigen::tracked_pair`]); a step
-/// whose eigenvector overlap (all unknowns) falls below [`ORIGIN_MIN_OVERLAP`]
-/// is halved.
+/// point names the origin. The pair is followed by
+/// [`crate::solvers::homotopy::follow_pair`] (steps from 0.05, at most 0.1; a
+/// step whose eigenvector overlap, all unknowns, falls below
+/// [`ORIGIN_MIN_OVERLAP`] is halved).
 #[derive(Debug, Clone, Serialize)]
 pub struct ModeOrigin {
     /// (s, sigma, omega) along the path, sigma and omega in U/D.
@@ -498,65 +497,21 @@ pub fn mode_origin(
     let t0 = Instant::now();
     let ts = m.groups.time_scale;
     let q_full = m.groups.q;
-    let sym = SymbolicFactor::with_kind(m.pattern(), ns.lu)?;
-    let mut lu = SparseLu::new(&sym);
-    let w = vec![1.0; q.len()];
     let es = EigenSettings { nev: es.nev.clamp(3, 6), ..*es };
-    let (mut s, mut ds) = (1.0f64, 0.05f64);
-    let (mut lam, mut x, mut qs) = (p.lambda(), p.vector.clone(), q.to_vec());
-    let mut prev: Option<(f64, c64)> = None;
-    let mut path = vec![[1.0, p.re, p.im]];
-    let (mut min_ov, mut steps, mut halvings) = (1.0f64, 0usize, 0usize);
-    let mut warnings = Vec::new();
-    let mut result = Ok(());
-    while s > 0.0 && steps + halvings < 400 {
-        let sn = if s - ds < 1e-3 { 0.0 } else { s - ds };
-        m.set_coupling_scale(sn * q_full);
-        let mut qn = qs.clone();
-        let step = (|| -> Result<Option<(c64, Vec<c64>, f64)>> {
-            if solve_here(&*m, &mut qn, ns, &sym, &mut lu).is_err() {
-                return Ok(None);
-            }
-            let pred = match prev {
-                Some((sp, lp)) => lam + (lam - lp) * ((sn - s) / (s - sp)),
-                None => lam,
-            };
-            let mut a = Assembled::default();
-            m.assemble(0.0, &qn, &vec![0.0; qn.len()], Want::MATRICES, &mut a)?;
-            match tracked_pair(&sym, &a.k, &a.c, pred, Some(&x), &w, ORIGIN_MIN_OVERLAP, &es, None) {
-                Ok(tp) if tp.pair.converged && tp.overlap >= ORIGIN_MIN_OVERLAP => Ok(Some((tp.pair.lambda(), tp.pair.vector, tp.overlap))),
-                _ => Ok(None),
-            }
-        })();
-        match step {
-            Ok(Some((l, v, ov))) => {
-                prev = Some((s, lam));
-                (s, lam, x, qs) = (sn, l, v, qn);
-                path.push([s, lam.re, lam.im]);
-                min_ov = min_ov.min(ov);
-                steps += 1;
-                if ov > 0.97 {
-                    ds = (1.5 * ds).min(0.1);
-                }
-            }
-            Ok(None) => {
-                halvings += 1;
-                ds *= 0.5;
-                if ds < 1e-5 {
-                    warnings.push(format!(
-                        "coupling homotopy stopped at s = {s}: no step of at least 1e-5 keeps the pair (overlap < {ORIGIN_MIN_OVERLAP})"
-                    ));
-                    break;
-                }
-            }
-            Err(e) => {
-                result = Err(e);
-                break;
-            }
-        }
-    }
-    m.set_coupling_scale(q_full);
-    result?;
+    let hs = HomotopySettings {
+        what: "coupling homotopy",
+        min_overlap: ORIGIN_MIN_OVERLAP,
+        initial_step: 0.05,
+        max_step: 0.1,
+        grow: 1.5,
+        grow_above: 0.97,
+        min_step: 1e-5,
+        snap: 1e-3,
+        max_attempts: 400,
+    };
+    let set = move |m: &mut TurekHronFsi, s: f64| m.set_coupling_scale(s * q_full);
+    let PairPath { path, s_end: s, lambda: lam, vector: x, state: qs, min_overlap: min_ov, steps, halvings, warnings } =
+        follow_pair(m, &set, q, p, &hs, &es, ns)?;
     let share = m.structure_share(&qs, &x);
     let f0 = hertz(lam.im, ts);
     // at s = 0 the flag's eigenvalues are exactly +- i omega_n of the flag alone
@@ -1557,7 +1512,7 @@ pub fn run_with_snapshots(
 // ---------------------------------------------------------------- convergence
 
 /// One level of the convergence table.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct LevelRow {
     pub level: u32,
     pub unknowns: usize,
@@ -1622,10 +1577,6 @@ pub fn convergence(case: &Case, levels: &[u32], progress: &dyn Progress) -> Resu
                 uy: v.uy,
                 drag: v.drag,
                 lift: v.lift,
-                rel_ux: None,
-                rel_uy: None,
-                rel_drag: None,
-                rel_lift: None,
                 sigma: f.map(|p| p.re),
                 omega: f.map(|p| p.im),
                 growth_rate_per_s: f.map(|p| p.growth_rate_per_s),
@@ -1633,6 +1584,7 @@ pub fn convergence(case: &Case, levels: &[u32], progress: &dyn Progress) -> Resu
                 structure_share: f.map(|p| p.structure_share),
                 bending_mode: f.and_then(|p| p.bending_mode),
                 seconds: tl.elapsed().as_secs_f64(),
+                ..Default::default()
             }
         } else {
             let (scene, _, st) = steady_from_case(&c)?;
@@ -1648,13 +1600,8 @@ pub fn convergence(case: &Case, levels: &[u32], progress: &dyn Progress) -> Resu
                 rel_uy: r.uy,
                 rel_drag: r.drag,
                 rel_lift: r.lift,
-                sigma: None,
-                omega: None,
-                growth_rate_per_s: None,
-                frequency_hz: None,
-                structure_share: None,
-                bending_mode: None,
                 seconds: tl.elapsed().as_secs_f64(),
+                ..Default::default()
             }
         };
         rows.push(row);
@@ -1689,18 +1636,24 @@ pub struct SteadyOutcome {
 }
 
 /// Steady state by Newton at `start` (from the guess in `q`) and natural
-/// continuation in the system's parameter to `target`.
+/// continuation in the system's parameter to `target`; `states` (if given)
+/// receives every accepted state (p, q), the first solve's included.
 pub fn steady_by_continuation<S: Parametric>(
     sys: &mut S,
     q: &mut Vec<f64>,
-    start: f64,
-    target: f64,
+    (start, target): (f64, f64),
     cs: &ContinuationSettings,
     ns: &NewtonSettings,
+    mut states: Option<&mut Vec<(f64, Vec<f64>)>>,
 ) -> Result<SteadyOutcome> {
     let t0 = std::time::Instant::now();
     let sym = SymbolicFactor::new(sys.pattern())?;
-    let done = solve_and_continue(sys, q, start, target, cs, ns, &sym, false, |_, _| {})?;
+    let observe = states.is_some();
+    let done = solve_and_continue(sys, q, start, target, cs, ns, &sym, observe, |st, x| {
+        if let (Some(v), Some(x)) = (states.as_deref_mut(), x) {
+            v.push((st.parameter, x.to_vec()));
+        }
+    })?;
     let (first, continuation) = (done.first_newton_iterations, done.continuation);
     let mut a = Assembled::default();
     sys.assemble(0.0, q, &vec![0.0; q.len()], Want::RESIDUAL, &mut a)?;
@@ -1725,7 +1678,7 @@ pub fn solve_csm(m: &mut TurekHronCsm, increments: usize, ns: &NewtonSettings) -
     let cs = ContinuationSettings { initial_step: 1.0 / n, min_step: 1e-4 / n, max_step: 1.0 / n, grow: 1.0, easy_iterations: 0 };
     let b = m.groups.gravity_body_force.abs();
     let ns = NewtonSettings { tol: ns.tol * if b > 0.0 { b } else { 1.0 }, ..*ns };
-    let out = steady_by_continuation(m, &mut q, 0.0, 1.0, &cs, &ns)?;
+    let out = steady_by_continuation(m, &mut q, (0.0, 1.0), &cs, &ns, None)?;
     Ok((q, out))
 }
 
@@ -1739,23 +1692,34 @@ fn u_start(p: &TurekHronParams) -> f64 {
     20.0 * p.nu_f / LENGTH_SCALE
 }
 
-/// Steady CFD state at the model's U: Newton from the inflow profile at
-/// min(U, U(Re = 20)), then continuation in U.
-pub fn solve_cfd(m: &mut TurekHronCfd, ns: &NewtonSettings) -> Result<(Vec<f64>, SteadyOutcome)> {
-    let target = m.params.u_mean;
-    let start = target.min(u_start(&m.params));
-    let mut q = m.initial_guess();
-    let out = steady_by_continuation(m, &mut q, start, target, &flow_continuation(start), ns)?;
+/// Steady flow state at U = `params.u_mean` from the guess `q` (the inflow
+/// profile): Newton at min(U, U(Re = 20)), then continuation in U (steps `cs`,
+/// default [`flow_continuation`] from the start); `states` as in [`steady_by_continuation`].
+fn solve_in_u<S: Parametric>(
+    m: &mut S,
+    params: &TurekHronParams,
+    mut q: Vec<f64>,
+    cs: Option<&ContinuationSettings>,
+    ns: &NewtonSettings,
+    states: Option<&mut Vec<(f64, Vec<f64>)>>,
+) -> Result<(Vec<f64>, SteadyOutcome)> {
+    let target = params.u_mean;
+    let start = target.min(u_start(params));
+    let cs = cs.copied().unwrap_or_else(|| flow_continuation(start));
+    let out = steady_by_continuation(m, &mut q, (start, target), &cs, ns, states)?;
     Ok((q, out))
+}
+
+/// Steady CFD state at the model's U ([`solve_in_u`] from the inflow profile).
+pub fn solve_cfd(m: &mut TurekHronCfd, ns: &NewtonSettings) -> Result<(Vec<f64>, SteadyOutcome)> {
+    let (p, q) = (m.params, m.initial_guess());
+    solve_in_u(m, &p, q, None, ns, None)
 }
 
 /// Steady FSI state at the model's U (as [`solve_cfd`]).
 pub fn solve_fsi(m: &mut TurekHronFsi, ns: &NewtonSettings) -> Result<(Vec<f64>, SteadyOutcome)> {
-    let target = m.params.u_mean;
-    let start = target.min(u_start(&m.params));
-    let mut q = m.initial_guess();
-    let out = steady_by_continuation(m, &mut q, start, target, &flow_continuation(start), ns)?;
-    Ok((q, out))
+    let (p, q) = (m.params, m.initial_guess());
+    solve_in_u(m, &p, q, None, ns, None)
 }
 
 /// Build the case's model, solve its steady state and compare with the
@@ -1823,18 +1787,8 @@ pub struct TurekHronSteady {
 // thickness of the axis; past it the lift is some 0.6 drag and the tip lifted
 // by half a thickness.
 //
-// Jump check (secant-predictor error): along the accepted points
-// (U_k, y_k), y = uy(A) or the lift, the secant prediction of point k from
-// k-1 and k-2 is
-//   y_pred,k = y_{k-1} + (y_{k-1} - y_{k-2}) h_k / h_{k-1},  h_k = U_k - U_{k-1},
-// and its error e_k = |y_k - y_pred,k|. On a smooth path the error is
-// second order, e_k ~ |y''| h_k (h_k + h_{k-1}) / 2, so the previous error
-// predicts it: E_k = e_{k-1} h_k (h_k + h_{k-1}) / (h_{k-1} (h_{k-1} + h_{k-2}))
-// (for k = 2, with no previous error, E_2 = |y_pred,2 - y_1|, the predicted
-// change). Step k is a jump when
-//   e_k > factor max(E_k, floor Y_k),  Y_k = max_{j <= k} |y_j|
-// (`JumpCheck`: factor 10, floor 0.02), i.e. the change is much larger than
-// what the previous steps predicted and a sizeable part of the quantity.
+// Jump check: the secant-predictor error check of `analysis::jumps` on uy(A)
+// and on the lift along the accepted points (U_k, y_k).
 
 /// |uy(A)| below this many flag thicknesses (and |lift| < SYMMETRIC_LIFT drag): a near-symmetric state.
 pub const SYMMETRIC_DEFLECTION: f64 = 0.25;
@@ -1850,19 +1804,6 @@ pub struct PathPoint {
     pub uy_a: f64,
     /// Lift on cylinder + flag [N/m].
     pub lift: f64,
-}
-
-/// Thresholds of the secant-predictor jump check (module section above).
-#[derive(Debug, Clone, Copy, Serialize)]
-pub struct JumpCheck {
-    pub factor: f64,
-    pub floor: f64,
-}
-
-impl Default for JumpCheck {
-    fn default() -> Self {
-        JumpCheck { factor: 10.0, floor: 0.02 }
-    }
 }
 
 /// A continuation step whose change the previous steps did not predict.
@@ -1882,45 +1823,23 @@ pub struct ContinuationJump {
     pub expected_error: f64,
 }
 
-/// The jumps of a path of accepted continuation points (module section above).
+/// The jumps of a path of accepted continuation points ([`crate::analysis::jumps`] on uy(A) and the lift).
 pub fn continuation_jumps(path: &[PathPoint], check: &JumpCheck) -> Vec<ContinuationJump> {
-    let mut out = Vec::new();
+    let us: Vec<f64> = path.iter().map(|p| p.u_mean).collect();
     let quantities: [(&'static str, fn(&PathPoint) -> f64); 2] = [("uy(A)", |p| p.uy_a), ("lift", |p| p.lift)];
+    let mut out = Vec::new();
     for (name, y) in quantities {
-        let mut prev_err: Option<f64> = None;
-        let mut ymax = path.iter().take(2).map(|p| y(p).abs()).fold(0.0, f64::max);
-        for k in 2..path.len() {
-            let (p0, p1, p2) = (&path[k - 2], &path[k - 1], &path[k]);
-            let (h0, h1) = (p1.u_mean - p0.u_mean, p2.u_mean - p1.u_mean);
-            ymax = ymax.max(y(p2).abs());
-            if h0 == 0.0 {
-                prev_err = None;
-                continue;
-            }
-            let pred = y(p1) + (y(p1) - y(p0)) * h1 / h0;
-            let e = (y(p2) - pred).abs();
-            let expected = match prev_err {
-                Some(ep) if k >= 3 => {
-                    let hm = path[k - 2].u_mean - path[k - 3].u_mean;
-                    ep * (h1 * (h1 + h0)).abs() / (h0 * (h0 + hm)).abs().max(f64::MIN_POSITIVE)
-                }
-                _ => (pred - y(p1)).abs(),
-            };
-            let expected = expected.max(check.floor * ymax);
-            if e > check.factor * expected {
-                out.push(ContinuationJump {
-                    u_mean: p2.u_mean,
-                    u_previous: p1.u_mean,
-                    quantity: name,
-                    previous: y(p1),
-                    value: y(p2),
-                    predicted: pred,
-                    error: e,
-                    expected_error: expected,
-                });
-            }
-            prev_err = Some(e);
-        }
+        let ys: Vec<f64> = path.iter().map(y).collect();
+        out.extend(jumps(&us, &ys, check).into_iter().map(|j| ContinuationJump {
+            u_mean: us[j.index],
+            u_previous: us[j.index - 1],
+            quantity: name,
+            previous: ys[j.index - 1],
+            value: ys[j.index],
+            predicted: j.predicted,
+            error: j.error,
+            expected_error: j.expected_error,
+        }));
     }
     out.sort_by(|a, b| a.u_mean.total_cmp(&b.u_mean));
     out
@@ -2033,32 +1952,15 @@ pub fn solve_fsi_with_path(
     ns: &NewtonSettings,
     cs: Option<&ContinuationSettings>,
 ) -> Result<(Vec<f64>, SteadyOutcome, Vec<PathPoint>)> {
-    let t0 = Instant::now();
-    let target = m.params.u_mean;
-    let start = target.min(u_start(&m.params));
-    let cs = cs.copied().unwrap_or_else(|| flow_continuation(start));
-    let mut q = m.initial_guess();
-    let sym = SymbolicFactor::new(m.pattern())?;
+    let (p, q0) = (m.params, m.initial_guess());
     let mut states: Vec<(f64, Vec<f64>)> = Vec::new();
-    let done = crate::solvers::continuation::solve_and_continue(m, &mut q, start, target, &cs, ns, &sym, true, |st, x| {
-        if let Some(x) = x {
-            states.push((st.parameter, x.to_vec()));
-        }
-    })?;
+    let (q, out) = solve_in_u(m, &p, q0, cs, ns, Some(&mut states))?;
     let mut path = Vec::with_capacity(states.len());
     for (u, x) in &states {
         m.set_u_mean(*u);
         path.push(path_point(m, x));
     }
-    m.set_u_mean(target);
-    let mut a = Assembled::default();
-    m.assemble(0.0, &q, &vec![0.0; q.len()], Want::RESIDUAL, &mut a)?;
-    let out = SteadyOutcome {
-        first_newton_iterations: done.first_newton_iterations,
-        continuation: done.continuation,
-        residual: max_norm(&a.r),
-        seconds: t0.elapsed().as_secs_f64(),
-    };
+    m.set_u_mean(p.u_mean);
     Ok((q, out, path))
 }
 
