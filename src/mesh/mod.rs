@@ -1,6 +1,8 @@
 //! Structured meshes of the scene: the beam line, the plate block and the
-//! channel blocks, with their algebraic node updates.
+//! channel blocks, with their algebraic node updates, and the multi-block Q9
+//! builder (`blocks`) of the Turek-Hron mesh.
 
+pub(crate) mod blocks;
 pub mod channel;
 pub mod grading;
 pub mod node_update;

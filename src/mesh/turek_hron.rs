@@ -58,7 +58,7 @@
 //!
 //! Every node of a block is the discrete transfinite (Coons) interpolation of
 //! the block's four sides at its parameters (s_i, t_j) (fractions of the side
-//! stations, midpoints included):
+//! stations, midpoints included; the builder of `mesh::blocks`):
 //!
 //!   X_ij = (1 - t_j) B_i + t_j T_i + (1 - s_i) L_j + s_i R_j
 //!        - (1 - s_i)(1 - t_j) X_00 - s_i (1 - t_j) X_10 - (1 - s_i) t_j X_01 - s_i t_j X_11
@@ -90,10 +90,13 @@
 //! `locate` is only exact away from the curved first column.
 
 use crate::error::{Result, VelumError};
+use crate::mesh::blocks::{node_fractions, Builder, Side};
 use crate::mesh::channel::{exp_graded, graded, power_graded, Fine, FluidMesh, JacobianStats, MeshSequence, PowerEnd};
-use crate::mesh::node_update::{Affine, MovingMesh, NodeUpdate};
+use crate::mesh::node_update::{MovingMesh, NodeUpdate};
 use crate::mesh::plate::PlateMesh;
-use std::collections::HashMap;
+
+/// The fluid mesh's blocks (built by `mesh::blocks`).
+pub use crate::mesh::blocks::BlockInfo;
 
 /// Benchmark geometry, in the length unit of the model (D = 0.1 m for velum).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -438,202 +441,6 @@ pub struct FlagControl {
     pub at_root: bool,
 }
 
-/// A block of the fluid mesh.
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct BlockInfo {
-    pub name: &'static str,
-    /// Elements first .. first + ns * nt of the fluid mesh.
-    pub first_element: usize,
-    pub ns: usize,
-    pub nt: usize,
-    /// Some node of the block moves with the flag.
-    pub moving: bool,
-}
-
-/// A block side: its nodes from the start vertex to the end vertex and their parameters.
-#[derive(Debug, Clone)]
-struct Edge {
-    frac: Vec<f64>,
-    nodes: Vec<usize>,
-    tag: Option<ThBoundary>,
-}
-
-enum Side<'a> {
-    /// A fixed curve c(f), f in [0, 1], through both end vertices.
-    Curve(&'a dyn Fn(f64) -> [f64; 2]),
-    /// Existing nodes (the flag's control nodes), ends included.
-    Nodes(Vec<usize>),
-    /// Straight segment between the end vertices (moves with them).
-    Interp,
-}
-
-struct Builder {
-    exprs: Vec<Affine>,
-    reference_controls: Vec<[f64; 2]>,
-    edges: Vec<Edge>,
-    edge_of: HashMap<(usize, usize), usize>,
-    elems: Vec<[usize; 9]>,
-    blocks: Vec<BlockInfo>,
-}
-
-fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()
-}
-
-impl Builder {
-    /// Nodes 0 .. nc are the control points.
-    fn new(reference_controls: Vec<[f64; 2]>) -> Self {
-        let exprs = (0..reference_controls.len()).map(Affine::control).collect();
-        Builder { exprs, reference_controls, edges: vec![], edge_of: HashMap::new(), elems: vec![], blocks: vec![] }
-    }
-    fn reference(&self, n: usize) -> [f64; 2] {
-        self.exprs[n].eval(&self.reference_controls)
-    }
-    fn vertex(&mut self, p: [f64; 2]) -> usize {
-        self.exprs.push(Affine::constant(p));
-        self.exprs.len() - 1
-    }
-    fn edge(&mut self, a: usize, b: usize, frac: Vec<f64>, side: Side<'_>, tag: Option<ThBoundary>) -> Result<()> {
-        let err = |m: String| Err(VelumError::solver("turek-hron mesh", m));
-        if frac.len() < 3 || frac.len().is_multiple_of(2) || frac[0] != 0.0 || frac[frac.len() - 1] != 1.0 {
-            return err(format!("edge {a}-{b}: bad parameter list (length {})", frac.len()));
-        }
-        if self.edge_of.contains_key(&(a, b)) || self.edge_of.contains_key(&(b, a)) {
-            return err(format!("edge {a}-{b} defined twice"));
-        }
-        let m = frac.len();
-        let mut nodes = vec![a];
-        match side {
-            Side::Curve(c) => {
-                let tol = 1e-12 * (1.0 + dist(self.reference(a), self.reference(b)));
-                if dist(c(0.0), self.reference(a)) > tol || dist(c(1.0), self.reference(b)) > tol {
-                    return err(format!("edge {a}-{b}: the curve misses an end vertex"));
-                }
-                for &f in &frac[1..m - 1] {
-                    nodes.push(self.vertex(c(f)));
-                }
-            }
-            Side::Nodes(list) => {
-                if list.len() != m || list[0] != a || list[m - 1] != b {
-                    return err(format!("edge {a}-{b}: {} nodes for {m} parameters", list.len()));
-                }
-                nodes = list[..m - 1].to_vec();
-            }
-            Side::Interp => {
-                let (ea, eb) = (self.exprs[a].clone(), self.exprs[b].clone());
-                for &f in &frac[1..m - 1] {
-                    let mut e = Affine::default();
-                    e.add(&ea, 1.0 - f);
-                    e.add(&eb, f);
-                    e.compact();
-                    self.exprs.push(e);
-                    nodes.push(self.exprs.len() - 1);
-                }
-            }
-        }
-        nodes.push(b);
-        self.edge_of.insert((a, b), self.edges.len());
-        self.edges.push(Edge { frac, nodes, tag });
-        Ok(())
-    }
-    /// Side from a to b: nodes and parameters in that direction.
-    fn side(&self, a: usize, b: usize) -> Result<(Vec<usize>, Vec<f64>)> {
-        if let Some(&e) = self.edge_of.get(&(a, b)) {
-            return Ok((self.edges[e].nodes.clone(), self.edges[e].frac.clone()));
-        }
-        if let Some(&e) = self.edge_of.get(&(b, a)) {
-            let ed = &self.edges[e];
-            return Ok((ed.nodes.iter().rev().copied().collect(), ed.frac.iter().rev().map(|f| 1.0 - f).collect()));
-        }
-        Err(VelumError::solver("turek-hron mesh", format!("no edge between vertices {a} and {b}")))
-    }
-    /// Block with corners c00, c10, c11, c01 (s from c00 to c10, t from c00 to c01).
-    fn block(&mut self, name: &'static str, c: [usize; 4]) -> Result<()> {
-        let [c00, c10, c11, c01] = c;
-        let (bot, sb) = self.side(c00, c10)?;
-        let (top, st) = self.side(c01, c11)?;
-        let (left, tl) = self.side(c00, c01)?;
-        let (right, tr) = self.side(c10, c11)?;
-        let same = |a: &[f64], b: &[f64]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-12);
-        if !same(&sb, &st) || !same(&tl, &tr) {
-            return Err(VelumError::solver("turek-hron mesh", format!("block {name}: opposite sides have different parameters")));
-        }
-        let (ni, nj) = (sb.len(), tl.len());
-        let mut grid = vec![usize::MAX; ni * nj];
-        for i in 0..ni {
-            grid[i] = bot[i];
-            grid[(nj - 1) * ni + i] = top[i];
-        }
-        for j in 0..nj {
-            grid[j * ni] = left[j];
-            grid[j * ni + ni - 1] = right[j];
-        }
-        let corners = [self.exprs[c00].clone(), self.exprs[c10].clone(), self.exprs[c01].clone(), self.exprs[c11].clone()];
-        for j in 1..nj - 1 {
-            for i in 1..ni - 1 {
-                let (s, t) = (sb[i], tl[j]);
-                let mut e = Affine::default();
-                e.add(&self.exprs[bot[i]].clone(), 1.0 - t);
-                e.add(&self.exprs[top[i]].clone(), t);
-                e.add(&self.exprs[left[j]].clone(), 1.0 - s);
-                e.add(&self.exprs[right[j]].clone(), s);
-                e.add(&corners[0], -(1.0 - s) * (1.0 - t));
-                e.add(&corners[1], -s * (1.0 - t));
-                e.add(&corners[2], -(1.0 - s) * t);
-                e.add(&corners[3], -s * t);
-                e.compact();
-                self.exprs.push(e);
-                grid[j * ni + i] = self.exprs.len() - 1;
-            }
-        }
-        // orientation from the signed area of the boundary polygon
-        let mut ring: Vec<usize> = bot.clone();
-        ring.extend(right[1..].iter());
-        ring.extend(top.iter().rev().skip(1));
-        ring.extend(left.iter().rev().skip(1));
-        let pts: Vec<[f64; 2]> = ring.iter().map(|&n| self.reference(n)).collect();
-        let area: f64 = (0..pts.len())
-            .map(|k| {
-                let (p, q) = (pts[k], pts[(k + 1) % pts.len()]);
-                p[0] * q[1] - q[0] * p[1]
-            })
-            .sum::<f64>()
-            * 0.5;
-        let flip = area < 0.0;
-        let (ns, nt) = ((ni - 1) / 2, (nj - 1) / 2);
-        let first = self.elems.len();
-        for ej in 0..nt {
-            for ei in 0..ns {
-                let mut el = [0usize; 9];
-                for b in 0..3 {
-                    for a in 0..3 {
-                        let ia = if flip { 2 - a } else { a };
-                        el[3 * b + a] = grid[(2 * ej + b) * ni + 2 * ei + ia];
-                    }
-                }
-                self.elems.push(el);
-            }
-        }
-        let moving = grid.iter().any(|&n| !self.exprs[n].w.is_empty());
-        self.blocks.push(BlockInfo { name, first_element: first, ns, nt, moving });
-        Ok(())
-    }
-}
-
-/// Node parameters (vertices and midpoints) of stations st, as fractions of [st_0, st_n].
-fn node_fractions(st: &[f64]) -> Vec<f64> {
-    let (a, b) = (st[0], st[st.len() - 1]);
-    let f = |x: f64| (x - a) / (b - a);
-    let mut v = vec![0.0];
-    for w in st.windows(2) {
-        v.push(f(0.5 * (w[0] + w[1])));
-        v.push(f(w[1]));
-    }
-    let n = v.len();
-    v[n - 1] = 1.0;
-    v
-}
-
 /// Element edges of the mesh's parameter distributions at one level.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct TurekHronStations {
@@ -777,7 +584,7 @@ impl TurekHronMesh {
             }
         };
         let top_ctrl = |c: usize| ncol + nrow - 2 + c;
-        let mut b = Builder::new(refc);
+        let mut b = Builder::new("turek-hron mesh", refc);
         // vertices
         let (cx, cy, r) = (g.centre[0], g.centre[1], g.radius);
         let (l, h, xb, xt, xw) = (g.length, g.height, g.x_box(), g.x_tip(), g.x_tip() + opts.wake_length);
@@ -803,7 +610,7 @@ impl TurekHronMesh {
         let r_t = top_ctrl(2 * nr);
         let t_b = bottom_ctrl(ncol - 1);
         let t_t = top_ctrl(ncol - 1);
-        let v = |b: &mut Builder, x: f64, y: f64| b.vertex([x, y]);
+        let v = |b: &mut Builder<ThBoundary>, x: f64, y: f64| b.vertex([x, y]);
         let (o00, o0h) = (v(&mut b, 0.0, 0.0), v(&mut b, 0.0, h));
         let (ob0, obh) = (v(&mut b, xb, 0.0), v(&mut b, xb, h));
         let (ot0, oth) = (v(&mut b, xt, 0.0), v(&mut b, xt, h));
