@@ -51,7 +51,7 @@ pub struct BlockInfo {
     pub first_element: usize,
     pub ns: usize,
     pub nt: usize,
-    /// Some node of the block moves with the flag.
+    /// Some node of the block moves with the control points (the flag, for Turek-Hron).
     pub moving: bool,
 }
 
@@ -67,7 +67,7 @@ pub(crate) struct Edge<T> {
 pub(crate) enum Side<'a> {
     /// A fixed curve c(f), f in [0, 1], through both end vertices.
     Curve(&'a dyn Fn(f64) -> [f64; 2]),
-    /// Existing nodes (the flag's control nodes), ends included.
+    /// Existing nodes (e.g. control points: the flag faces), ends included.
     Nodes(Vec<usize>),
     /// Straight segment between the end vertices (moves with them).
     Interp,
