@@ -17,7 +17,10 @@
 //! the run finishes the step in hand, writes a checkpoint and returns its
 //! partial result marked `interrupted`.
 //!
-//! [`run_steps`] is the step loop every scene's transient shares: the
+//! [`run_transient`] is what every scene's transient shares around its own
+//! start state and record: the resume (state, stepper, the record so far),
+//! the step loop [`run_steps`] and the [`StepReport`] of the run. [`run_steps`]
+//! is the step loop: the
 //! interruption check and its checkpoint, the step, the failed step that ends
 //! the run (the state stays at the last accepted step), the study's own record
 //! of each step ([`StepRecorder`]: traces, powers, snapshots) and the
@@ -28,7 +31,7 @@
 use crate::case::Case;
 use crate::error::{Result, VelumError};
 use crate::io::Progress;
-use crate::solvers::time::{StepPlan, Stepper, StepperState};
+use crate::solvers::time::{ControlReport, StepCounts, StepPlan, StepSeconds, Stepper, StepperState};
 use crate::system::System;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -234,4 +237,81 @@ pub(crate) fn run_steps<R: StepRecorder>(
         progress.inc(1);
     }
     Ok(out)
+}
+
+/// How a run's steps went and what they cost: the part of every scene's run
+/// summary that [`run_transient`] decides (the summaries dereference to it).
+#[derive(Debug, Clone, Serialize)]
+pub struct StepReport {
+    /// Steps completed (< steps if a step failed: see `stopped_early`).
+    pub steps_done: usize,
+    /// Why the run ended before its plan: a failed step or a signal.
+    pub stopped_early: Option<String>,
+    /// The signal that stopped the run (a checkpoint was written), if any.
+    pub interrupted: Option<&'static str>,
+    /// The step the run was resumed from (`--resume`), if any.
+    pub resumed_from_step: Option<usize>,
+    /// Checkpoints written.
+    pub checkpoints_written: usize,
+    /// Newton iterations per step.
+    pub newton_iterations_mean: f64,
+    /// Assemblies, factorisations and solves of the run.
+    pub counts: StepCounts,
+    /// The error-controlled steps (`time.tol`; step sizes in the case's time unit), if any.
+    pub error_control: Option<ControlReport>,
+    /// Wall time of the steps by part: residual assemblies, Jacobian
+    /// assemblies, factorisations, solves (this process; s).
+    pub step_seconds: StepSeconds,
+    /// The last step that had to be split into substeps, and why.
+    pub last_split: Option<String>,
+    /// Wall time of the step loop per step this process took.
+    pub seconds_per_step: f64,
+}
+
+/// The transient of `sys` from `q` with `stepper` at its start: the resume
+/// from `resume` (the state, the stepper and, through `restore`, the record so
+/// far; the progress advanced to its step), the steps of `plan` ([`run_steps`])
+/// and their [`StepReport`]. `ts`: the case's time unit in stepper time (the
+/// error control's step sizes are reported in it); `time(t)` writes a stepper time.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn run_transient<R: StepRecorder>(
+    sys: &dyn System,
+    stepper: &mut Stepper,
+    q: &mut Vec<f64>,
+    plan: &StepPlan,
+    (case, control, resume): (&Case, &RunControl, Option<Checkpoint<R::Payload>>),
+    progress: &dyn Progress,
+    (ts, time): (f64, impl Fn(f64) -> String),
+    rec: &mut R,
+    restore: impl FnOnce(&mut R, R::Payload),
+) -> Result<StepReport> {
+    let resumed_from_step = resume.as_ref().map(|c| c.header.step);
+    let mut start = 0;
+    if let Some(c) = resume {
+        if c.q.len() != q.len() {
+            return Err(VelumError::case("--resume", "the checkpoint's state does not have this mesh's number of unknowns"));
+        }
+        stepper.restore(sys, c.stepper)?;
+        *q = c.q;
+        restore(rec, c.payload);
+        start = c.header.step;
+        progress.inc(start as u64);
+    }
+    let mut clock = CheckpointClock::new(control);
+    let t0 = Instant::now();
+    let done = run_steps(sys, stepper, q, (plan, start), (case, control, &mut clock), progress, time, rec)?;
+    let steps_run = done.steps_done - resumed_from_step.unwrap_or(0);
+    Ok(StepReport {
+        steps_done: done.steps_done,
+        stopped_early: done.stopped,
+        interrupted: done.interrupted,
+        resumed_from_step,
+        checkpoints_written: clock.written,
+        newton_iterations_mean: stepper.total_newton_iterations as f64 / done.steps_done.max(1) as f64,
+        counts: stepper.counts,
+        error_control: plan.control.map(|e| ControlReport::new(sys, &stepper.control, e.tol, stepper.t, ts)),
+        step_seconds: stepper.seconds,
+        last_split: stepper.last_split_reason.clone(),
+        seconds_per_step: t0.elapsed().as_secs_f64() / steps_run.max(1) as f64,
+    })
 }

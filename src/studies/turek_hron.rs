@@ -80,11 +80,11 @@ use crate::solvers::max_norm;
 use crate::solvers::newton::NewtonSettings;
 use crate::solvers::normal_form::{Onset, PositiveOnset};
 use crate::solvers::onset::{onset_newton, OnsetNewton, OnsetSettings, OnsetStart};
-use crate::solvers::time::{discrete_eigenvalue, ControlReport, ErrorControl, StepCounts, StepPlan, StepSeconds, StepSettings, Stepper};
+use crate::solvers::time::{discrete_eigenvalue, ErrorControl, StepPlan, StepSettings, Stepper};
 use crate::solvers::track::{track as track_branches, TrackResult, TrackSettings};
 use crate::studies::boundary::{BoundaryScene, ModeInfo, NamedValue, PointCriticality, RootSweep};
 use crate::studies::pipeline::{factor_and_scan, labelled_scan, Prefixed};
-use crate::studies::run_control::{run_steps, CheckpointClock, RunControl, StepRecorder};
+use crate::studies::run_control::{run_transient, RunControl, StepRecorder, StepReport};
 use crate::studies::settings::OfCase;
 use crate::system::Parametric;
 use crate::system::System;
@@ -1192,14 +1192,10 @@ pub struct RunStudy {
     pub scheme: TimeScheme,
     pub dt_s: f64,
     pub steps: usize,
-    pub steps_done: usize,
     pub t_end_s: f64,
-    pub stopped_early: Option<String>,
-    /// The signal that stopped the run (a checkpoint was written), if any.
-    pub interrupted: Option<&'static str>,
-    /// The step the run was resumed from (`--resume`), if any.
-    pub resumed_from_step: Option<usize>,
-    pub checkpoints_written: usize,
+    /// How the steps went and what they cost (steps done, stops, resume, checkpoints, counts, times).
+    #[serde(flatten)]
+    pub stepping: StepReport,
     /// Base state of the eigenvector start.
     pub base: Option<TurekHronObservables>,
     pub growth: Option<GrowthCheck>,
@@ -1211,17 +1207,6 @@ pub struct RunStudy {
     pub periodic_window_s: f64,
     pub published: Option<PublishedPeriodic>,
     pub forces_note: &'static str,
-    pub newton_iterations_mean: f64,
-    /// Assemblies, factorisations and solves of the run.
-    pub counts: StepCounts,
-    /// The error-controlled steps (`time.tol`; step sizes in s), if any.
-    pub error_control: Option<ControlReport>,
-    /// Wall time of the steps by part: residual assemblies, Jacobian
-    /// assemblies, factorisations, solves (this process; s).
-    pub step_seconds: StepSeconds,
-    /// The last step that had to be split into substeps, and why.
-    pub last_split: Option<String>,
-    pub seconds_per_step: f64,
     pub base_state_seconds: f64,
     pub total_seconds: f64,
     #[serde(skip)]
@@ -1230,6 +1215,13 @@ pub struct RunStudy {
     /// `snapshot_every`-th step of [`run_with_snapshots`] and the start (none otherwise).
     #[serde(skip)]
     pub snapshots: Vec<(f64, Vec<f64>)>,
+}
+
+impl std::ops::Deref for RunStudy {
+    type Target = StepReport;
+    fn deref(&self) -> &StepReport {
+        &self.stepping
+    }
 }
 
 /// The largest |uy(A) - uy_base| [m] up to which the eigenvector start's trace
@@ -1370,35 +1362,19 @@ pub fn run_with_snapshots(
     };
     let mut rec = ThRecorder { sample, trace: vec![], prev: None, snapshots: Vec::new(), output_every: tc.output_every, snapshot_every };
     rec.trace.push((rec.sample)(0.0, &q, None, None));
-    let mut steps_done = 0;
-    let resumed_from_step = resume.as_ref().map(|c| c.header.step);
-    if let Some(c) = resume {
-        if c.q.len() != q.len() {
-            return Err(VelumError::case("--resume", "the checkpoint's state does not have this mesh's number of unknowns"));
-        }
-        stepper.restore(&m, c.stepper)?;
-        q = c.q;
-        rec.trace = c.payload;
-        steps_done = c.header.step;
-    }
-    if snapshot_every > 0 && steps_done == 0 {
+    if snapshot_every > 0 && resume.as_ref().is_none_or(|c| c.header.step == 0) {
         rec.snapshots.push((0.0, q.clone()));
     }
-    let mut clock = CheckpointClock::new(control);
     progress.start("run", tc.steps as u64);
-    progress.inc(steps_done as u64);
-    let t0 = Instant::now();
     // fixed steps, or error-controlled ones to the same end time (time.tol; steps in seconds)
     let control_err =
         crate::studies::settings::error_control(tc).map(|e| ErrorControl { tol: e.tol, h_min: e.h_min / ts, h_max: e.h_max / ts });
-    let plan_steps = StepPlan { steps: tc.steps, t_end: tc.steps as f64 * dt, control: control_err };
+    let plan = StepPlan { steps: tc.steps, t_end: tc.steps as f64 * dt, control: control_err };
     let time = |t: f64| format!("{:.5} s", t * ts);
-    let done = run_steps(&m, &mut stepper, &mut q, (&plan_steps, steps_done), (case, control, &mut clock), progress, time, &mut rec)?;
-    let (steps_done, stopped, interrupted) = (done.steps_done, done.stopped, done.interrupted);
+    let restore = |r: &mut ThRecorder<_>, trace| r.trace = trace;
+    let stepping = run_transient(&m, &mut stepper, &mut q, &plan, (case, control, resume), progress, (ts, time), &mut rec, restore)?;
     let ThRecorder { trace, snapshots, .. } = rec;
     progress.finish();
-    let run_seconds = t0.elapsed().as_secs_f64();
-    let steps_run = steps_done - resumed_from_step.unwrap_or(0);
     let t_end_s = stepper.t * ts;
     // growth of the eigenvector start (linear part of the trace)
     let growth = eig.as_ref().zip(base.as_ref()).map(|(f, b)| {
@@ -1478,12 +1454,8 @@ pub fn run_with_snapshots(
         scheme: tc.scheme,
         dt_s: tc.dt,
         steps: tc.steps,
-        steps_done,
         t_end_s,
-        stopped_early: stopped,
-        interrupted,
-        resumed_from_step,
-        checkpoints_written: clock.written,
+        stepping,
         base,
         growth,
         periodicity,
@@ -1495,12 +1467,6 @@ pub fn run_with_snapshots(
         } else {
             "drag and lift at the end of each step with the step's rate (q_{n+1} - q_n)/dt in the fluid inertia (first order in dt for that term)"
         },
-        newton_iterations_mean: stepper.total_newton_iterations as f64 / steps_done.max(1) as f64,
-        counts: stepper.counts,
-        error_control: control_err.map(|e| ControlReport::new(&m, &stepper.control, e.tol, stepper.t, ts)),
-        step_seconds: stepper.seconds,
-        last_split: stepper.last_split_reason.clone(),
-        seconds_per_step: run_seconds / steps_run.max(1) as f64,
         base_state_seconds,
         total_seconds: t_all.elapsed().as_secs_f64(),
         trace,

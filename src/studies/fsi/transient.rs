@@ -23,8 +23,8 @@ use crate::physics::loads::{cantilever_mode, cantilever_mode_slope};
 use crate::solvers::eigen::EigenSettings;
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::NewtonSettings;
-use crate::solvers::time::{discrete_eigenvalue, ControlReport, StepCounts, StepPlan, StepSeconds, StepSettings, Stepper};
-use crate::studies::run_control::{run_steps, CheckpointClock, RunControl, StepRecorder};
+use crate::solvers::time::{discrete_eigenvalue, StepPlan, StepSettings, Stepper};
+use crate::studies::run_control::{run_transient, RunControl, StepRecorder, StepReport};
 use crate::studies::settings::OfCase;
 use crate::system::System;
 use faer::c64;
@@ -98,15 +98,9 @@ pub struct FsiRun {
     pub scheme: TimeScheme,
     pub dt: f64,
     pub steps: usize,
-    /// Steps completed (< steps if a step failed: see `stopped_early`).
-    pub steps_done: usize,
-    pub stopped_early: Option<String>,
-    /// The signal that stopped the run (a checkpoint was written), if any.
-    pub interrupted: Option<&'static str>,
-    /// The step the run was resumed from (`--resume`), if any.
-    pub resumed_from_step: Option<usize>,
-    /// Checkpoints written.
-    pub checkpoints_written: usize,
+    /// How the steps went and what they cost (steps done, stops, resume, checkpoints, counts, times).
+    #[serde(flatten)]
+    pub stepping: StepReport,
     /// Whether the transverse tip motion has settled to a limit cycle.
     pub periodicity: Periodicity,
     /// Damped-sinusoid fit of the transverse tip position on `fit_window`;
@@ -147,17 +141,6 @@ pub struct FsiRun {
     pub energy_balance_error: f64,
     /// (E_final - E_initial) - W (structural units).
     pub energy_balance_residual: f64,
-    pub newton_iterations_mean: f64,
-    /// Assemblies, factorisations and solves of the run.
-    pub counts: StepCounts,
-    /// The error-controlled steps (`time.tol`), if any.
-    pub error_control: Option<ControlReport>,
-    /// Wall time of the steps by part: residual assemblies, Jacobian
-    /// assemblies, factorisations, solves (this process; s).
-    pub step_seconds: StepSeconds,
-    /// The last step that had to be split into substeps, and why.
-    pub last_split: Option<String>,
-    pub seconds_per_step: f64,
     pub total_seconds: f64,
     pub base_state_seconds: f64,
     pub unknowns: usize,
@@ -165,6 +148,13 @@ pub struct FsiRun {
     pub trace: Trace,
     #[serde(skip)]
     pub snapshots: Vec<(f64, Vec<f64>)>,
+}
+
+impl std::ops::Deref for FsiRun {
+    type Target = StepReport;
+    fn deref(&self) -> &StepReport {
+        &self.stepping
+    }
 }
 
 /// Start of a transient.
@@ -389,36 +379,16 @@ pub fn run_fsi_controlled(m: &mut Fsi, case: &Case, progress: &dyn Progress, pla
         q_nm1: None,
         snaps,
     };
-    let mut steps_done = 0;
-    let resumed_from_step = resume.as_ref().map(|c| c.header.step);
-    if let Some(c) = resume {
-        if c.q.len() != q.len() {
-            return Err(VelumError::case("--resume", "the checkpoint's state does not have this mesh's number of unknowns"));
-        }
-        stepper.restore(&*m, c.stepper)?;
-        q = c.q;
-        rec.trace.rows = c.payload.rows;
-        rec.work = c.payload.work;
-        rec.p_end_prev = c.payload.p_end_prev;
-        rec.q_nm1 = c.payload.q_nm1;
-        steps_done = c.header.step;
-        rec.snaps.clear();
-    }
-    let mut clock = CheckpointClock::new(control);
+    let restore = |r: &mut FsiRecorder, p: FsiRunPayload| {
+        (r.trace.rows, r.work, r.p_end_prev, r.q_nm1) = (p.rows, p.work, p.p_end_prev, p.q_nm1);
+        r.snaps.clear();
+    };
     let t0 = Instant::now();
     // fixed steps, or error-controlled ones to the same end time (time.tol)
     let plan_steps = StepPlan { steps: tc.steps, t_end: tc.steps as f64 * dt, control: crate::studies::settings::error_control(tc) };
-    let done = run_steps(
-        &*m,
-        &mut stepper,
-        &mut q,
-        (&plan_steps, steps_done),
-        (case, control, &mut clock),
-        progress,
-        |t| format!("{t:.5}"),
-        &mut rec,
-    )?;
-    let (steps_done, stopped, interrupted) = (done.steps_done, done.stopped, done.interrupted);
+    let time = |t: f64| format!("{t:.5}");
+    let stepping =
+        run_transient(&*m, &mut stepper, &mut q, &plan_steps, (case, control, resume), progress, (1.0, time), &mut rec, restore)?;
     let FsiRecorder { mut trace, work, snaps, .. } = rec;
     if trace.rows.last().map(|r| r.t) != Some(stepper.t) {
         let tip = m.tip(&q);
@@ -460,11 +430,7 @@ pub fn run_fsi_controlled(m: &mut Fsi, case: &Case, progress: &dyn Progress, pla
         scheme: tc.scheme,
         dt,
         steps: tc.steps,
-        steps_done,
-        stopped_early: stopped,
-        interrupted,
-        resumed_from_step,
-        checkpoints_written: clock.written,
+        stepping,
         periodicity,
         fit,
         fit_window: window,
@@ -490,12 +456,6 @@ pub fn run_fsi_controlled(m: &mut Fsi, case: &Case, progress: &dyn Progress, pla
         structure_energy_base: e_base,
         energy_balance_error: balance,
         energy_balance_residual: residual,
-        newton_iterations_mean: stepper.total_newton_iterations as f64 / steps_done.max(1) as f64,
-        counts: stepper.counts,
-        error_control: plan_steps.control.map(|e| ControlReport::new(&*m, &stepper.control, e.tol, stepper.t, 1.0)),
-        step_seconds: stepper.seconds,
-        last_split: stepper.last_split_reason.clone(),
-        seconds_per_step: total / (steps_done - resumed_from_step.unwrap_or(0)).max(1) as f64,
         total_seconds: total,
         base_state_seconds: st.seconds,
         unknowns: m.n_dofs(),
