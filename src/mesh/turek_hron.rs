@@ -56,25 +56,13 @@
 //!   quantities (docs/turek_hron.md). Level-1 counts as `Uniform` but 2
 //!   elements across the flag.
 //!
-//! Every node of a block is the discrete transfinite (Coons) interpolation of
-//! the block's four sides at its parameters (s_i, t_j) (fractions of the side
-//! stations, midpoints included; the builder of `mesh::blocks`):
-//!
-//!   X_ij = (1 - t_j) B_i + t_j T_i + (1 - s_i) L_j + s_i R_j
-//!        - (1 - s_i)(1 - t_j) X_00 - s_i (1 - t_j) X_10 - (1 - s_i) t_j X_01 - s_i t_j X_11
-//!
-//! with B, T, L, R the side nodes (bottom, top, left, right) and X_00 ... X_11
-//! the block corners. A side is a fixed curve (walls, inlet, outlet, spokes,
-//! arcs), a flag face (its nodes are control points), or an interior straight
-//! segment between two corners at least one of which is a flag node (nodes
-//! (1 - f) X_a + f X_b at the side's fractions f). All three are affine in
-//! the control points P_k (the flag's interface nodes: top, tip and bottom
-//! faces), and so is the blend, hence the node update
-//!
-//!   x_n = c_n + sum_k w_nk P_k              (same scalar weight for x and y)
-//!
-//! is exact and affine as in `mesh::channel`: the fluid node positions are
-//! affine constraints of the structure's position dofs. Nodes with no
+//! The blocks are built by `mesh::blocks`: every node is the transfinite
+//! (Coons) blend of its block's four sides, kept affine in the control points
+//! P_k (the flag's interface nodes: top, tip and bottom faces), so the node
+//! update x_n = c_n + sum_k w_nk P_k is exact and affine as in `mesh::channel`.
+//! A side here is a fixed curve (walls, inlet, outlet, spokes, arcs), a flag
+//! face (its nodes are control points), or an interior straight segment
+//! between two corners at least one of which is a flag node. Nodes with no
 //! weights (blocks W, N, S and the outlet blocks, the cylinder, walls, inlet,
 //! outlet) are fixed; the reference mesh is the update at the reference
 //! controls.

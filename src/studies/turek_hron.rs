@@ -288,16 +288,12 @@ pub fn label_pair(m: &TurekHronFsi, q: &[f64], p: &EigenPair) -> ThPair {
     }
 }
 
-/// What one shift found (`radius`: every eigenvalue with |lambda - shift| < radius was found).
+/// What one shift found (pipeline's [`crate::studies::pipeline::ShiftSummary`]) and its frequency [Hz].
 #[derive(Debug, Clone, Serialize)]
 pub struct ShiftSummary {
-    pub shift: [f64; 2],
+    #[serde(flatten)]
+    pub found: crate::studies::pipeline::ShiftSummary,
     pub shift_hz: f64,
-    pub found: usize,
-    pub converged: usize,
-    pub radius: f64,
-    pub lu_seconds: f64,
-    pub arnoldi_seconds: f64,
 }
 
 /// The multi-shift scan about a steady state.
@@ -319,19 +315,7 @@ pub fn scan(m: &TurekHronFsi, q: &[f64], shifts: &[c64], es: &EigenSettings) -> 
     let ts = m.groups.time_scale;
     let sc = labelled_scan(m, q, shifts, es, |p| label_pair(m, q, p))?;
     let (eigenvalues, assembly_seconds, eigen_seconds) = (sc.pairs, sc.assembly_seconds, sc.eigen_seconds);
-    let per_shift = sc
-        .per_shift
-        .into_iter()
-        .map(|s| ShiftSummary {
-            shift: s.shift,
-            shift_hz: hertz(s.shift[1], ts),
-            found: s.found,
-            converged: s.converged,
-            radius: s.radius,
-            lu_seconds: s.lu_seconds,
-            arnoldi_seconds: s.arnoldi_seconds,
-        })
-        .collect();
+    let per_shift = sc.per_shift.into_iter().map(|s| ShiftSummary { shift_hz: hertz(s.shift[1], ts), found: s }).collect();
     let leading = eigenvalues.iter().filter(|p| p.converged && p.im >= 0.0).max_by(|a, b| a.re.total_cmp(&b.re)).cloned();
     let flutter =
         eigenvalues.iter().filter(|p| p.converged && p.kind == ModeKind::Flag && p.im > 0.0).max_by(|a, b| a.re.total_cmp(&b.re)).cloned();
@@ -964,29 +948,20 @@ pub fn track_with(case: &Case, progress: &dyn Progress, set: BranchSet) -> Resul
     // of each bending mode (`track.modes` filters the flag pairs), by decreasing sigma
     let mut cands: Vec<&ThPair> = sc.eigenvalues.iter().filter(|p| p.converged && p.im > 1e-9).collect();
     cands.sort_by(|a, b| b.re.total_cmp(&a.re));
+    // (by decreasing sigma, so the unstable pairs come first)
     let mut init: Vec<(EigenPair, String)> = Vec::new();
     let mut seen = Vec::new();
     for p in &cands {
-        if p.re > 0.0 {
-            init.push((
-                EigenPair { converged: true, ..p.pair.clone() },
-                format!("unstable at the start ({:.3} Hz, {})", p.frequency_hz, kind_name(p)),
-            ));
-        }
-    }
-    for p in &cands {
-        if p.re > 0.0 || p.kind != ModeKind::Flag {
-            continue;
-        }
         let k = p.bending_mode.unwrap_or(0);
-        if seen.contains(&k) || (!tr.modes.is_empty() && !tr.modes.contains(&k)) {
+        let label = if p.re > 0.0 {
+            format!("unstable at the start ({:.3} Hz, {})", p.frequency_hz, kind_name(p))
+        } else if p.kind == ModeKind::Flag && !seen.contains(&k) && (tr.modes.is_empty() || tr.modes.contains(&k)) {
+            seen.push(k);
+            format!("flag, bending mode {k} ({:.3} Hz at the start)", p.frequency_hz)
+        } else {
             continue;
-        }
-        seen.push(k);
-        init.push((
-            EigenPair { converged: true, ..p.pair.clone() },
-            format!("flag, bending mode {k} ({:.3} Hz at the start)", p.frequency_hz),
-        ));
+        };
+        init.push((EigenPair { converged: true, ..p.pair.clone() }, label));
     }
     if set == BranchSet::Boundary {
         init = boundary_branches(&sc.eigenvalues, &tr.modes);
