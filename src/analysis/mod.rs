@@ -8,4 +8,5 @@ pub mod fit;
 pub mod jumps;
 pub mod periodic;
 pub mod reference;
+pub mod shapes;
 pub mod window;

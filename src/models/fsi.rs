@@ -704,19 +704,8 @@ impl Fsi {
         };
         let (wr, wi) = (part(false), part(true));
         let xs: Vec<f64> = c0.iter().map(|c| c[0]).collect();
-        let trap = |f: &dyn Fn(usize) -> f64| (1..xs.len()).map(|i| 0.5 * (f(i) + f(i - 1)) * (xs[i] - xs[i - 1])).sum::<f64>();
-        let ww = trap(&|i| wr[i] * wr[i] + wi[i] * wi[i]);
-        if !(ww > 0.0) {
-            return None;
-        }
-        (1..=6)
-            .map(|k| {
-                let phi: Vec<f64> = xs.iter().map(|&s| cantilever_mode(k, s, l)).collect();
-                let pp = trap(&|i| phi[i] * phi[i]);
-                let (cr, ci) = (trap(&|i| wr[i] * phi[i]), trap(&|i| wi[i] * phi[i]));
-                (k, (cr * cr + ci * ci) / (ww * pp))
-            })
-            .max_by(|a, b| a.1.total_cmp(&b.1))
+        let w: Vec<c64> = wr.iter().zip(&wi).map(|(a, b)| c64::new(*a, *b)).collect();
+        crate::analysis::shapes::nearest_cantilever_mode(&xs, l, &w)
     }
     /// The smallest element edge of the structure mesh (beam: element length;
     /// solid: smallest station spacing along or across the plate), in H.

@@ -53,7 +53,6 @@ use crate::models::fsi::GROUP_TRACTION;
 use crate::models::solid2d::{clamp_upstream_face, plate_block, plate_kernel, Solid2d, Solid2dParams};
 use crate::models::{ModelInfo, ModelParameters};
 use crate::physics::fluid::FluidKernel;
-use crate::physics::loads::cantilever_mode;
 use crate::physics::solid2d::SolidKernel;
 use crate::system::Parametric;
 use crate::system::System;
@@ -386,31 +385,13 @@ fn q9_square_integral(x: &[[f64; 2]; 9], f: &[[f64; 2]; 9]) -> f64 {
     s
 }
 
-/// Overlaps o_k = |<w, phi_k>|^2 / (||w||^2 ||phi_k||^2), k = 1..6, of a
-/// complex transverse deflection w sampled at the stations x (increasing,
-/// the clamped root first, length l = x_last - x_0) with the Euler-Bernoulli
-/// cantilever shapes phi_k (orthogonal in L2(0, l)); trapezoidal rule. Empty
-/// when w = 0.
+/// The overlaps of a complex transverse deflection w sampled at the stations
+/// x (increasing, the clamped root first) with the cantilever shapes
+/// ([`crate::analysis::shapes`], length x_last - x_0).
 pub(crate) fn cantilever_overlaps(x: &[f64], w: &[faer::c64]) -> Vec<f64> {
-    if x.len() < 2 || w.len() != x.len() {
-        return Vec::new();
-    }
-    let x0 = x[0];
-    let l = x[x.len() - 1] - x0;
+    let Some((&x0, &x1)) = x.first().zip(x.last()) else { return Vec::new() };
     let s: Vec<f64> = x.iter().map(|p| p - x0).collect();
-    let trap = |f: &dyn Fn(usize) -> f64| (1..s.len()).map(|i| 0.5 * (f(i) + f(i - 1)) * (s[i] - s[i - 1])).sum::<f64>();
-    let ww = trap(&|i| w[i].norm_sqr());
-    if !(ww > 0.0 && l > 0.0) {
-        return Vec::new();
-    }
-    (1..=6)
-        .map(|k| {
-            let phi: Vec<f64> = s.iter().map(|&z| cantilever_mode(k, z, l)).collect();
-            let pp = trap(&|i| phi[i] * phi[i]);
-            let (cr, ci) = (trap(&|i| w[i].re * phi[i]), trap(&|i| w[i].im * phi[i]));
-            (cr * cr + ci * ci) / (ww * pp)
-        })
-        .collect()
+    crate::analysis::shapes::cantilever_overlaps(&s, x1 - x0, w)
 }
 
 // ---------------------------------------------------------------- CSM
