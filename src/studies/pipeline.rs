@@ -19,6 +19,17 @@
 //!   (the continuation itself, Newton at the start then natural continuation
 //!   in the parameter, is [`crate::solvers::continuation::solve_and_continue`],
 //!   since the models' own steady solves use it too).
+//!
+//! Shared steps that live in their own rooms, so that a new scene brings only
+//! its mesh, model and case section to them: the block mesh with its
+//! algebraic node update (`mesh::blocks`, `mesh::node_update`), the transient
+//! around a scene's start state and record
+//! ([`crate::studies::run_control`]: resume, step loop, checkpoints, the
+//! [`crate::studies::run_control::StepReport`]), a pair followed along a
+//! homotopy of the model ([`crate::solvers::homotopy`]), the jump check of a
+//! continuation path ([`crate::analysis::jumps`]), the cantilever shape of a
+//! deflection ([`crate::analysis::shapes`]) and the periodic statistics of a
+//! trace ([`crate::analysis::periodic`]).
 
 #![warn(missing_docs)]
 

@@ -17,11 +17,10 @@
 //! the run finishes the step in hand, writes a checkpoint and returns its
 //! partial result marked `interrupted`.
 //!
-//! [`run_transient`] is what every scene's transient shares around its own
+//! `run_transient` is what every scene's transient shares around its own
 //! start state and record: the resume (state, stepper, the record so far),
-//! the step loop [`run_steps`] and the [`StepReport`] of the run. [`run_steps`]
-//! is the step loop: the
-//! interruption check and its checkpoint, the step, the failed step that ends
+//! the step loop and the [`StepReport`] of the run. The step loop, `run_steps`:
+//! the interruption check and its checkpoint, the step, the failed step that ends
 //! the run (the state stays at the last accepted step), the study's own record
 //! of each step ([`StepRecorder`]: traces, powers, snapshots) and the
 //! checkpoints when due and at the end.
@@ -240,7 +239,7 @@ pub(crate) fn run_steps<R: StepRecorder>(
 }
 
 /// How a run's steps went and what they cost: the part of every scene's run
-/// summary that [`run_transient`] decides (the summaries dereference to it).
+/// summary that `run_transient` decides (the summaries dereference to it).
 #[derive(Debug, Clone, Serialize)]
 pub struct StepReport {
     /// Steps completed (< steps if a step failed: see `stopped_early`).
