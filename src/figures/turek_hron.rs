@@ -19,10 +19,9 @@ use crate::io::{OutDir, Progress};
 use crate::mesh::turek_hron::TurekHronMesh;
 use crate::models::turek_hron::{TurekHronCfd, TurekHronFsi, LENGTH_SCALE};
 use crate::plots::{panels, render, Axes, Series, Style};
-use crate::solvers::eigen::EigenSettings;
 use crate::solvers::newton::NewtonSettings;
 use crate::studies::settings::OfCase;
-use crate::studies::turek_hron::{dominant_pair, hertz, invacuo_flag_modes, phase_aligned, scan, shifts, RunStudy, ThPair, TrackStudy};
+use crate::studies::turek_hron::{dominant_pair, flag_modes_and_scan, hertz, phase_aligned, RunStudy, ThPair, TrackStudy};
 use crate::studies::turek_hron::{solve_cfd, solve_fsi};
 use faer::c64;
 use plotters::coord::Shift;
@@ -266,12 +265,9 @@ struct ModeRow {
 
 /// The dominant eigenpair of an FSI case at its steady state (no homotopy, no rigid obstacle).
 fn dominant_of(case: &Case) -> Result<(TurekHronFsi, Vec<f64>, ThPair)> {
-    let setup = crate::models::turek_hron::TurekHronSetup::from_case(case)?;
     let mut m = TurekHronFsi::from_case(case)?;
     let (q, _) = solve_fsi(&mut m, &NewtonSettings::of(case))?;
-    let n = case.turek_hron.as_ref().map(|t| t.structural_shifts).unwrap_or(3).max(3);
-    let inv = invacuo_flag_modes(&m.params, setup.level, &setup.mesh_opts, n)?;
-    let sc = scan(&m, &q, &shifts(case, &m, &inv), &EigenSettings::of(case))?;
+    let (_, _, sc) = flag_modes_and_scan(case, &m, &q)?;
     let d = dominant_pair(&sc).ok_or_else(|| VelumError::solver("flutter mode figure", "no converged oscillating eigenpair"))?;
     Ok((m, q, d))
 }

@@ -831,28 +831,27 @@ impl TurekHronFsi {
         let (nc, nr) = pm.grid();
         (0..nc).map(|c| pm.node(c, (nr - 1) / 2)).collect()
     }
-    /// Displacement perturbation [dX, dY] (units of D, complex) of the flag
-    /// centreline nodes for the eigenvector x, with their reference x.
-    pub(crate) fn centreline_perturbation(&self, x: &[faer::c64]) -> Vec<(f64, [faer::c64; 2])> {
+    /// Displacement perturbations [dX, dY] (units of D, complex) of the flag nodes `nodes` for the eigenvector x.
+    fn flag_node_perturbations(&self, x: &[faer::c64], nodes: &[usize]) -> Vec<[faer::c64; 2]> {
         let re: Vec<f64> = x.iter().map(|z| z.re).collect();
         let im: Vec<f64> = x.iter().map(|z| z.im).collect();
         let (dr, di) = (self.raw_perturbation(&re), self.raw_perturbation(&im));
-        self.centreline_nodes()
-            .into_iter()
-            .map(|n| {
-                let (a, b) = (PlateMesh::raw_dof(self.base, n, 0), PlateMesh::raw_dof(self.base, n, 1));
-                (self.mesh.flag.coords(n)[0], [faer::c64::new(dr[a], di[a]), faer::c64::new(dr[b], di[b])])
-            })
-            .collect()
+        let at = |n: usize, c: usize| {
+            let i = PlateMesh::raw_dof(self.base, n, c);
+            faer::c64::new(dr[i], di[i])
+        };
+        nodes.iter().map(|&n| [at(n, 0), at(n, 1)]).collect()
+    }
+    /// Displacement perturbation [dX, dY] of the flag centreline nodes for the
+    /// eigenvector x, with their reference x.
+    pub(crate) fn centreline_perturbation(&self, x: &[faer::c64]) -> Vec<(f64, [faer::c64; 2])> {
+        let nodes = self.centreline_nodes();
+        let p = self.flag_node_perturbations(x, &nodes);
+        nodes.iter().zip(p).map(|(&n, d)| (self.mesh.flag.coords(n)[0], d)).collect()
     }
     /// Displacement perturbation of point A, [dux, duy] (units of D, complex).
     pub(crate) fn point_a_perturbation(&self, x: &[faer::c64]) -> [faer::c64; 2] {
-        let re: Vec<f64> = x.iter().map(|z| z.re).collect();
-        let im: Vec<f64> = x.iter().map(|z| z.im).collect();
-        let (dr, di) = (self.raw_perturbation(&re), self.raw_perturbation(&im));
-        let a = self.mesh.point_a_node();
-        let (i, j) = (PlateMesh::raw_dof(self.base, a, 0), PlateMesh::raw_dof(self.base, a, 1));
-        [faer::c64::new(dr[i], di[i]), faer::c64::new(dr[j], di[j])]
+        self.flag_node_perturbations(x, &[self.mesh.point_a_node()])[0]
     }
     /// Overlaps of the transverse centreline perturbation w(s) of x (s from the
     /// centreline's root at the arc, length l = 6 - x_root) with the

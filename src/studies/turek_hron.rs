@@ -75,10 +75,11 @@ use crate::models::ModelInfo;
 use crate::solvers::continuation::{solve_and_continue, solve_here, ContinuationReport, ContinuationSettings};
 use crate::solvers::eigen::{EigenPair, EigenSettings};
 use crate::solvers::homotopy::{follow_pair, HomotopySettings, PairPath};
+use crate::solvers::linear::LuKind;
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::max_norm;
 use crate::solvers::newton::NewtonSettings;
-use crate::solvers::normal_form::{Onset, PositiveOnset};
+use crate::solvers::normal_form::{hopf_normal_form, HopfPoint, NormalForm, NormalFormSettings, Onset, PositiveOnset};
 use crate::solvers::onset::{onset_newton, OnsetNewton, OnsetSettings, OnsetStart};
 use crate::solvers::time::{discrete_eigenvalue, ErrorControl, StepPlan, StepSettings, Stepper};
 use crate::solvers::track::{track as track_branches, TrackResult, TrackSettings};
@@ -347,6 +348,18 @@ pub fn shifts(case: &Case, m: &TurekHronFsi, invacuo: &[InVacuoMode]) -> Vec<c64
     s
 }
 
+/// The opening of every eigen analysis of the scene: the in-vacuo flag modes
+/// of `m`'s materials and mesh (at least three, `turek_hron.structural_shifts`),
+/// the case's shifts with theirs ([`shifts`]) and the labelled [`scan`] about
+/// the steady state `q`.
+pub fn flag_modes_and_scan(case: &Case, m: &TurekHronFsi, q: &[f64]) -> Result<(Vec<InVacuoMode>, Vec<c64>, Scan)> {
+    let n = case.turek_hron.as_ref().map(|t| t.structural_shifts).unwrap_or(3).max(3);
+    let in_vacuo = invacuo_flag_modes(&m.params, m.mesh.level, &m.mesh.opts, n)?;
+    let sh = shifts(case, m, &in_vacuo);
+    let sc = scan(m, q, &sh, &EigenSettings::of(case))?;
+    Ok((in_vacuo, sh, sc))
+}
+
 /// The least stable oscillating pair of the rigid obstacle's flow (CFD model
 /// at the same U, mesh and shifts): above its Hopf point the wake's shedding mode.
 #[derive(Debug, Clone, Serialize)]
@@ -613,12 +626,9 @@ pub fn eigen(case: &Case, progress: &dyn Progress) -> Result<(TurekHronFsi, Eige
     progress.start("base state", 0);
     let (q, solve) = solve_fsi(&mut m, &ns)?;
     progress.finish();
-    let n_vac = case.turek_hron.as_ref().map(|t| t.structural_shifts).unwrap_or(3).max(3);
-    let in_vacuo = invacuo_flag_modes(&m.params, setup.level, &setup.mesh_opts, n_vac)?;
-    let sh = shifts(case, &m, &in_vacuo);
-    let es = EigenSettings::of(case);
     progress.message("eigenvalues");
-    let sc = scan(&m, &q, &sh, &es)?;
+    let (in_vacuo, sh, sc) = flag_modes_and_scan(case, &m, &q)?;
+    let es = EigenSettings::of(case);
     progress.message("rigid wake");
     let wake = rigid_obstacle(&m.params, setup.level, &setup.mesh_opts, &sh, &es, &ns)?;
     let unstable: Vec<ThPair> = sc.eigenvalues.iter().filter(|p| p.converged && p.re > 0.0 && p.im >= 0.0).cloned().collect();
@@ -696,7 +706,7 @@ pub struct PointANormalForm {
 
 impl PointANormalForm {
     /// From the normal form and uy(A) of its normalised eigenvector `nf.v`.
-    pub fn of(nf: &crate::solvers::normal_form::NormalForm, v_a: c64) -> Option<Self> {
+    pub fn of(nf: &NormalForm, v_a: c64) -> Option<Self> {
         let s = 4.0 * v_a.norm_sqr() * LENGTH_SCALE * LENGTH_SCALE;
         if !(s > 0.0 && s.is_finite()) {
             return None;
@@ -706,6 +716,18 @@ impl PointANormalForm {
         let amplitude_sq_per_u = nf.z_sq_per_p.and(nf.alpha).map(|a| -a[0] / c1_a[0]);
         Some(PointANormalForm { v_a: [v_a.re, v_a.im], c1_a, amplitude_sq_per_u })
     }
+}
+
+/// The Hopf normal form at an onset (for +i omega; c1 for ||v||_W = 1 with
+/// the structure weights) and its map to uy(A); `lu` the factorisation variant.
+fn point_a_normal_form(m: &TurekHronFsi, case: &Case, at: &Onset, lu: LuKind) -> Result<(NormalForm, Option<PointANormalForm>)> {
+    let PositiveOnset { omega, right: v, left, alpha } = at.positive();
+    let left = left.filter(|w| w.len() == v.len()).ok_or_else(|| VelumError::solver("normal form", "no left eigenvector at the onset"))?;
+    let sw = m.structure_weights();
+    let pt = HopfPoint { q: at.q, omega, right: &v, left: &left, alpha, weights: &sw };
+    let nf = hopf_normal_form(m, &pt, &NormalFormSettings { lu, ..OfCase::of(case) })?;
+    let a = PointANormalForm::of(&nf, m.point_a_perturbation(&nf.v)[1]);
+    Ok((nf, a))
 }
 
 /// `velum track` of a Turek-Hron FSI case.
@@ -726,7 +748,7 @@ pub struct TrackStudy {
     pub onset_newton: Option<OnsetNewton>,
     /// The Hopf normal form at the onset (`solvers::normal_form`: c1 for ||v||_W = 1 with the
     /// structure weights, w^H M v = 1; time in the model's units, alpha = dlambda/dU).
-    pub normal_form: Option<crate::solvers::normal_form::NormalForm>,
+    pub normal_form: Option<NormalForm>,
     /// The normal form mapped to the transverse displacement of point A ([`PointANormalForm`]).
     pub point_a: Option<PointANormalForm>,
     pub warnings: Vec<String>,
@@ -939,11 +961,8 @@ pub fn track_with(case: &Case, progress: &dyn Progress, set: BranchSet) -> Resul
     m.set_u_mean(u0);
     progress.message(&format!("base state at U = {u0} m/s"));
     let (mut q, _) = solve_fsi(&mut m, &ns)?;
-    let n_vac = case.turek_hron.as_ref().map(|t| t.structural_shifts).unwrap_or(3).max(3);
-    let in_vacuo = invacuo_flag_modes(&materials, setup.level, &setup.mesh_opts, n_vac)?;
-    let sh = shifts(case, &m, &in_vacuo);
+    let (_, _, sc) = flag_modes_and_scan(case, &m, &q)?;
     let es = EigenSettings::of(case);
-    let sc = scan(&m, &q, &sh, &es)?;
     // branches: every unstable oscillating pair, then the least stable flag pair
     // of each bending mode (`track.modes` filters the flag pairs), by decreasing sigma
     let mut cands: Vec<&ThPair> = sc.eigenvalues.iter().filter(|p| p.converged && p.im > 1e-9).collect();
@@ -1037,21 +1056,10 @@ pub fn track_with(case: &Case, progress: &dyn Progress, set: BranchSet) -> Resul
                 warnings.extend(on.warnings.iter().cloned());
                 if let (true, Some(h)) = (on.converged && on.left.len() == qc.len(), on.history.last()) {
                     progress.message(&format!("normal form at U = {:.8} m/s", h.p));
-                    let sw = m.structure_weights();
-                    let pt = crate::solvers::normal_form::HopfPoint {
-                        q: &qc,
-                        omega: h.omega,
-                        right: &on.vector,
-                        left: &on.left,
-                        alpha: Some(c64::new(h.dsigma_dp, h.domega_dp)),
-                        weights: &sw,
-                    };
-                    let nst = crate::solvers::normal_form::NormalFormSettings { lu: ns.lu, ..OfCase::of(case) };
-                    match crate::solvers::normal_form::hopf_normal_form(&m, &pt, &nst) {
-                        Ok(nf) => {
-                            point_a = PointANormalForm::of(&nf, m.point_a_perturbation(&nf.v)[1]);
-                            normal_form = Some(nf)
-                        }
+                    let alpha = Some(c64::new(h.dsigma_dp, h.domega_dp));
+                    let at = Onset { q: &qc, omega: h.omega, right: &on.vector, left: Some(&on.left), alpha };
+                    match point_a_normal_form(&m, case, &at, ns.lu) {
+                        Ok((nf, a)) => (normal_form, point_a) = (Some(nf), a),
                         Err(e) => warnings.push(format!("normal form at the onset failed: {e}")),
                     }
                 }
@@ -1273,8 +1281,7 @@ pub fn run_with_snapshots(
             progress.message("base state and eigenvector");
             m.set_inflow_ramp(false);
             let (qb, _) = solve_fsi(&mut m, &ns)?;
-            let inv = invacuo_flag_modes(&m.params, setup.level, &setup.mesh_opts, th.structural_shifts.max(3))?;
-            let sc = scan(&m, &qb, &shifts(case, &m, &inv), &EigenSettings::of(case))?;
+            let (_, _, sc) = flag_modes_and_scan(case, &m, &qb)?;
             // the dominant oscillating pair (as `velum eigen` reports it): on FSI3 it is
             // the wake-coupled pair, not the most unstable flag-labelled one
             let f = dominant_pair(&sc)
@@ -2199,16 +2206,7 @@ impl BoundaryScene for ThBoundaryScene {
         (true, if l.kind == ModeKind::Flag { l.bending_mode } else { None })
     }
     fn criticality(&self, m: &mut TurekHronFsi, case: &Case, at: &Onset) -> Result<PointCriticality> {
-        // the normal form is written for the eigenvalue +i omega
-        let PositiveOnset { omega, right: v, left, alpha } = at.positive();
-        let left =
-            left.filter(|w| w.len() == v.len()).ok_or_else(|| VelumError::solver("normal form", "no left eigenvector at the onset"))?;
-        let q = at.q;
-        let sw = m.structure_weights();
-        let pt = crate::solvers::normal_form::HopfPoint { q, omega, right: &v, left: &left, alpha, weights: &sw };
-        let nst = crate::solvers::normal_form::NormalFormSettings { lu: NewtonSettings::default().lu, ..OfCase::of(case) };
-        let nf = crate::solvers::normal_form::hopf_normal_form(&*m, &pt, &nst)?;
-        let a = PointANormalForm::of(&nf, m.point_a_perturbation(&nf.v)[1]);
+        let (nf, a) = point_a_normal_form(m, case, at, NewtonSettings::default().lu)?;
         Ok(PointCriticality { criticality: nf.criticality, l1: nf.l1, c1_tip: a.map(|a| a.c1_a).unwrap_or([f64::NAN; 2]) })
     }
     fn describe(&self, m: &mut TurekHronFsi, case: &Case, q: &[f64], p: &EigenPair, u_c: f64, omega_c: f64) -> Option<ModeInfo> {
@@ -2225,9 +2223,8 @@ impl BoundaryScene for ThBoundaryScene {
         ];
         // where the pair comes from: the coupling homotopy s = 1 -> 0 (as `velum eigen`'s dominant pair)
         let traced = (|| -> Result<ModeOrigin> {
-            let setup = TurekHronSetup::from_case(case)?;
             let n_vac = case.turek_hron.as_ref().map(|t| t.structural_shifts).unwrap_or(3).max(3);
-            let invacuo = invacuo_flag_modes(&m.params, setup.level, &setup.mesh_opts, n_vac)?;
+            let invacuo = invacuo_flag_modes(&m.params, m.mesh.level, &m.mesh.opts, n_vac)?;
             mode_origin(m, q, p, &invacuo, &EigenSettings::of(case), &NewtonSettings::of(case))
         })();
         let (origin, origin_description) = match traced {
