@@ -861,11 +861,18 @@ struct ThetaStep<'a> {
 
 impl ThetaStep<'_> {
     fn states(&self, q: &[f64]) -> (Vec<f64>, Vec<f64>) {
-        let alg = self.sys.algebraic();
-        let qt: Vec<f64> = (0..q.len()).map(|i| if alg[i] { q[i] } else { self.theta * q[i] + (1.0 - self.theta) * self.qn[i] }).collect();
-        let qd: Vec<f64> = (0..q.len()).map(|i| (q[i] - self.qn[i]) / self.dt).collect();
-        (qt, qd)
+        theta_states(q, self.qn, self.dt, self.theta, self.sys.algebraic())
     }
+}
+
+/// The state and rate at which the theta rule evaluates its residual over a
+/// step of size h from q_n to q: q_theta = theta q + (1 - theta) q_n (the
+/// algebraic unknowns, the pressures, at q) and qdot = (q - q_n) / h. The
+/// studies evaluate the forces and powers of a step there too.
+pub fn theta_states(q: &[f64], qn: &[f64], h: f64, theta: f64, alg: &[bool]) -> (Vec<f64>, Vec<f64>) {
+    let qt: Vec<f64> = (0..q.len()).map(|i| if alg[i] { q[i] } else { theta * q[i] + (1.0 - theta) * qn[i] }).collect();
+    let qd: Vec<f64> = (0..q.len()).map(|i| (q[i] - qn[i]) / h).collect();
+    (qt, qd)
 }
 
 impl Nonlinear for ThetaStep<'_> {

@@ -34,7 +34,8 @@
 #![warn(missing_docs)]
 
 use crate::assembly::{Assembled, Want};
-use crate::error::Result;
+use crate::case::Case;
+use crate::error::{Result, VelumError};
 use crate::io::Progress;
 use crate::solvers::continuation::ContinuationStep;
 use crate::solvers::eigen::{multi_shift, EigenPair, EigenSettings, MultiShift};
@@ -243,6 +244,27 @@ pub struct Refinement {
     pub reached: bool,
     /// Why the estimate is unreliable or the target was not reached.
     pub flags: Vec<String>,
+}
+
+/// `tol` as the target of an accuracy-targeted computation (`track.accuracy`): a relative error in (0, 1).
+pub fn accuracy_target(tol: f64) -> Result<f64> {
+    if tol.is_finite() && tol > 0.0 && tol < 1.0 {
+        Ok(tol)
+    } else {
+        Err(VelumError::case("track.accuracy", format!("must be a relative error in (0, 1) (got {tol})")))
+    }
+}
+
+/// The case of one level of an accuracy-targeted computation: `mesh.level`
+/// set, `track.accuracy` cleared (the level is computed alone), validated again.
+pub fn case_at_level(case: &Case, level: u32) -> Result<Case> {
+    let mut c = case.clone();
+    c.mesh.level = Some(level);
+    if let Some(t) = c.track.as_mut() {
+        t.accuracy = None;
+    }
+    c.validate()?;
+    Ok(c)
 }
 
 /// The accuracy-targeted refinement (module doc). `p0` is the onset on the

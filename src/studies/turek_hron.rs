@@ -81,7 +81,7 @@ use crate::solvers::max_norm;
 use crate::solvers::newton::NewtonSettings;
 use crate::solvers::normal_form::{hopf_normal_form, HopfPoint, NormalForm, NormalFormSettings, Onset, PositiveOnset};
 use crate::solvers::onset::{onset_newton, OnsetNewton, OnsetSettings, OnsetStart};
-use crate::solvers::time::{discrete_eigenvalue, ErrorControl, StepPlan, StepSettings, Stepper};
+use crate::solvers::time::{discrete_eigenvalue, theta_states, ErrorControl, StepPlan, StepSettings, Stepper};
 use crate::solvers::track::{track as track_branches, TrackResult, TrackSettings};
 use crate::studies::boundary::{BoundaryScene, ModeInfo, NamedValue, PointCriticality, RootSweep};
 use crate::studies::pipeline::{factor_and_scan, labelled_scan, Prefixed};
@@ -807,24 +807,15 @@ pub struct ThAccurateOnset {
 
 /// [`track`] with `track.accuracy = tol`: see [`ThAccurateOnset`].
 fn accurate_track(case: &Case, tol: f64, progress: &dyn Progress) -> Result<(TurekHronFsi, TrackStudy)> {
-    use crate::studies::pipeline::{level_prefix, refine_levels, richardson_with, Refinement};
+    use crate::studies::pipeline::{accuracy_target, case_at_level, level_prefix, refine_levels, richardson_with, Refinement};
     let t0 = Instant::now();
     let tr = case.track.clone().ok_or_else(|| VelumError::case("track", "section [track] is required for velum track"))?;
-    if !(tol.is_finite() && tol > 0.0 && tol < 1.0) {
-        return Err(VelumError::case("track.accuracy", format!("must be a relative error in (0, 1) (got {tol})")));
-    }
+    let tol = accuracy_target(tol)?;
     let (l0, lmax) = (tr.coarse_level.unwrap_or(1), tr.max_level.unwrap_or(4));
     if l0 == 0 {
         return Err(VelumError::case("track.coarse_level", "must be at least 1 for kind turek_hron"));
     }
-    let at_level = |level: u32| {
-        let mut c = case.clone();
-        c.mesh.level = Some(level);
-        if let Some(t) = c.track.as_mut() {
-            t.accuracy = None;
-        }
-        c.validate().map(|_| c)
-    };
+    let at_level = |level: u32| case_at_level(case, level);
     let tl = Instant::now();
     let (mut m, mut study) = track(&at_level(l0)?, &Prefixed::new(progress, level_prefix(l0, l0, lmax)))?;
     let Some(on) = study.onset.clone() else {
@@ -1017,6 +1008,17 @@ pub fn track_with(case: &Case, progress: &dyn Progress, set: BranchSet) -> Resul
     let (mut onset, mut newton, mut normal_form, mut point_a) = (None, None, None, None);
     if let Some(o) = &res.onset {
         let b = &res.branches[o.branch];
+        let th_onset = |u_c: f64, omega_c: f64, (converged, newton_iterations): (bool, usize), method| ThOnset {
+            u_c,
+            re_c: u_c * LENGTH_SCALE / materials.nu_f,
+            omega_c,
+            frequency_hz: hertz(omega_c, LENGTH_SCALE / u_c),
+            branch: b.label.clone(),
+            bracket: o.bracket,
+            converged,
+            newton_iterations,
+            method,
+        };
         // the sweep points on either side of the sign change (points are sorted by U)
         let k = b.points.iter().position(|p| p.p >= o.bracket[1] - 1e-12 * o.bracket[1]).unwrap_or(b.points.len() - 1).max(1);
         let (pa, pb) = (&b.points[k - 1], &b.points[k]);
@@ -1041,18 +1043,8 @@ pub fn track_with(case: &Case, progress: &dyn Progress, set: BranchSet) -> Resul
         };
         match onset_newton(&mut m, &mut qc, start, &w, &ost, |msg| progress.message(msg)) {
             Ok(on) => {
-                let ts = LENGTH_SCALE / on.p_c;
-                onset = Some(ThOnset {
-                    u_c: on.p_c,
-                    re_c: on.p_c * LENGTH_SCALE / materials.nu_f,
-                    omega_c: on.omega_c,
-                    frequency_hz: hertz(on.omega_c, ts),
-                    branch: b.label.clone(),
-                    bracket: o.bracket,
-                    converged: on.converged,
-                    newton_iterations: on.history.len(),
-                    method: "Newton on sigma(U) = 0 with the exact eigenvalue derivative (solvers::onset) from the sweep's bracket",
-                });
+                let method = "Newton on sigma(U) = 0 with the exact eigenvalue derivative (solvers::onset) from the sweep's bracket";
+                onset = Some(th_onset(on.p_c, on.omega_c, (on.converged, on.history.len()), method));
                 warnings.extend(on.warnings.iter().cloned());
                 if let (true, Some(h)) = (on.converged && on.left.len() == qc.len(), on.history.last()) {
                     progress.message(&format!("normal form at U = {:.8} m/s", h.p));
@@ -1068,17 +1060,7 @@ pub fn track_with(case: &Case, progress: &dyn Progress, set: BranchSet) -> Resul
             Err(e) => {
                 warnings.push(format!("onset Newton failed ({e}); the onset is the sweep's interpolated zero"));
                 let omega = pa.im + t * (pb.im - pa.im);
-                onset = Some(ThOnset {
-                    u_c: u_guess,
-                    re_c: u_guess * LENGTH_SCALE / materials.nu_f,
-                    omega_c: omega,
-                    frequency_hz: hertz(omega, LENGTH_SCALE / u_guess),
-                    branch: b.label.clone(),
-                    bracket: o.bracket,
-                    converged: false,
-                    newton_iterations: 0,
-                    method: "linear interpolation of sigma between the sweep points",
-                });
+                onset = Some(th_onset(u_guess, omega, (false, 0), "linear interpolation of sigma between the sweep points"));
             }
         }
     }
@@ -1316,9 +1298,8 @@ pub fn run_with_snapshots(
     let theta_forces = matches!(tc.scheme, crate::case::TimeScheme::Midpoint | crate::case::TimeScheme::Theta);
     let theta = stepper.theta;
     let half_force = |t: f64, q: &[f64], qn: &[f64], h: f64| -> [f64; 2] {
-        let qd: Vec<f64> = q.iter().zip(qn).map(|(a, b)| (a - b) / h).collect();
+        let (qt, qd) = theta_states(q, qn, h, theta, &alg);
         if theta_forces {
-            let qt: Vec<f64> = (0..q.len()).map(|i| if alg[i] { q[i] } else { theta * q[i] + (1.0 - theta) * qn[i] }).collect();
             m.forces(t - (1.0 - theta) * h, &qt, &qd)
         } else {
             m.forces(t, q, &qd)

@@ -28,7 +28,9 @@ use super::base::{continuation_settings, steady_base};
 use super::criticality::{criticality_at, FsiCriticality};
 use super::eigen::{fsi_eigen, fsi_shifts, FsiPair};
 pub use crate::studies::pipeline::MAX_ORDER;
-use crate::studies::pipeline::{level_prefix, refine_levels, richardson_with, sweep_points, Prefixed, Refinement};
+use crate::studies::pipeline::{
+    accuracy_target, case_at_level, level_prefix, refine_levels, richardson_with, sweep_points, Prefixed, Refinement,
+};
 
 /// Result of `velum track` for FSI.
 #[derive(Debug, Clone, Serialize)]
@@ -202,13 +204,6 @@ pub struct AccurateOnset {
     pub sweep: FsiTrack,
 }
 
-fn with_level(case: &Case, level: u32) -> Result<Case> {
-    let mut c = case.clone();
-    c.mesh.level = Some(level);
-    c.validate()?;
-    Ok(c)
-}
-
 /// Richardson over the last three values of `v` (levels refined by 2):
 /// (order, extrapolated value) when the differences decrease monotonically.
 fn richardson_last3(v: &[f64]) -> Option<(f64, f64)> {
@@ -267,14 +262,12 @@ pub enum AccurateOutcome {
 pub fn accurate_onset_or_sweep(case: &Case, tol: f64, progress: &dyn Progress) -> Result<(Fsi, AccurateOutcome)> {
     let t0 = Instant::now();
     let tr = case.track.clone().ok_or_else(|| VelumError::case("track", "section [track] is required for velum track"))?;
-    if !(tol.is_finite() && tol > 0.0 && tol < 1.0) {
-        return Err(VelumError::case("track.accuracy", format!("must be a relative error in (0, 1) (got {tol})")));
-    }
+    let tol = accuracy_target(tol)?;
     let (l0, lmax) = (tr.coarse_level.unwrap_or(1), tr.max_level.unwrap_or(5));
     // the sweep on the coarse level
     let lp = Prefixed::new(progress, level_prefix(l0, l0, lmax));
     lp.message("sweep");
-    let c0 = with_level(case, l0)?;
+    let c0 = case_at_level(case, l0)?;
     let tl = Instant::now();
     let mut m = Fsi::from_case(&c0)?;
     let sweep = track_fsi(&mut m, &c0, &lp)?;
@@ -321,7 +314,7 @@ pub fn accurate_onset_or_sweep(case: &Case, tol: f64, progress: &dyn Progress) -
         let tl = Instant::now();
         let prev = levels.last().cloned().ok_or_else(|| VelumError::solver("onset", "no level"))?;
         lp.message(&format!("Newton from Re = {:.6}", prev.re_c));
-        let c = with_level(case, level)?;
+        let c = case_at_level(case, level)?;
         let mut mf = Fsi::from_case(&c)?;
         // base state at the coarser Re_c from the coarser state interpolated (nested meshes)
         let (mut q, rep) = super::base::steady_base_from(&mut mf, &m, &q_prev, prev.re_c, &ns, lp)?;

@@ -23,7 +23,7 @@ use crate::physics::loads::{cantilever_mode, cantilever_mode_slope};
 use crate::solvers::eigen::EigenSettings;
 use crate::solvers::linear::{SparseLu, SymbolicFactor};
 use crate::solvers::newton::NewtonSettings;
-use crate::solvers::time::{discrete_eigenvalue, StepPlan, StepSettings, Stepper};
+use crate::solvers::time::{discrete_eigenvalue, theta_states, StepPlan, StepSettings, Stepper};
 use crate::studies::run_control::{run_transient, RunControl, StepRecorder, StepReport};
 use crate::studies::settings::OfCase;
 use crate::system::System;
@@ -318,8 +318,7 @@ impl StepRecorder for FsiRecorder<'_> {
                 pe
             }
             None => {
-                let qd: Vec<f64> = q.iter().zip(qn).map(|(a, b)| (a - b) / h).collect();
-                let qt: Vec<f64> = (0..q.len()).map(|j| if self.alg[j] { q[j] } else { theta * q[j] + (1.0 - theta) * qn[j] }).collect();
+                let (qt, qd) = theta_states(q, qn, h, theta, self.alg);
                 let pm = m.fluid_power(t1 - (1.0 - theta) * h, &qt, &qd)?;
                 self.work += pm * h;
                 if self.scheme == TimeScheme::Bdf2 {
