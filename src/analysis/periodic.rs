@@ -171,9 +171,39 @@ pub fn periodic_stats(t: &[f64], y: &[f64], window: f64) -> Option<(f64, f64, f6
     Some((0.5 * (mx + mn), 0.5 * (mx - mn), 1.0 / (tb - ta), [ta, tb]))
 }
 
+/// The benchmark statistics of each column of a trace over one period of the
+/// fundamental: the last period of `reference` ([`periodic_stats`] over the
+/// last `window`), so that a column locked at twice the frequency holds both
+/// its lobes; without such a period, each column's own last period. Per
+/// column: (mean, amplitude, frequency, period) or None ([`stats_over_period`]).
+pub fn stats_over_fundamental(t: &[f64], reference: &[f64], columns: &[Vec<f64>], window: f64) -> Vec<Option<(f64, f64, f64, [f64; 2])>> {
+    let base = periodic_stats(t, reference, window).map(|(_, _, _, w)| w);
+    columns
+        .iter()
+        .map(|y| match base {
+            Some(w) => stats_over_period(t, y, w).map(|(m, a, f)| (m, a, f, w)),
+            None => periodic_stats(t, y, window),
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_column_is_taken_over_the_reference_period() {
+        let t: Vec<f64> = (0..=4000).map(|i| i as f64 * 0.0025).collect();
+        let reference: Vec<f64> = t.iter().map(|x| (2.0 * std::f64::consts::PI * x).sin()).collect();
+        let double: Vec<f64> = t.iter().map(|x| 0.5 + 2.0 * (4.0 * std::f64::consts::PI * x).cos()).collect();
+        let st = stats_over_fundamental(&t, &reference, &[reference.clone(), double], 3.0);
+        let (m0, a0, f0, w0) = st[0].unwrap();
+        let (m1, a1, f1, w1) = st[1].unwrap();
+        assert_eq!(w0, w1);
+        assert!((w0[1] - w0[0] - 1.0).abs() < 1e-3, "{w0:?}");
+        assert!(m0.abs() < 1e-3 && (a0 - 1.0).abs() < 1e-3 && (f0 - 1.0).abs() < 1e-3, "{m0} {a0} {f0}");
+        assert!((m1 - 0.5).abs() < 1e-2 && (a1 - 2.0).abs() < 1e-2 && (f1 - 2.0).abs() < 1e-3, "{m1} {a1} {f1}");
+    }
 
     fn sample(f: impl Fn(f64) -> f64, t_end: f64, n: usize) -> (Vec<f64>, Vec<f64>) {
         let t: Vec<f64> = (0..=n).map(|i| t_end * i as f64 / n as f64).collect();

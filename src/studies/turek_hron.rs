@@ -60,7 +60,7 @@
 use crate::analysis::fit::Fit;
 use crate::analysis::jumps::jumps;
 pub use crate::analysis::jumps::JumpCheck;
-use crate::analysis::periodic::{periodic_stats, periodicity, stats_over_period, Periodicity, PeriodicityTest};
+use crate::analysis::periodic::{periodicity, stats_over_fundamental, Periodicity, PeriodicityTest};
 use crate::analysis::window::fit_with_halves;
 use crate::assembly::{Assembled, Want};
 use crate::case::{Case, TimeScheme, TurekHronModel, TurekHronStart, TurekHronTest};
@@ -1371,44 +1371,38 @@ pub fn run_with_snapshots(
     let uy: Vec<f64> = trace.iter().map(|r| r.uy).collect();
     let periodicity = periodicity(&tt, &uy, PeriodicityTest::default());
     let compare = periodicity.periodic;
-    let mut periodic = Vec::new();
-    // the fundamental period: the last one of uy(A)
-    let base_period = periodic_stats(&tt, &uy, window).map(|(_, _, _, w)| w);
-    for (name, unit, col) in [
-        ("ux(A)", "m", (|r: &TraceRow| r.ux) as fn(&TraceRow) -> f64),
-        ("uy(A)", "m", |r: &TraceRow| r.uy),
-        ("drag", "N/m", |r: &TraceRow| r.drag),
-        ("lift", "N/m", |r: &TraceRow| r.lift),
-    ] {
-        let y: Vec<f64> = trace.iter().map(col).collect();
-        let stats = match base_period {
-            Some(w) => stats_over_period(&tt, &y, w).map(|(m, a, f)| (m, a, f, w)),
-            None => periodic_stats(&tt, &y, window),
-        };
-        if let Some((mean, amp, freq, w)) = stats {
-            let (pm, pa, pf) = match (published.as_ref(), name) {
-                (Some(p), "ux(A)") => (p.ux_mean, p.ux_amplitude, p.ux_frequency),
-                (Some(p), "uy(A)") => (Some(p.uy_mean), Some(p.uy_amplitude), Some(p.uy_frequency)),
-                (Some(p), "drag") => (p.drag_mean, p.drag_amplitude, p.drag_frequency),
-                (Some(p), "lift") => (p.lift_mean, p.lift_amplitude, p.lift_frequency),
-                _ => (None, None, None),
-            };
-            periodic.push(Periodic {
-                quantity: name,
+    type Published = fn(&PublishedPeriodic) -> [Option<f64>; 3];
+    let quantities: [(&'static str, &'static str, fn(&TraceRow) -> f64, Published); 4] = [
+        ("ux(A)", "m", |r| r.ux, |p| [p.ux_mean, p.ux_amplitude, p.ux_frequency]),
+        ("uy(A)", "m", |r| r.uy, |p| [Some(p.uy_mean), Some(p.uy_amplitude), Some(p.uy_frequency)]),
+        ("drag", "N/m", |r| r.drag, |p| [p.drag_mean, p.drag_amplitude, p.drag_frequency]),
+        ("lift", "N/m", |r| r.lift, |p| [p.lift_mean, p.lift_amplitude, p.lift_frequency]),
+    ];
+    let columns: Vec<Vec<f64>> = quantities.iter().map(|q| trace.iter().map(q.2).collect()).collect();
+    // over the fundamental period, the last one of uy(A)
+    let stats = stats_over_fundamental(&tt, &uy, &columns, window);
+    let periodic = quantities
+        .iter()
+        .zip(stats)
+        .filter_map(|(&(quantity, unit, _, publ), st)| {
+            let (mean, amplitude, frequency_hz, w) = st?;
+            let [pm, pa, pf] = published.as_ref().map(publ).unwrap_or([None; 3]);
+            Some(Periodic {
+                quantity,
                 unit,
                 mean,
-                amplitude: amp,
-                frequency_hz: freq,
+                amplitude,
+                frequency_hz,
                 period_start_s: w[0],
                 period_end_s: w[1],
                 published_mean: pm,
                 published_amplitude: pa,
                 published_frequency_hz: pf,
-                relative_error_amplitude: pa.filter(|_| compare).map(|p| amp / p - 1.0),
-                relative_error_frequency: pf.filter(|_| compare).map(|p| freq / p - 1.0),
-            });
-        }
-    }
+                relative_error_amplitude: pa.filter(|_| compare).map(|p| amplitude / p - 1.0),
+                relative_error_frequency: pf.filter(|_| compare).map(|p| frequency_hz / p - 1.0),
+            })
+        })
+        .collect();
     let study = RunStudy {
         benchmark: setup.benchmark,
         start: th.start,
