@@ -288,6 +288,14 @@ impl TurekHronSetup {
             mesh_opts: mesh_opts(case),
         })
     }
+    /// The materials and the mesh of a case whose model must be `model` (`why` the error otherwise).
+    fn params_and_mesh(case: &Case, model: TurekHronModel, why: &'static str) -> Result<(TurekHronParams, TurekHronMesh)> {
+        let s = TurekHronSetup::from_case(case)?;
+        if s.model != model {
+            return Err(VelumError::case("turek_hron.model", why));
+        }
+        Ok((s.params, TurekHronMesh::build(&s.geometry, s.level, &s.mesh_opts)?))
+    }
 }
 
 /// The level sequence of Turek-Hron cases without `mesh.sequence`.
@@ -549,11 +557,8 @@ impl TurekHronCfd {
     }
     /// From a case with `turek_hron.model = "cfd"`.
     pub fn from_case(case: &Case) -> Result<Self> {
-        let s = TurekHronSetup::from_case(case)?;
-        if s.model != TurekHronModel::Cfd {
-            return Err(VelumError::case("turek_hron.model", "must be \"cfd\" for the rigid obstacle"));
-        }
-        Self::new(s.params, TurekHronMesh::build(&s.geometry, s.level, &s.mesh_opts)?)
+        let (params, mesh) = TurekHronSetup::params_and_mesh(case, TurekHronModel::Cfd, "must be \"cfd\" for the rigid obstacle")?;
+        Self::new(params, mesh)
     }
     /// Move along the flow-speed path (Re = U D / nu_f).
     pub(crate) fn set_u_mean(&mut self, u: f64) {
@@ -705,11 +710,8 @@ impl TurekHronFsi {
     }
     /// From a case with `turek_hron.model = "fsi"`.
     pub fn from_case(case: &Case) -> Result<Self> {
-        let s = TurekHronSetup::from_case(case)?;
-        if s.model != TurekHronModel::Fsi {
-            return Err(VelumError::case("turek_hron.model", "must be \"fsi\" for the coupled problem"));
-        }
-        Self::new(s.params, TurekHronMesh::build(&s.geometry, s.level, &s.mesh_opts)?)
+        let (params, mesh) = TurekHronSetup::params_and_mesh(case, TurekHronModel::Fsi, "must be \"fsi\" for the coupled problem")?;
+        Self::new(params, mesh)
     }
     /// Move along the flow-speed path, materials fixed: Re, Q and Lambda^2 follow U.
     pub(crate) fn set_u_mean(&mut self, u: f64) {
