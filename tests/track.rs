@@ -169,3 +169,40 @@ fn accuracy_target_without_onset_runs_the_coarse_sweep_once_and_keeps_it() {
         Ok(_) => panic!("an onset where the sweep has none"),
     }
 }
+
+#[test]
+fn a_pair_followed_along_a_homotopy_ends_at_the_known_eigenvalue() {
+    use velum::solvers::homotopy::{follow_pair, HomotopySettings};
+    // the homotopy p = s p0: mode 0 goes from a_0(p0) + 1.3 i to a_0(0) + 1.3 i = -0.37 + 1.3 i,
+    // its steady state z_0 = c_0 p with it
+    let p0 = 0.8;
+    let mut sys = Toy::new(Osc { p: p0 }, 6);
+    let q: Vec<f64> = (0..6).map(|j| if j % 2 == 0 { C[j / 2] * p0 } else { 0.0 }).collect();
+    let sym = SymbolicFactor::new(sys.pattern()).unwrap();
+    let es = EigenSettings { nev: 2, tol: 1e-12, ..Default::default() };
+    let pairs = eigen_at(&sys, &sym, &q, c64::new(0.0, W[0]), &es).unwrap();
+    let p = pairs.into_iter().filter(|p| p.im > 0.0).min_by(|x, y| (x.im - W[0]).abs().total_cmp(&(y.im - W[0]).abs())).unwrap();
+    assert!((p.re - a(0, p0)).abs() < 1e-10 && (p.im - W[0]).abs() < 1e-10, "{p:?}");
+    let hs = HomotopySettings {
+        what: "test homotopy",
+        min_overlap: 0.8,
+        initial_step: 0.05,
+        max_step: 0.1,
+        grow: 1.5,
+        grow_above: 0.97,
+        min_step: 1e-5,
+        snap: 1e-3,
+        max_attempts: 400,
+    };
+    let set = |s: &mut Toy<Osc>, x: f64| s.k.p = x * p0;
+    let r = follow_pair(&mut sys, &set, &q, &p, &hs, &es, &NewtonSettings::default()).unwrap();
+    assert_eq!(r.s_end, 0.0, "{:?}", r.warnings);
+    assert!(r.warnings.is_empty() && r.steps >= 10, "{} steps, {:?}", r.steps, r.warnings);
+    assert!((r.lambda - c64::new(a(0, 0.0), W[0])).norm() < 1e-10, "{:?}", r.lambda);
+    // along the path sigma = a_0(s p0) exactly, and the state is the steady one
+    for x in &r.path {
+        assert!((x[1] - a(0, x[0] * p0)).abs() < 1e-9 && (x[2] - W[0]).abs() < 1e-9, "{x:?}");
+    }
+    assert!(r.state.iter().all(|v| v.abs() < 1e-12), "{:?}", r.state);
+    assert_eq!(sys.k.p, p0, "the system is left at s = 1");
+}
