@@ -14,12 +14,16 @@
 //! what the previous steps predicted and a sizeable part of the quantity. A
 //! repeated parameter (h_{k-1} = 0) is skipped and restarts the prediction.
 
+#![warn(missing_docs)]
+
 use serde::Serialize;
 
 /// Thresholds of the secant-predictor jump check (module docs).
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct JumpCheck {
+    /// A jump is an error more than this many times the expected one ...
     pub factor: f64,
+    /// ... and more than this share of the largest |y| so far.
     pub floor: f64,
 }
 
@@ -34,9 +38,11 @@ impl Default for JumpCheck {
 pub struct Jump {
     /// The step ends at point `index` (it starts at `index - 1`).
     pub index: usize,
-    /// y_pred,k, e_k = |y_k - y_pred,k| and max(E_k, floor Y_k).
+    /// y_pred,k, the secant prediction.
     pub predicted: f64,
+    /// e_k = |y_k - y_pred,k|.
     pub error: f64,
+    /// max(E_k, floor Y_k).
     pub expected_error: f64,
 }
 

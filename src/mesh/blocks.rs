@@ -39,6 +39,8 @@
 //! reference controls, A = 1/2 sum_k (x_k y_(k+1) - x_(k+1) y_k), is
 //! negative, the local s order is reversed in every element (a -> 2 - a).
 
+#![warn(missing_docs)]
+
 use crate::error::{Result, VelumError};
 use crate::mesh::node_update::Affine;
 use std::collections::HashMap;
@@ -46,10 +48,13 @@ use std::collections::HashMap;
 /// A block of the mesh.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct BlockInfo {
+    /// The block's name (in figures and errors).
     pub name: &'static str,
     /// Elements first .. first + ns * nt of the mesh.
     pub first_element: usize,
+    /// Elements along s (bottom side) ...
     pub ns: usize,
+    /// ... and along t (left side).
     pub nt: usize,
     /// Some node of the block moves with the control points (the flag, for Turek-Hron).
     pub moving: bool,

@@ -37,6 +37,8 @@
 //! Continuation parameter: the inflow speed U [m/s] (materials fixed: Re, Q
 //! and Lambda^2 move together), or the gravity load factor for the CSM model.
 
+#![warn(missing_docs)]
+
 use crate::assembly::{Assembled, Assembler, DofMapBuilder, Offsets, Want};
 use crate::case::{Case, Constitutive, Outflow, ProblemKind, TurekHronModel, TurekHronSection, TurekHronTest};
 use crate::elements::kernel::Kernel;
@@ -81,17 +83,24 @@ pub struct TurekHronParams {
     pub gravity: f64,
     /// Inflow ramp time [s] (0: none).
     pub ramp_time: f64,
+    /// Outflow condition (traction-free or parallel flow).
     pub outflow: Outflow,
+    /// Constitutive law of the flag (SVK or neo-Hookean).
     pub law: Constitutive,
 }
 
 /// Nondimensional groups and scales at the current parameters.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct TurekHronGroups {
+    /// Re = U D / nu_f.
     pub re: f64,
+    /// Strouhal number of the time scale D/U (1).
     pub st: f64,
+    /// Q = mu_f U / (E_s D): the fluid traction on the flag's stress scale.
     pub q: f64,
+    /// Lambda^2 = rho_s U^2 / E_s: the flag's inertia on its stress scale.
     pub lambda_sq: f64,
+    /// rho_s / rho_f.
     pub density_ratio: f64,
     /// |b| = rho_s g D / E_s (acts in -y).
     pub gravity_body_force: f64,
@@ -186,9 +195,13 @@ impl TurekHronParams {
 /// Published steady values (Turek & Hron 2006): displacement of A [m], drag and lift [N/m].
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct PublishedSteady {
+    /// ux(A) [m].
     pub ux: Option<f64>,
+    /// uy(A) [m].
     pub uy: Option<f64>,
+    /// Drag on cylinder + flag [N/m].
     pub drag: Option<f64>,
+    /// Lift on cylinder + flag [N/m].
     pub lift: Option<f64>,
 }
 
@@ -199,18 +212,29 @@ pub struct PublishedSteady {
 /// them, not found in a second source).
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct PublishedPeriodic {
+    /// ux(A): mean [m] ...
     pub ux_mean: Option<f64>,
+    /// ... amplitude [m] ...
     pub ux_amplitude: Option<f64>,
+    /// ... frequency [Hz].
     pub ux_frequency: Option<f64>,
+    /// uy(A): mean [m] ...
     pub uy_mean: f64,
+    /// ... amplitude [m] ...
     pub uy_amplitude: f64,
+    /// ... frequency [Hz].
     pub uy_frequency: f64,
-    /// Drag and lift [N/m] on cylinder + flag.
+    /// The drag [N/m] on cylinder + flag: mean ...
     pub drag_mean: Option<f64>,
+    /// ... amplitude ...
     pub drag_amplitude: Option<f64>,
+    /// ... frequency [Hz].
     pub drag_frequency: Option<f64>,
+    /// The lift [N/m]: mean ...
     pub lift_mean: Option<f64>,
+    /// ... amplitude ...
     pub lift_amplitude: Option<f64>,
+    /// ... frequency [Hz].
     pub lift_frequency: Option<f64>,
 }
 
@@ -263,11 +287,17 @@ pub(crate) fn published_periodic(t: TurekHronTest) -> Option<PublishedPeriodic> 
 /// The scene's parts of a case: parameters, published test and mesh level.
 #[derive(Debug, Clone)]
 pub struct TurekHronSetup {
+    /// The physical parameters.
     pub params: TurekHronParams,
+    /// Which model: CSM, CFD or FSI.
     pub model: TurekHronModel,
+    /// The published test (FSI2, CFD1, ...).
     pub benchmark: TurekHronTest,
+    /// Mesh level (`mesh.level`, default 1).
     pub level: u32,
+    /// The benchmark geometry.
     pub geometry: TurekHronGeometry,
+    /// Mesh options (`mesh.sequence`).
     pub mesh_opts: TurekHronMeshOpts,
 }
 
@@ -406,10 +436,15 @@ pub(crate) fn cantilever_overlaps(x: &[f64], w: &[faer::c64]) -> Vec<f64> {
 
 /// The flag alone, clamped on its arc face, under gravity (CSM tests).
 pub struct TurekHronCsm {
+    /// The benchmark geometry.
     pub geometry: TurekHronGeometry,
+    /// Mesh level.
     pub level: u32,
+    /// The physical parameters.
     pub params: TurekHronParams,
+    /// Their groups and scales.
     pub groups: TurekHronGroups,
+    /// The flag's Q9 plane-strain model.
     pub solid: Solid2d,
     /// Gravity load factor (continuation parameter; 1 = the case's gravity).
     pub load_factor: f64,
@@ -528,9 +563,13 @@ macro_rules! parametric_in_u {
 
 /// The rigid cylinder and flag in channel flow (CFD tests).
 pub struct TurekHronCfd {
+    /// The fluid mesh (the flag's faces are walls).
     pub mesh: TurekHronMesh,
+    /// Taylor-Hood Navier-Stokes on it.
     pub model: FluidModel,
+    /// The physical parameters.
     pub params: TurekHronParams,
+    /// Their groups and scales.
     pub groups: TurekHronGroups,
     /// Inflow raw dofs with their full values.
     pub inflow: Vec<(usize, f64)>,
@@ -637,17 +676,25 @@ parametric_in_u!(TurekHronCfd);
 
 /// The monolithic FSI model of the benchmark.
 pub struct TurekHronFsi {
+    /// The fluid and flag meshes with their node update.
     pub mesh: TurekHronMesh,
+    /// Raw-dof layout of the fluid (velocity, pressure, positions).
     pub lay: FluidLayout,
     /// Raw dof of the first structural dof (flag node i owns base + 4 i + [X, Y, VX, VY]).
     pub base: usize,
+    /// The ALE Navier-Stokes kernel.
     pub fluid: FluidKernel,
+    /// The flag's Q9 plane-strain kernel.
     pub solid: SolidKernel,
+    /// The monolithic assembler (coupling and node update as constraints).
     pub asm: Assembler,
+    /// Values and rates of the constrained raw dofs (the inflow).
     pub offsets: Offsets,
     /// Inflow raw dofs with their full values.
     pub inflow: Vec<(usize, f64)>,
+    /// The physical parameters.
     pub params: TurekHronParams,
+    /// Their groups and scales.
     pub groups: TurekHronGroups,
     /// Fluid traction on the flag on (false: Q = 0 in the coupling, the flag keeps moving the mesh).
     pub traction: bool,
@@ -943,8 +990,11 @@ parametric_in_u!(TurekHronFsi);
 
 /// One of the scene's three models, as a case selects it.
 pub enum TurekHronScene {
+    /// The flag alone (`model = "csm"`).
     Csm(TurekHronCsm),
+    /// The rigid obstacle's flow (`model = "cfd"`).
     Cfd(TurekHronCfd),
+    /// The coupled problem (`model = "fsi"`).
     Fsi(TurekHronFsi),
 }
 
@@ -953,9 +1003,11 @@ pub enum TurekHronScene {
 pub struct TurekHronObservables {
     /// Displacement of point A [m].
     pub ux: Option<f64>,
+    /// Displacement of point A along y [m].
     pub uy: Option<f64>,
     /// Force on cylinder + flag per unit depth [N/m].
     pub drag: Option<f64>,
+    /// Lift [N/m].
     pub lift: Option<f64>,
 }
 
@@ -989,6 +1041,7 @@ impl TurekHronScene {
             TurekHronScene::Fsi(m) => m,
         }
     }
+    /// Which of the three models it is.
     pub fn model(&self) -> TurekHronModel {
         match self {
             TurekHronScene::Csm(_) => TurekHronModel::Csm,
@@ -996,6 +1049,7 @@ impl TurekHronScene {
             TurekHronScene::Fsi(_) => TurekHronModel::Fsi,
         }
     }
+    /// Its physical parameters.
     pub fn params(&self) -> TurekHronParams {
         match self {
             TurekHronScene::Csm(m) => m.params,

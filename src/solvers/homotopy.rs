@@ -18,6 +18,8 @@
 //!
 //! The system is left at s = 1 (`set(sys, 1)`) on return.
 
+#![warn(missing_docs)]
+
 use super::continuation::solve_here;
 use super::eigen::{tracked_pair, EigenPair, EigenSettings};
 use super::linear::{SparseLu, SymbolicFactor};
@@ -34,10 +36,13 @@ pub struct HomotopySettings {
     pub what: &'static str,
     /// Accepted steps keep at least this eigenvector overlap.
     pub min_overlap: f64,
-    /// First step in s, its largest value, and the growth factor after a step of overlap above `grow_above`.
+    /// The first step in s.
     pub initial_step: f64,
+    /// The largest step.
     pub max_step: f64,
+    /// The factor a step grows by ...
     pub grow: f64,
+    /// ... after a step whose overlap is above this.
     pub grow_above: f64,
     /// The path stops (with a warning) when the step falls below this.
     pub min_step: f64,
@@ -52,15 +57,21 @@ pub struct HomotopySettings {
 pub struct PairPath {
     /// (s, sigma, omega) of the accepted points, s = 1 first.
     pub path: Vec<[f64; 3]>,
-    /// Where the path ended (0 when complete), the pair and the steady state there.
+    /// The s where the path ended (0 when complete) ...
     pub s_end: f64,
+    /// ... the pair's eigenvalue there ...
     pub lambda: c64,
+    /// ... its right eigenvector ...
     pub vector: Vec<c64>,
+    /// ... and the steady state at it.
     pub state: Vec<f64>,
     /// Smallest overlap between successive accepted points.
     pub min_overlap: f64,
+    /// Accepted steps.
     pub steps: usize,
+    /// Step halvings.
     pub halvings: usize,
+    /// Why the path stopped before s = 0, if it did.
     pub warnings: Vec<String>,
 }
 

@@ -57,6 +57,8 @@
 //!   "Steady branches of FSI3" (states and leading eigenvalues at stations in U;
 //!   the flag pushed by a gravity g and released).
 
+#![warn(missing_docs)]
+
 use crate::analysis::fit::Fit;
 use crate::analysis::jumps::jumps;
 pub use crate::analysis::jumps::JumpCheck;
@@ -113,9 +115,13 @@ pub fn omega_of_hertz(f: f64, time_scale: f64) -> f64 {
 /// One benchmark quantity beside its published value.
 #[derive(Debug, Clone, Serialize)]
 pub struct QuantityRow {
+    /// The quantity: ux(A), uy(A), drag or lift.
     pub quantity: &'static str,
+    /// Its unit: m or N/m.
     pub unit: &'static str,
+    /// The computed value.
     pub value: f64,
+    /// The published value (Turek and Hron 2006), if any.
     pub published: Option<f64>,
     /// value / published - 1.
     pub relative_error: Option<f64>,
@@ -125,7 +131,9 @@ pub struct QuantityRow {
 #[derive(Debug, Clone, Serialize)]
 pub struct SteadyStudy {
     #[serde(flatten)]
+    /// The steady solution against the published values.
     pub steady: TurekHronSteady,
+    /// The nondimensional groups and scales of the case (Re, Q, Lambda^2, D/U, ...).
     pub groups: TurekHronGroups,
     /// The quantities the model has, with the published values (CSV rows).
     pub quantities: Vec<QuantityRow>,
@@ -133,6 +141,7 @@ pub struct SteadyStudy {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub branch: Option<BranchReport>,
     #[serde(skip)]
+    /// The steady state q (free unknowns).
     pub state: Vec<f64>,
 }
 
@@ -173,9 +182,11 @@ pub struct InVacuoMode {
     pub index: usize,
     /// omega in 1/(D sqrt(rho_s / E_s)).
     pub omega_structural: f64,
+    /// Its frequency [Hz].
     pub frequency_hz: f64,
     /// The Euler-Bernoulli cantilever shape the centreline deflection is closest to, and its overlap.
     pub bending_mode: Option<usize>,
+    /// Overlap of the centreline deflection with that shape, in [0, 1].
     pub bending_overlap: Option<f64>,
 }
 
@@ -232,6 +243,7 @@ pub enum ModeKind {
 #[derive(Debug, Clone, Serialize)]
 pub struct ThPair {
     #[serde(flatten)]
+    /// The eigenpair: lambda = sigma + i omega [U/D] and its right eigenvector.
     pub pair: EigenPair,
     /// sigma U/D [1/s].
     pub growth_rate_per_s: f64,
@@ -239,13 +251,16 @@ pub struct ThPair {
     pub frequency_hz: f64,
     /// Share of the perturbation kinetic energy in the flag.
     pub structure_share: f64,
+    /// Flag or fluid mode, by the flag's share of the perturbation kinetic energy.
     pub kind: ModeKind,
     /// Euler-Bernoulli cantilever shape nearest the centreline deflection, and its overlap.
     pub bending_mode: Option<usize>,
+    /// Overlap with that cantilever shape, in [0, 1].
     pub bending_overlap: Option<f64>,
     /// |dux(A)| / |duy(A)| of the eigenvector (the linear mode moves A along x
     /// only through the base-state deflection: the 2f axial motion is nonlinear).
     pub tip_ratio_ux_uy: Option<f64>,
+    /// One line: kind, bending mode and overlap, flag energy share.
     pub label: String,
 }
 
@@ -293,21 +308,28 @@ pub fn label_pair(m: &TurekHronFsi, q: &[f64], p: &EigenPair) -> ThPair {
 #[derive(Debug, Clone, Serialize)]
 pub struct ShiftSummary {
     #[serde(flatten)]
+    /// What the shift found (the pipeline's summary, flattened).
     pub found: crate::studies::pipeline::ShiftSummary,
+    /// The shift's imaginary part as a frequency [Hz].
     pub shift_hz: f64,
 }
 
 /// The multi-shift scan about a steady state.
 #[derive(Debug, Clone, Serialize)]
 pub struct Scan {
+    /// The shifts [Re, Im] in U/D.
     pub shifts: Vec<[f64; 2]>,
+    /// What each shift found.
     pub per_shift: Vec<ShiftSummary>,
+    /// Every merged pair, labelled.
     pub eigenvalues: Vec<ThPair>,
     /// Converged pair (omega >= 0) of largest real part.
     pub leading: Option<ThPair>,
     /// Converged flag pair (omega > 0) of largest real part: the flutter candidate.
     pub flutter: Option<ThPair>,
+    /// Wall time of the assembly of J and M.
     pub assembly_seconds: f64,
+    /// Wall time of the shift-invert solves.
     pub eigen_seconds: f64,
 }
 
@@ -364,13 +386,21 @@ pub fn flag_modes_and_scan(case: &Case, m: &TurekHronFsi, q: &[f64]) -> Result<(
 /// at the same U, mesh and shifts): above its Hopf point the wake's shedding mode.
 #[derive(Debug, Clone, Serialize)]
 pub struct RigidPair {
+    /// Growth rate sigma [U/D].
     pub sigma: f64,
+    /// Angular frequency omega [U/D].
     pub omega: f64,
+    /// sigma U/D [1/s].
     pub growth_rate_per_s: f64,
+    /// omega U / (2 pi D) [Hz].
     pub frequency_hz: f64,
+    /// Relative residual of the pair.
     pub residual_rel: f64,
+    /// Steady drag on the rigid cylinder and flag [N/m].
     pub drag: f64,
+    /// Steady lift on them [N/m].
     pub lift: f64,
+    /// Wall time of the CFD solve and its eigen solve.
     pub seconds: f64,
 }
 
@@ -404,10 +434,13 @@ pub fn rigid_obstacle(
 /// The linear frequency against the benchmark's oscillation frequencies.
 #[derive(Debug, Clone, Serialize)]
 pub struct FrequencyComparison {
+    /// The dominant pair's frequency [Hz].
     pub linear_frequency_hz: f64,
+    /// The published frequency of uy(A) [Hz].
     pub published_uy_frequency_hz: f64,
     /// f_linear / f_uy - 1.
     pub relative_difference_uy: f64,
+    /// The published frequency of ux(A) [Hz], if any.
     pub published_ux_frequency_hz: Option<f64>,
     /// 2 f_linear / f_ux - 1 (ux oscillates at twice the flag frequency in the limit cycle).
     pub relative_difference_ux_twice_linear: Option<f64>,
@@ -418,7 +451,9 @@ pub struct FrequencyComparison {
 /// What a linear analysis about the steady state says of the limit cycle.
 #[derive(Debug, Clone, Serialize)]
 pub struct LinearScope {
+    /// What the linear analysis predicts.
     pub predicts: Vec<&'static str>,
+    /// What it does not predict.
     pub does_not_predict: Vec<&'static str>,
 }
 
@@ -454,7 +489,9 @@ pub struct ModeOrigin {
     pub path: Vec<[f64; 3]>,
     /// The pair at the end of the path (s = 0 when complete) and its frequency [Hz].
     pub decoupled: [f64; 2],
+    /// The frequency of that pair [Hz].
     pub decoupled_frequency_hz: f64,
+    /// The s at which the path ended (0 when complete).
     pub s_end: f64,
     /// Flag share of the kinetic energy of the pair at the end (an in-vacuo
     /// flag mode drags the fluid along kinematically, so this is not 1 for it).
@@ -464,13 +501,19 @@ pub struct ModeOrigin {
     pub origin: &'static str,
     /// For a flag origin: the in-vacuo mode (1-based) nearest in frequency and its frequency [Hz].
     pub invacuo_mode: Option<usize>,
+    /// That in-vacuo mode's frequency [Hz].
     pub invacuo_frequency_hz: Option<f64>,
+    /// One line on where the pair comes from.
     pub description: String,
     /// Smallest eigenvector overlap between successive accepted points.
     pub min_overlap: f64,
+    /// Accepted steps in s.
     pub steps: usize,
+    /// Step halvings.
     pub halvings: usize,
+    /// Why the path stopped early, if it did.
     pub warnings: Vec<String>,
+    /// Wall time of the homotopy.
     pub seconds: f64,
 }
 
@@ -555,22 +598,33 @@ pub fn mode_origin(
 /// The base state of an eigen or track study.
 #[derive(Debug, Clone, Serialize)]
 pub struct BaseState {
+    /// Mean inflow speed U [m/s].
     pub u_mean: f64,
+    /// Re = U D / nu_f.
     pub re_number: f64,
+    /// The nondimensional groups and scales at U.
     pub groups: TurekHronGroups,
+    /// Point A's displacement [m] and the drag and lift [N/m] of the base state.
     pub values: TurekHronObservables,
+    /// What the steady solve did.
     pub solve: SteadyOutcome,
 }
 
 /// `velum eigen` of a Turek-Hron FSI case.
 #[derive(Debug, Clone, Serialize)]
 pub struct EigenStudy {
+    /// The benchmark test of the case (FSI2, FSI3, ...).
     pub benchmark: TurekHronTest,
+    /// Mesh level.
     pub level: u32,
+    /// Free unknowns of the FSI model.
     pub unknowns: usize,
+    /// The steady state the eigenvalues are about.
     pub base_state: BaseState,
+    /// The in-vacuo flag modes (their frequencies are among the shifts).
     pub in_vacuo: Vec<InVacuoMode>,
     #[serde(flatten)]
+    /// The multi-shift scan (flattened).
     pub scan: Scan,
     /// Converged pairs with sigma > 0 (omega >= 0).
     pub unstable: Vec<ThPair>,
@@ -579,12 +633,18 @@ pub struct EigenStudy {
     pub dominant: Option<ThPair>,
     /// Where the dominant pair comes from (coupling homotopy s = 1 -> 0).
     pub dominant_origin: Option<ModeOrigin>,
+    /// The rigid obstacle's least stable oscillating pair at the same U.
     pub rigid_obstacle: Option<RigidPair>,
+    /// The benchmark's published periodic values, if any.
     pub published: Option<PublishedPeriodic>,
+    /// The dominant pair's frequency against the published ones.
     pub comparison: Option<FrequencyComparison>,
+    /// What a linear analysis says of the limit cycle.
     pub linear_scope: LinearScope,
+    /// Wall time of the study.
     pub total_seconds: f64,
     #[serde(skip)]
+    /// The base state q.
     pub state: Vec<f64>,
 }
 
@@ -674,15 +734,21 @@ pub fn phase_aligned(m: &TurekHronFsi, x: &[c64]) -> Vec<c64> {
 /// The located onset of flutter.
 #[derive(Debug, Clone, Serialize)]
 pub struct ThOnset {
+    /// Critical mean inflow speed U_c [m/s].
     pub u_c: f64,
+    /// Critical Re_c = U_c D / nu_f.
     pub re_c: f64,
     /// omega at the onset, U/D (at U = u_c) and Hz.
     pub omega_c: f64,
+    /// f_c = omega_c U_c / (2 pi D) [Hz].
     pub frequency_hz: f64,
+    /// Label of the branch that crossed.
     pub branch: String,
     /// The sweep's bracket in U [m/s].
     pub bracket: [f64; 2],
+    /// Whether the onset Newton converged.
     pub converged: bool,
+    /// Newton iterates on sigma(U) = 0 (one eigen solve each).
     pub newton_iterations: usize,
     /// How p_c was found.
     pub method: &'static str,
@@ -733,16 +799,25 @@ fn point_a_normal_form(m: &TurekHronFsi, case: &Case, at: &Onset, lu: LuKind) ->
 /// `velum track` of a Turek-Hron FSI case.
 #[derive(Debug, Clone, Serialize)]
 pub struct TrackStudy {
+    /// The benchmark test of the case.
     pub benchmark: TurekHronTest,
+    /// Mesh level (with `track.accuracy`: the finest).
     pub level: u32,
+    /// Free unknowns on that level.
     pub unknowns: usize,
     /// The materials held fixed (U is the case's; the sweep moves it).
     pub materials: TurekHronParams,
+    /// What the sweep moves.
     pub parameter: &'static str,
+    /// The sweep's mean inflow speeds [m/s].
     pub u_values: Vec<f64>,
+    /// The same as Re = U D / nu_f.
     pub re_values: Vec<f64>,
+    /// The labelled scan at the sweep's start the branches start from.
     pub initial_scan: Vec<ThPair>,
+    /// The branches followed and the sweep's sign change.
     pub track: TrackResult,
+    /// The located onset, if sigma changed sign.
     pub onset: Option<ThOnset>,
     /// The direct Newton refinement (its iterates show the convergence rate).
     pub onset_newton: Option<OnsetNewton>,
@@ -751,8 +826,11 @@ pub struct TrackStudy {
     pub normal_form: Option<NormalForm>,
     /// The normal form mapped to the transverse displacement of point A ([`PointANormalForm`]).
     pub point_a: Option<PointANormalForm>,
+    /// What went wrong or is uncertain.
     pub warnings: Vec<String>,
+    /// What a linear analysis says of the limit cycle.
     pub linear_scope: LinearScope,
+    /// Wall time.
     pub total_seconds: f64,
     /// With `track.accuracy`: the onset over the mesh levels (the fields above are the
     /// coarse level's sweep and onset; `level` and `unknowns` are the finest level's).
@@ -762,13 +840,19 @@ pub struct TrackStudy {
 /// The onset on one mesh level of [`ThAccurateOnset`].
 #[derive(Debug, Clone, Serialize)]
 pub struct ThLevelOnset {
+    /// Mesh level.
     pub level: u32,
+    /// Free unknowns on it.
     pub unknowns: usize,
+    /// U_c [m/s] on this level.
     pub u_c: f64,
+    /// Re_c on this level.
     pub re_c: f64,
     /// omega at the onset [U/D] and f [Hz].
     pub omega_c: f64,
+    /// f_c [Hz] on this level.
     pub frequency_hz: f64,
+    /// Whether its onset Newton converged.
     pub converged: bool,
     /// Newton iterates on sigma(U) = 0 (each one eigen solve).
     pub newton_iterations: usize,
@@ -786,22 +870,33 @@ pub struct ThLevelOnset {
 pub struct ThAccurateOnset {
     /// The finest level's onset.
     pub u_c: f64,
+    /// Re_c of the finest level.
     pub re_c: f64,
+    /// f_c of the finest level [Hz].
     pub frequency_hz: f64,
     /// |U_c - U_inf| / U_inf with U_inf the Richardson limit of the three finest levels.
     pub error_estimate: Option<f64>,
+    /// The order observed over the three finest levels.
     pub observed_order: Option<f64>,
     /// The order of the estimate: the observed one, or `MAX_ORDER` (4) when it is above.
     pub order_used: Option<f64>,
+    /// U_inf [m/s], the Richardson limit of U_c.
     pub u_c_extrapolated: Option<f64>,
+    /// The same as Re.
     pub re_c_extrapolated: Option<f64>,
     /// The Richardson limit of f_c and |f_c - f_inf| / f_inf (same order as U_c).
     pub frequency_extrapolated_hz: Option<f64>,
+    /// |f_c - f_inf| / f_inf.
     pub frequency_error_estimate: Option<f64>,
+    /// The target relative error.
     pub target: f64,
+    /// Whether the estimate is below the target.
     pub reached: bool,
+    /// Why the estimate is unreliable or the target was not reached.
     pub flags: Vec<String>,
+    /// The onset on every level.
     pub levels: Vec<ThLevelOnset>,
+    /// Wall time over all levels.
     pub total_seconds: f64,
 }
 
@@ -1094,10 +1189,15 @@ pub fn track_with(case: &Case, progress: &dyn Progress, set: BranchSet) -> Resul
 /// One sample of a transient [SI units: s, m, N/m].
 #[derive(Debug, Clone, Copy, Serialize, serde::Deserialize)]
 pub struct TraceRow {
+    /// Time [s].
     pub t: f64,
+    /// Displacement of point A along x [m].
     pub ux: f64,
+    /// Displacement of point A along y [m].
     pub uy: f64,
+    /// Drag on cylinder and flag [N/m].
     pub drag: f64,
+    /// Lift on cylinder and flag [N/m].
     pub lift: f64,
 }
 
@@ -1112,18 +1212,29 @@ pub struct TraceRow {
 /// the cycle.
 #[derive(Debug, Clone, Serialize)]
 pub struct Periodic {
+    /// ux(A), uy(A), drag or lift.
     pub quantity: &'static str,
+    /// m or N/m.
     pub unit: &'static str,
+    /// (max + min) / 2 over the period.
     pub mean: f64,
+    /// (max - min) / 2 over the period.
     pub amplitude: f64,
+    /// Up-crossings of the quantity's mid value per unit time in the period [Hz].
     pub frequency_hz: f64,
     /// The last period: its start and end [s] (two fields: the struct is a CSV row).
     pub period_start_s: f64,
+    /// Its end [s].
     pub period_end_s: f64,
+    /// The published mean, if any.
     pub published_mean: Option<f64>,
+    /// The published amplitude, if any.
     pub published_amplitude: Option<f64>,
+    /// The published frequency [Hz], if any.
     pub published_frequency_hz: Option<f64>,
+    /// amplitude / published - 1 (only once the trace is periodic).
     pub relative_error_amplitude: Option<f64>,
+    /// frequency / published - 1 (only once the trace is periodic).
     pub relative_error_frequency: Option<f64>,
 }
 
@@ -1132,49 +1243,71 @@ pub struct Periodic {
 pub struct GrowthCheck {
     /// The eigenvalue started along, [sigma, omega] in U/D, and as the time stepper reproduces it at this dt.
     pub eigenvalue: [f64; 2],
+    /// The same as the time stepper reproduces it at this dt [U/D].
     pub eigenvalue_discrete: [f64; 2],
     /// Damped-sinusoid fit of uy(A) (nondimensional time) on `window` [s].
     pub fit: Option<Fit>,
+    /// How the fit was obtained.
     pub fit_method: String,
+    /// The fitted window [s].
     pub window: [f64; 2],
     /// fitted / discrete - 1 of the growth rate and the frequency.
     pub relative_difference_sigma: Option<f64>,
+    /// The same for the frequency.
     pub relative_difference_omega: Option<f64>,
     /// The same in SI: growth rates [1/s], frequencies [Hz].
     pub eigen_growth_per_s: f64,
+    /// The eigenvalue's frequency [Hz].
     pub eigen_frequency_hz: f64,
+    /// The fitted growth rate [1/s].
     pub fit_growth_per_s: Option<f64>,
+    /// The fitted frequency [Hz].
     pub fit_frequency_hz: Option<f64>,
 }
 
 /// `velum run` of a Turek-Hron FSI case.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunStudy {
+    /// The benchmark test of the case.
     pub benchmark: TurekHronTest,
+    /// How the run started: from rest, or along the eigenvector.
     pub start: TurekHronStart,
+    /// Mesh level.
     pub level: u32,
+    /// Free unknowns.
     pub unknowns: usize,
+    /// The time scheme.
     pub scheme: TimeScheme,
+    /// Time step [s].
     pub dt_s: f64,
+    /// Steps planned.
     pub steps: usize,
+    /// Time reached [s].
     pub t_end_s: f64,
     /// How the steps went and what they cost (steps done, stops, resume, checkpoints, counts, times).
     #[serde(flatten)]
     pub stepping: StepReport,
     /// Base state of the eigenvector start.
     pub base: Option<TurekHronObservables>,
+    /// The eigenvector start's early growth against the eigenvalue.
     pub growth: Option<GrowthCheck>,
     /// Whether uy(A) has settled to a periodic oscillation (successive periods
     /// agree in amplitude and period); the published comparison is made only then.
     pub periodicity: Periodicity,
     /// Statistics of the last period (window: the last `periodic_window_s` seconds).
     pub periodic: Vec<Periodic>,
+    /// Length of the window the last period is sought in [s].
     pub periodic_window_s: f64,
+    /// The published periodic values, if any.
     pub published: Option<PublishedPeriodic>,
+    /// Where the drag and lift are evaluated in a step.
     pub forces_note: &'static str,
+    /// Wall time of the base state and its eigenvector (eigenvector start).
     pub base_state_seconds: f64,
+    /// Wall time of the run.
     pub total_seconds: f64,
     #[serde(skip)]
+    /// The trace, every `time.output_every` steps.
     pub trace: Vec<TraceRow>,
     /// States (nondimensional time t in D/U, q) for a VTK series: every
     /// `snapshot_every`-th step of [`run_with_snapshots`] and the start (none otherwise).
@@ -1437,36 +1570,58 @@ pub fn run_with_snapshots(
 /// One level of the convergence table.
 #[derive(Debug, Clone, Default, Serialize)]
 pub struct LevelRow {
+    /// Mesh level.
     pub level: u32,
+    /// Free unknowns.
     pub unknowns: usize,
+    /// ux(A) [m].
     pub ux: Option<f64>,
+    /// uy(A) [m].
     pub uy: Option<f64>,
+    /// Drag [N/m].
     pub drag: Option<f64>,
+    /// Lift [N/m].
     pub lift: Option<f64>,
+    /// ux(A) / published - 1 (steady benchmarks).
     pub rel_ux: Option<f64>,
+    /// uy(A) / published - 1.
     pub rel_uy: Option<f64>,
+    /// drag / published - 1.
     pub rel_drag: Option<f64>,
+    /// lift / published - 1.
     pub rel_lift: Option<f64>,
     /// FSI2 / FSI3: the flutter pair (U/D), its growth rate [1/s] and frequency [Hz].
     pub sigma: Option<f64>,
+    /// omega of the flutter pair [U/D].
     pub omega: Option<f64>,
+    /// Its growth rate [1/s].
     pub growth_rate_per_s: Option<f64>,
+    /// Its frequency [Hz].
     pub frequency_hz: Option<f64>,
+    /// Its flag share of the perturbation kinetic energy.
     pub structure_share: Option<f64>,
+    /// Its cantilever bending shape.
     pub bending_mode: Option<usize>,
+    /// Wall time of the level.
     pub seconds: f64,
 }
 
 /// The per-level table of a case.
 #[derive(Debug, Clone, Serialize)]
 pub struct Convergence {
+    /// The benchmark test.
     pub benchmark: TurekHronTest,
+    /// The model (CSM, CFD or FSI).
     pub model: TurekHronModel,
     /// "steady" (benchmark quantities) or "flutter" (the flutter eigenvalue and the base state).
     pub quantity: &'static str,
+    /// One row per level.
     pub levels: Vec<LevelRow>,
+    /// The published steady values, if any.
     pub published: Option<PublishedSteady>,
+    /// The published periodic values, if any.
     pub published_periodic: Option<PublishedPeriodic>,
+    /// Wall time.
     pub total_seconds: f64,
 }
 
@@ -1552,9 +1707,11 @@ pub fn model_info(case: &Case) -> Result<ModelInfo> {
 pub struct SteadyOutcome {
     /// Newton iterations of the first solve (at `start`).
     pub first_newton_iterations: usize,
+    /// The continuation in the parameter after the first solve.
     pub continuation: ContinuationReport,
     /// Max-norm of the final residual.
     pub residual: f64,
+    /// Wall time.
     pub seconds: f64,
 }
 
@@ -1685,15 +1842,23 @@ pub fn solve_scene(scene: &mut TurekHronScene, increments: usize, ns: &NewtonSet
 /// A steady solution of a case against the published values.
 #[derive(Debug, Clone, Serialize)]
 pub struct TurekHronSteady {
+    /// The model (CSM, CFD or FSI).
     pub model: TurekHronModel,
+    /// The benchmark test.
     pub benchmark: TurekHronTest,
+    /// Mesh level.
     pub level: u32,
+    /// Free unknowns.
     pub unknowns: usize,
+    /// Mean inflow speed [m/s].
     pub u_mean: f64,
+    /// Point A's displacement [m] and the drag and lift [N/m], those the model has.
     pub values: TurekHronObservables,
+    /// The published values, if any.
     pub published: Option<PublishedSteady>,
     /// value / published - 1 where both exist.
     pub relative_error: TurekHronObservables,
+    /// What the steady solve did.
     pub solve: SteadyOutcome,
 }
 
@@ -1734,9 +1899,13 @@ pub struct PathPoint {
 pub struct ContinuationJump {
     /// U [m/s] of the step's end and of its start.
     pub u_mean: f64,
+    /// U [m/s] of the step's start.
     pub u_previous: f64,
+    /// uy(A) or lift.
     pub quantity: &'static str,
+    /// The quantity at the step's start.
     pub previous: f64,
+    /// The quantity at its end.
     pub value: f64,
     /// Secant prediction y_pred,k.
     pub predicted: f64,
@@ -1773,6 +1942,7 @@ pub fn continuation_jumps(path: &[PathPoint], check: &JumpCheck) -> Vec<Continua
 pub struct BranchReport {
     /// uy(A) [m] and lift [N/m] of the returned state.
     pub uy_a: f64,
+    /// Lift [N/m] of the returned state.
     pub lift: f64,
     /// uy(A) / h (h the flag thickness): sign and size of the tip deflection.
     pub deflection_over_thickness: f64,
@@ -1789,6 +1959,7 @@ pub struct BranchReport {
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub default_path_jumps: Vec<ContinuationJump>,
     #[serde(skip_serializing_if = "Vec::is_empty")]
+    /// The re-solves with smaller steps.
     pub refinements: Vec<PathRefinement>,
     /// A refinement reached a state other than the default path's (uy(A) or lift differ by > 1e-4 relative).
     pub refined_state_differs: bool,
@@ -1797,11 +1968,17 @@ pub struct BranchReport {
 /// A re-solve of a path that jumped, with the largest continuation step `max_step`.
 #[derive(Debug, Clone, Serialize)]
 pub struct PathRefinement {
+    /// The largest continuation step [m/s].
     pub max_step: f64,
+    /// Accepted points of the re-solved path.
     pub points: usize,
+    /// uy(A) [m] of its state.
     pub uy_a: f64,
+    /// Lift [N/m] of its state.
     pub lift: f64,
+    /// Jumps the check still finds on it.
     pub jumps: usize,
+    /// Wall time of the re-solve.
     pub seconds: f64,
     /// The re-solve failed (the default path's state is kept).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -1961,19 +2138,27 @@ pub fn steady_from_case_with_branch(case: &Case) -> Result<(TurekHronScene, Vec<
 /// A station of [`branch_points`]: the steady state at U and its leading eigenvalues.
 #[derive(Debug, Clone, Serialize)]
 pub struct BranchPoint {
+    /// Mean inflow speed [m/s].
     pub u_mean: f64,
+    /// Re = U D / nu_f.
     pub re_number: f64,
+    /// ux(A) [m].
     pub ux_a: f64,
+    /// uy(A) [m].
     pub uy_a: f64,
+    /// Drag [N/m].
     pub drag: f64,
+    /// Lift [N/m].
     pub lift: f64,
     /// Converged real eigenvalue (|omega| < 1e-8) of largest real part [U/D].
     pub leading_real: Option<f64>,
     /// Converged pair (omega >= 0) of largest real part [U/D], its frequency [Hz].
     pub leading: Option<[f64; 2]>,
+    /// Its frequency [Hz].
     pub leading_hz: Option<f64>,
     /// All converged eigenvalues found (omega >= 0) [U/D].
     pub eigenvalues: Vec<[f64; 2]>,
+    /// Wall time of the station.
     pub seconds: f64,
 }
 
