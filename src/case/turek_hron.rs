@@ -26,6 +26,8 @@
 //! the default: nested power-law levels towards the flag's corners; "uniform":
 //! the old fixed geometric grading), and `[time]` is in seconds.
 
+#![warn(missing_docs)]
+
 use super::{finite, non_negative, positive, Constitutive, MeshSection};
 use crate::error::{Result, VelumError};
 use serde::{Deserialize, Serialize};
@@ -47,12 +49,19 @@ pub enum TurekHronModel {
 #[serde(rename_all = "snake_case")]
 pub enum TurekHronTest {
     #[default]
+    /// No published test: the case's own parameters.
     None,
+    /// CSM1: the flag alone under gravity, steady.
     Csm1,
+    /// CFD1: the rigid obstacle, Re = 20.
     Cfd1,
+    /// CFD2: the rigid obstacle, Re = 100.
     Cfd2,
+    /// FSI1: the coupled problem, steady (Re = 20).
     Fsi1,
+    /// FSI2: the coupled problem, periodic (rho_s / rho_f = 10, Re = 100).
     Fsi2,
+    /// FSI3: the coupled problem, periodic (rho_s / rho_f = 1, Re = 200).
     Fsi3,
 }
 
@@ -127,39 +136,54 @@ fn d_structural_shifts() -> usize {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TurekHronSection {
+    /// `"csm"`, `"cfd"` or `"fsi"`.
     pub model: TurekHronModel,
+    /// The published test reproduced (it must fit `model`).
     #[serde(default)]
     pub benchmark: TurekHronTest,
+    /// Fluid density [kg/m^3].
     #[serde(default = "d_rho")]
     pub rho_f: f64,
+    /// Kinematic viscosity of the fluid [m^2/s].
     #[serde(default = "d_nu_f")]
     pub nu_f: f64,
+    /// Solid density [kg/m^3].
     #[serde(default = "d_rho")]
     pub rho_s: f64,
+    /// Shear modulus of the solid [Pa].
     #[serde(default = "d_mu_s")]
     pub mu_s: f64,
+    /// Poisson ratio of the solid, in (-1, 0.5).
     #[serde(default = "d_nu_s")]
     pub nu_s: f64,
+    /// Mean inflow speed [m/s].
     #[serde(default = "d_u")]
     pub u_mean: f64,
+    /// Gravity g [m/s^2], acting in -y on the solid.
     #[serde(default)]
     pub gravity: f64,
+    /// Inflow ramp time of transients [s] (0: none).
     #[serde(default)]
     pub ramp_time: f64,
+    /// Outflow condition.
     #[serde(default)]
     pub outflow: Outflow,
+    /// Constitutive law of the flag.
     #[serde(default)]
     pub constitutive: Constitutive,
+    /// How `velum run` starts.
     #[serde(default)]
     pub start: TurekHronStart,
     /// uy(A) of the eigenvector start [m].
     #[serde(default = "d_perturbation")]
     pub perturbation: f64,
+    /// In-vacuo flag modes at whose frequencies `eigen` and `track` add shifts (at most 10).
     #[serde(default = "d_structural_shifts")]
     pub structural_shifts: usize,
 }
 
 impl TurekHronSection {
+    /// Check every field; `s` names the section in the errors.
     pub fn validate(&self, s: &str) -> Result<()> {
         positive(&format!("{s}.rho_f"), self.rho_f)?;
         positive(&format!("{s}.nu_f"), self.nu_f)?;

@@ -77,6 +77,8 @@
 //! reference positions; its stations are those of the straight faces and its
 //! `locate` is only exact away from the curved first column.
 
+#![warn(missing_docs)]
+
 use crate::error::{Result, VelumError};
 use crate::mesh::blocks::{node_fractions, Builder, Side};
 use crate::mesh::channel::{exp_graded, graded, power_graded, Fine, FluidMesh, JacobianStats, MeshSequence, PowerEnd};
@@ -89,12 +91,17 @@ pub use crate::mesh::blocks::BlockInfo;
 /// Benchmark geometry, in the length unit of the model (D = 0.1 m for velum).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct TurekHronGeometry {
+    /// Channel length L.
     pub length: f64,
+    /// Channel height H.
     pub height: f64,
+    /// Cylinder centre C.
     pub centre: [f64; 2],
+    /// Cylinder radius r.
     pub radius: f64,
     /// Flag length from the rightmost point of the cylinder (x_c + r) to the tip.
     pub flag_length: f64,
+    /// Flag thickness h.
     pub flag_thickness: f64,
 }
 
@@ -108,9 +115,11 @@ impl TurekHronGeometry {
     pub fn x_tip(&self) -> f64 {
         self.centre[0] + self.radius + self.flag_length
     }
+    /// y of the flag's bottom face.
     pub fn y_bottom_face(&self) -> f64 {
         self.centre[1] - 0.5 * self.flag_thickness
     }
+    /// y of the flag's top face.
     pub fn y_top_face(&self) -> f64 {
         self.centre[1] + 0.5 * self.flag_thickness
     }
@@ -201,11 +210,15 @@ pub struct TurekHronMeshOpts {
     pub n_outlet: usize,
     /// x_w - x_t.
     pub wake_length: f64,
+    /// Grading of the flag's root part [x_a, x_b] (and the spokes), towards the root.
     pub grading_radial: f64,
+    /// Grading of the flag's tip part [x_b, x_t], towards the tip.
     pub grading_flag: f64,
     /// Rows above and below the flag, towards the flag face.
     pub grading_rows: f64,
+    /// Grading of the moving wake, towards the tip.
     pub grading_wake: f64,
+    /// Grading of the outlet blocks, towards x_w.
     pub grading_outlet: f64,
     /// Across the flag thickness, towards both faces (used from 3 elements on).
     pub grading_thickness: f64,
@@ -386,7 +399,9 @@ pub enum ThBoundary {
     Cylinder,
     /// Flag faces (reference y = y_b, y_t; tip x = x_t; corners included).
     FlagBottom,
+    /// The tip face x = x_t (corners included).
     FlagTip,
+    /// The top face y = y_t (corners included).
     FlagTop,
     /// x = L.
     Outlet,
@@ -419,7 +434,9 @@ pub enum FlagFace {
 /// A flag interface node: fluid node, solid node and reference position.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
 pub struct FlagControl {
+    /// Reference position.
     pub reference: [f64; 2],
+    /// The flag face it lies on.
     pub face: FlagFace,
     /// Node of the flag's [`PlateMesh`].
     pub solid_node: usize,
@@ -448,7 +465,9 @@ pub struct TurekHronStations {
     pub outlet: Vec<f64>,
     /// Blocks W, N, S along the arc (uniform, on [0, 1]).
     pub inlet: Vec<f64>,
+    /// Block N along the arc (uniform, on [0, 1]).
     pub top: Vec<f64>,
+    /// Block S along the arc (uniform, on [0, 1]).
     pub bottom: Vec<f64>,
 }
 
@@ -523,11 +542,17 @@ pub(crate) fn flag_mesh(geom: &TurekHronGeometry, level: u32, opts: &TurekHronMe
 /// The fluid mesh, the flag mesh, their shared interface and the node update.
 #[derive(Debug, Clone)]
 pub struct TurekHronMesh {
+    /// The geometry it was built on.
     pub geom: TurekHronGeometry,
+    /// Mesh level.
     pub level: u32,
+    /// The options it was built with.
     pub opts: TurekHronMeshOpts,
+    /// The fluid mesh (Q9, curved edges on the circle).
     pub fluid: FluidMesh,
+    /// The flag's Q9 mesh.
     pub flag: PlateMesh,
+    /// The fluid mesh's blocks.
     pub blocks: Vec<BlockInfo>,
     controls: Vec<FlagControl>,
     update: NodeUpdate,

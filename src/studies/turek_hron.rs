@@ -130,8 +130,8 @@ pub struct QuantityRow {
 /// `velum steady` of a Turek-Hron case.
 #[derive(Debug, Clone, Serialize)]
 pub struct SteadyStudy {
-    #[serde(flatten)]
     /// The steady solution against the published values.
+    #[serde(flatten)]
     pub steady: TurekHronSteady,
     /// The nondimensional groups and scales of the case (Re, Q, Lambda^2, D/U, ...).
     pub groups: TurekHronGroups,
@@ -140,8 +140,8 @@ pub struct SteadyStudy {
     /// FSI model: which steady branch the continuation returned, and its jumps.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub branch: Option<BranchReport>,
-    #[serde(skip)]
     /// The steady state q (free unknowns).
+    #[serde(skip)]
     pub state: Vec<f64>,
 }
 
@@ -242,8 +242,8 @@ pub enum ModeKind {
 /// A labelled eigenpair of the FSI model.
 #[derive(Debug, Clone, Serialize)]
 pub struct ThPair {
-    #[serde(flatten)]
     /// The eigenpair: lambda = sigma + i omega [U/D] and its right eigenvector.
+    #[serde(flatten)]
     pub pair: EigenPair,
     /// sigma U/D [1/s].
     pub growth_rate_per_s: f64,
@@ -307,8 +307,8 @@ pub fn label_pair(m: &TurekHronFsi, q: &[f64], p: &EigenPair) -> ThPair {
 /// What one shift found (pipeline's [`crate::studies::pipeline::ShiftSummary`]) and its frequency [Hz].
 #[derive(Debug, Clone, Serialize)]
 pub struct ShiftSummary {
-    #[serde(flatten)]
     /// What the shift found (the pipeline's summary, flattened).
+    #[serde(flatten)]
     pub found: crate::studies::pipeline::ShiftSummary,
     /// The shift's imaginary part as a frequency [Hz].
     pub shift_hz: f64,
@@ -623,8 +623,8 @@ pub struct EigenStudy {
     pub base_state: BaseState,
     /// The in-vacuo flag modes (their frequencies are among the shifts).
     pub in_vacuo: Vec<InVacuoMode>,
-    #[serde(flatten)]
     /// The multi-shift scan (flattened).
+    #[serde(flatten)]
     pub scan: Scan,
     /// Converged pairs with sigma > 0 (omega >= 0).
     pub unstable: Vec<ThPair>,
@@ -643,8 +643,8 @@ pub struct EigenStudy {
     pub linear_scope: LinearScope,
     /// Wall time of the study.
     pub total_seconds: f64,
-    #[serde(skip)]
     /// The base state q.
+    #[serde(skip)]
     pub state: Vec<f64>,
 }
 
@@ -1306,8 +1306,8 @@ pub struct RunStudy {
     pub base_state_seconds: f64,
     /// Wall time of the run.
     pub total_seconds: f64,
-    #[serde(skip)]
     /// The trace, every `time.output_every` steps.
+    #[serde(skip)]
     pub trace: Vec<TraceRow>,
     /// States (nondimensional time t in D/U, q) for a VTK series: every
     /// `snapshot_every`-th step of [`run_with_snapshots`] and the start (none otherwise).
@@ -1958,8 +1958,8 @@ pub struct BranchReport {
     /// was refined (`refinements`); the returned state is the refined path's.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub default_path_jumps: Vec<ContinuationJump>,
-    #[serde(skip_serializing_if = "Vec::is_empty")]
     /// The re-solves with smaller steps.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
     pub refinements: Vec<PathRefinement>,
     /// A refinement reached a state other than the default path's (uy(A) or lift differ by > 1e-4 relative).
     pub refined_state_differs: bool,
