@@ -684,7 +684,7 @@ pub fn eigen(case: &Case, progress: &dyn Progress) -> Result<(TurekHronFsi, Eige
     let mut m = TurekHronFsi::from_case(case)?;
     let ns = NewtonSettings::of(case);
     progress.start("base state", 0);
-    let (q, solve) = solve_fsi(&mut m, &ns)?;
+    let (q, solve) = solve_fsi_reporting(&mut m, &ns, progress)?;
     progress.finish();
     progress.message("eigenvalues");
     let (in_vacuo, sh, sc) = flag_modes_and_scan(case, &m, &q)?;
@@ -942,7 +942,7 @@ fn accurate_track(case: &Case, tol: f64, progress: &dyn Progress) -> Result<(Tur
         let c = at_level(level)?;
         let mut mf = TurekHronFsi::from_case(&c)?;
         mf.set_u_mean(prev.u_c);
-        let (mut q, _) = solve_fsi(&mut mf, &ns)?;
+        let (mut q, _) = solve_fsi_reporting(&mut mf, &ns, lp)?;
         // the oscillating pair nearest the coarser level's onset eigenvalue i omega_c
         let lambda = c64::new(0.0, prev.omega_c);
         let select = |pairs: &[EigenPair]| -> Option<usize> {
@@ -1046,7 +1046,7 @@ pub fn track_with(case: &Case, progress: &dyn Progress, set: BranchSet) -> Resul
     let (u0, u1) = (u_of_re(tr.re_start, &materials), u_of_re(tr.re_end, &materials));
     m.set_u_mean(u0);
     progress.message(&format!("base state at U = {u0} m/s"));
-    let (mut q, _) = solve_fsi(&mut m, &ns)?;
+    let (mut q, _) = solve_fsi_reporting(&mut m, &ns, progress)?;
     let (_, _, sc) = flag_modes_and_scan(case, &m, &q)?;
     let es = EigenSettings::of(case);
     // branches: every unstable oscillating pair, then the least stable flag pair
@@ -1127,7 +1127,7 @@ pub fn track_with(case: &Case, progress: &dyn Progress, set: BranchSet) -> Resul
         let x_near = order.iter().position(|u| *u == near_p).and_then(|i| b.vectors.get(i)).cloned();
         progress.message(&format!("onset Newton from U = {u_guess:.6} m/s"));
         m.set_u_mean(u_guess);
-        let (mut qc, _) = solve_fsi(&mut m, &ns)?;
+        let (mut qc, _) = solve_fsi_reporting(&mut m, &ns, progress)?;
         let ost = OnsetSettings { eigen: es_t, newton: ns, cont: st.cont, p_tol: tr.re_tol, max_iter: 20, min_overlap: 0.5 };
         let start = OnsetStart {
             // inverse iteration from the branch's eigenvector at the sweep point nearer the zero
@@ -1395,7 +1395,7 @@ pub fn run_with_snapshots(
         TurekHronStart::BaseEigenvector => {
             progress.message("base state and eigenvector");
             m.set_inflow_ramp(false);
-            let (qb, _) = solve_fsi(&mut m, &ns)?;
+            let (qb, _) = solve_fsi_reporting(&mut m, &ns, progress)?;
             let (_, _, sc) = flag_modes_and_scan(case, &m, &qb)?;
             // the dominant oscillating pair (as `velum eigen` reports it): on FSI3 it is
             // the wake-coupled pair, not the most unstable flag-labelled one
@@ -1717,19 +1717,23 @@ pub struct SteadyOutcome {
 
 /// Steady state by Newton at `start` (from the guess in `q`) and natural
 /// continuation in the system's parameter to `target`; `states` (if given)
-/// receives every accepted state (p, q), the first solve's included.
+/// receives every accepted state (p, q), the first solve's included; every
+/// continuation step is a progress message ("steady state: U [m/s] 0.4000 of 1.0000").
 pub fn steady_by_continuation<S: Parametric>(
     sys: &mut S,
     q: &mut Vec<f64>,
     (start, target): (f64, f64),
-    cs: &ContinuationSettings,
-    ns: &NewtonSettings,
+    (cs, ns): (&ContinuationSettings, &NewtonSettings),
     mut states: Option<&mut Vec<(f64, Vec<f64>)>>,
+    progress: &dyn Progress,
 ) -> Result<SteadyOutcome> {
     let t0 = std::time::Instant::now();
     let sym = SymbolicFactor::new(sys.pattern())?;
     let observe = states.is_some();
+    let name = sys.parameter_name();
     let done = solve_and_continue(sys, q, start, target, cs, ns, &sym, observe, |st, x| {
+        let halved = if st.accepted { "" } else { " (halved)" };
+        progress.message(&format!("steady state: {name} {:.4} of {target:.4}{halved}", st.parameter));
         if let (Some(v), Some(x)) = (states.as_deref_mut(), x) {
             v.push((st.parameter, x.to_vec()));
         }
@@ -1758,7 +1762,7 @@ pub fn solve_csm(m: &mut TurekHronCsm, increments: usize, ns: &NewtonSettings) -
     let cs = ContinuationSettings { initial_step: 1.0 / n, min_step: 1e-4 / n, max_step: 1.0 / n, grow: 1.0, easy_iterations: 0 };
     let b = m.groups.gravity_body_force.abs();
     let ns = NewtonSettings { tol: ns.tol * if b > 0.0 { b } else { 1.0 }, ..*ns };
-    let out = steady_by_continuation(m, &mut q, (0.0, 1.0), &cs, &ns, None)?;
+    let out = steady_by_continuation(m, &mut q, (0.0, 1.0), (&cs, &ns), None, &crate::io::Silent)?;
     Ok((q, out))
 }
 
@@ -1774,32 +1778,37 @@ fn u_start(p: &TurekHronParams) -> f64 {
 
 /// Steady flow state at U = `params.u_mean` from the guess `q` (the inflow
 /// profile): Newton at min(U, U(Re = 20)), then continuation in U (steps `cs`,
-/// default [`flow_continuation`] from the start); `states` as in [`steady_by_continuation`].
+/// default [`flow_continuation`] from the start); `states` and `progress` as in [`steady_by_continuation`].
 fn solve_in_u<S: Parametric>(
     m: &mut S,
     params: &TurekHronParams,
     mut q: Vec<f64>,
     cs: Option<&ContinuationSettings>,
     ns: &NewtonSettings,
-    states: Option<&mut Vec<(f64, Vec<f64>)>>,
+    (states, progress): (Option<&mut Vec<(f64, Vec<f64>)>>, &dyn Progress),
 ) -> Result<(Vec<f64>, SteadyOutcome)> {
     let target = params.u_mean;
     let start = target.min(u_start(params));
     let cs = cs.copied().unwrap_or_else(|| flow_continuation(start));
-    let out = steady_by_continuation(m, &mut q, (start, target), &cs, ns, states)?;
+    let out = steady_by_continuation(m, &mut q, (start, target), (&cs, ns), states, progress)?;
     Ok((q, out))
 }
 
 /// Steady CFD state at the model's U ([`solve_in_u`] from the inflow profile).
 pub fn solve_cfd(m: &mut TurekHronCfd, ns: &NewtonSettings) -> Result<(Vec<f64>, SteadyOutcome)> {
     let (p, q) = (m.params, m.initial_guess());
-    solve_in_u(m, &p, q, None, ns, None)
+    solve_in_u(m, &p, q, None, ns, (None, &crate::io::Silent))
 }
 
 /// Steady FSI state at the model's U (as [`solve_cfd`]).
 pub fn solve_fsi(m: &mut TurekHronFsi, ns: &NewtonSettings) -> Result<(Vec<f64>, SteadyOutcome)> {
+    solve_fsi_reporting(m, ns, &crate::io::Silent)
+}
+
+/// [`solve_fsi`] with its continuation steps as progress messages.
+pub fn solve_fsi_reporting(m: &mut TurekHronFsi, ns: &NewtonSettings, progress: &dyn Progress) -> Result<(Vec<f64>, SteadyOutcome)> {
     let (p, q) = (m.params, m.initial_guess());
-    solve_in_u(m, &p, q, None, ns, None)
+    solve_in_u(m, &p, q, None, ns, (None, progress))
 }
 
 /// Build the case's model, solve its steady state and compare with the
@@ -2054,7 +2063,7 @@ pub fn solve_fsi_with_path(
 ) -> Result<(Vec<f64>, SteadyOutcome, Vec<PathPoint>)> {
     let (p, q0) = (m.params, m.initial_guess());
     let mut states: Vec<(f64, Vec<f64>)> = Vec::new();
-    let (q, out) = solve_in_u(m, &p, q0, cs, ns, Some(&mut states))?;
+    let (q, out) = solve_in_u(m, &p, q0, cs, ns, (Some(&mut states), &crate::io::Silent))?;
     let mut path = Vec::with_capacity(states.len());
     for (u, x) in &states {
         m.set_u_mean(*u);
