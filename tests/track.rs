@@ -183,17 +183,7 @@ fn a_pair_followed_along_a_homotopy_ends_at_the_known_eigenvalue() {
     let pairs = eigen_at(&sys, &sym, &q, c64::new(0.0, W[0]), &es).unwrap();
     let p = pairs.into_iter().filter(|p| p.im > 0.0).min_by(|x, y| (x.im - W[0]).abs().total_cmp(&(y.im - W[0]).abs())).unwrap();
     assert!((p.re - a(0, p0)).abs() < 1e-10 && (p.im - W[0]).abs() < 1e-10, "{p:?}");
-    let hs = HomotopySettings {
-        what: "test homotopy",
-        min_overlap: 0.8,
-        initial_step: 0.05,
-        max_step: 0.1,
-        grow: 1.5,
-        grow_above: 0.97,
-        min_step: 1e-5,
-        snap: 1e-3,
-        max_attempts: 400,
-    };
+    let hs = HomotopySettings::standard("test homotopy", 0.8);
     let set = |s: &mut Toy<Osc>, x: f64| s.k.p = x * p0;
     let r = follow_pair(&mut sys, &set, &q, &p, &hs, &es, &NewtonSettings::default()).unwrap();
     assert_eq!(r.s_end, 0.0, "{:?}", r.warnings);

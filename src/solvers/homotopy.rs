@@ -52,6 +52,25 @@ pub struct HomotopySettings {
     pub max_attempts: usize,
 }
 
+impl HomotopySettings {
+    /// The step control of the mode origin: steps from 0.05 up to 0.1, grown
+    /// by 1.5 after a step of overlap above 0.97, halved down to 1e-5; a step
+    /// ending within 1e-3 of 0 ends at 0; at most 400 attempts.
+    pub fn standard(what: &'static str, min_overlap: f64) -> Self {
+        HomotopySettings {
+            what,
+            min_overlap,
+            initial_step: 0.05,
+            max_step: 0.1,
+            grow: 1.5,
+            grow_above: 0.97,
+            min_step: 1e-5,
+            snap: 1e-3,
+            max_attempts: 400,
+        }
+    }
+}
+
 /// The pair along the path.
 #[derive(Debug, Clone)]
 pub struct PairPath {

@@ -538,17 +538,7 @@ pub fn mode_origin(
     let ts = m.groups.time_scale;
     let q_full = m.groups.q;
     let es = EigenSettings { nev: es.nev.clamp(3, 6), ..*es };
-    let hs = HomotopySettings {
-        what: "coupling homotopy",
-        min_overlap: ORIGIN_MIN_OVERLAP,
-        initial_step: 0.05,
-        max_step: 0.1,
-        grow: 1.5,
-        grow_above: 0.97,
-        min_step: 1e-5,
-        snap: 1e-3,
-        max_attempts: 400,
-    };
+    let hs = HomotopySettings::standard("coupling homotopy", ORIGIN_MIN_OVERLAP);
     let set = move |m: &mut TurekHronFsi, s: f64| m.set_coupling_scale(s * q_full);
     let PairPath { path, s_end: s, lambda: lam, vector: x, state: qs, min_overlap: min_ov, steps, halvings, warnings } =
         follow_pair(m, &set, q, p, &hs, &es, ns)?;
